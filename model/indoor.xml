@@ -1,0 +1,142 @@
+<!-- indoor navigation (Supe-RL paper 3.1.1): a TurtleBot3-Burger-like differential-drive robot
+     in a walled 4 m x 4 m room with static obstacles. Read by src/sim/indoor.cc.
+
+     geom groups (the task relies on them):
+       0  floor                      collides with the robot, invisible to the laser
+       1  walls and obstacles        the laser sees only this group; robot contact = collision
+       2  robot and target marker    rendered, never hit by the laser
+     the robot's wheel radius and separation are read from the wheel geometry below. -->
+<mujoco model="superl_indoor">
+  <compiler autolimits="true" angle="degree"/>
+
+  <!-- 5 ms steps, 20 per control period: explicit Euler is stable with the wheel armature below
+       (kv*dt/armature = 0.25 << 2) and contacts stay stiff enough for a 1 kg robot -->
+  <option timestep="0.005" iterations="20" tolerance="1e-8" solver="Newton" cone="pyramidal"/>
+
+  <custom>
+    <!-- motion: constant forward speed (m/s, the real robot's max is 0.22) and the turn rate of
+         each discrete action (deg/s, counter-clockwise positive, paper 3.1.1) -->
+    <numeric name="indoor_forward_speed" data="0.2"/>
+    <numeric name="indoor_turn_rates" data="-90 -45 0 45 90"/>
+    <!-- seconds of simulation per action: 10 Hz, i.e. 20 physics steps -->
+    <numeric name="indoor_control_period" data="0.1"/>
+    <!-- reward (paper 3.1.1): reach within mu, crash, dense omega*(d_prev - d) -->
+    <numeric name="indoor_success_radius" data="0.05"/>
+    <numeric name="indoor_reward_reach" data="1"/>
+    <numeric name="indoor_reward_collision" data="-1"/>
+    <numeric name="indoor_dense_weight" data="10"/>
+    <numeric name="indoor_max_steps" data="500"/>
+    <!-- targets: uniform in [xmin xmax ymin ymax], at least `clearance` m from any wall or
+         obstacle surface (robot half-width 0.09 m + margin) and `min_distance` m from the robot -->
+    <numeric name="indoor_target_region" data="-1.85 1.85 -1.85 1.85"/>
+    <numeric name="indoor_target_clearance" data="0.2"/>
+    <numeric name="indoor_target_min_distance" data="0.5"/>
+    <!-- start pose(s) as x y yaw_deg triples; with several, each return to start draws one -->
+    <numeric name="indoor_start" data="-1.5 -1.5 45"/>
+    <!-- laser (LDS-01): rays evenly over [-fov/2, fov/2] deg, max range in m -->
+    <numeric name="indoor_laser_rays" data="19"/>
+    <numeric name="indoor_laser_fov" data="180"/>
+    <numeric name="indoor_laser_range" data="3.5"/>
+    <!-- the target distance is observed as d / scale clipped to [0, 1]: the room diagonal -->
+    <numeric name="indoor_distance_scale" data="5.657"/>
+  </custom>
+
+  <visual>
+    <global offwidth="1280" offheight="720" azimuth="90" elevation="-50"/>
+    <quality shadowsize="4096" offsamples="4"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.4 0.4 0.4" specular="0.1 0.1 0.1"/>
+    <map znear="0.01"/>
+  </visual>
+
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.55 0.65 0.78" rgb2="0.12 0.14 0.18"
+             width="256" height="256"/>
+    <texture name="floor_grid" type="2d" builtin="checker" rgb1="0.78 0.76 0.72" rgb2="0.68 0.66 0.62"
+             mark="edge" markrgb="0.45 0.45 0.45" width="300" height="300"/>
+    <material name="floor" texture="floor_grid" texrepeat="8 8" reflectance="0.08"/>
+    <material name="wall" rgba="0.86 0.84 0.80 1" specular="0.1"/>
+    <material name="obstacle_box" rgba="0.30 0.45 0.70 1" specular="0.3" shininess="0.3"/>
+    <material name="obstacle_cyl" rgba="0.80 0.50 0.25 1" specular="0.3" shininess="0.3"/>
+    <material name="robot_body" rgba="0.15 0.15 0.17 1" specular="0.5" shininess="0.5"/>
+    <material name="robot_plate" rgba="0.55 0.57 0.60 1" specular="0.6" shininess="0.6"/>
+    <material name="wheel" rgba="0.08 0.08 0.08 1" specular="0.2"/>
+    <material name="lidar" rgba="0.25 0.25 0.28 1" specular="0.8" shininess="0.8"/>
+    <material name="target" rgba="0.10 0.85 0.25 0.7" emission="0.4"/>
+  </asset>
+
+  <default>
+    <geom friction="1 0.005 0.0001" solref="0.005 1"/>
+    <default class="obstacle">
+      <geom group="1" contype="1" conaffinity="1"/>
+    </default>
+    <default class="robot">
+      <geom group="2" contype="1" conaffinity="1"/>
+    </default>
+    <default class="visual">
+      <geom group="2" contype="0" conaffinity="0" mass="0"/>
+    </default>
+  </default>
+
+  <worldbody>
+    <light name="sun" directional="true" pos="0 0 6" dir="0.25 0.35 -1" diffuse="0.6 0.6 0.6"
+           specular="0.2 0.2 0.2" castshadow="true"/>
+    <light name="fill" pos="0 0 3.5" dir="0 0 -1" diffuse="0.25 0.25 0.25" castshadow="false"/>
+
+    <camera name="overview" pos="0 -3.6 5.6" xyaxes="1 0 0 0 0.842 0.540" fovy="50"/>
+
+    <geom name="floor" type="plane" size="2.5 2.5 0.05" material="floor" group="0"/>
+
+    <!-- walls: inner faces at x, y = +-2 -->
+    <geom name="wall_north" class="obstacle" type="box" size="2.1 0.05 0.2" pos="0 2.05 0.2" material="wall"/>
+    <geom name="wall_south" class="obstacle" type="box" size="2.1 0.05 0.2" pos="0 -2.05 0.2" material="wall"/>
+    <geom name="wall_east" class="obstacle" type="box" size="0.05 2.0 0.2" pos="2.05 0 0.2" material="wall"/>
+    <geom name="wall_west" class="obstacle" type="box" size="0.05 2.0 0.2" pos="-2.05 0 0.2" material="wall"/>
+
+    <!-- obstacles: the diagonal from the start is blocked, a partition splits the east side;
+         every gap is at least 0.45 m so the 0.18 m wide robot can pass -->
+    <geom name="obstacle_0" class="obstacle" type="box" size="0.2 0.2 0.25" pos="-0.7 -0.7 0.25" euler="0 0 45" material="obstacle_box"/>
+    <geom name="obstacle_1" class="obstacle" type="cylinder" size="0.2 0.25" pos="0.65 -1.2 0.25" material="obstacle_cyl"/>
+    <geom name="obstacle_2" class="obstacle" type="box" size="0.12 0.6 0.25" pos="1.1 0.1 0.25" material="obstacle_box"/>
+    <geom name="obstacle_3" class="obstacle" type="cylinder" size="0.25 0.25" pos="-0.05 0.45 0.25" material="obstacle_cyl"/>
+    <geom name="obstacle_4" class="obstacle" type="box" size="0.4 0.12 0.25" pos="-1.2 0.75 0.25" euler="0 0 20" material="obstacle_box"/>
+    <geom name="obstacle_5" class="obstacle" type="cylinder" size="0.15 0.25" pos="1.3 1.35 0.25" material="obstacle_cyl"/>
+    <geom name="obstacle_6" class="obstacle" type="box" size="0.2 0.2 0.25" pos="0.2 1.45 0.25" material="obstacle_box"/>
+    <geom name="obstacle_7" class="obstacle" type="cylinder" size="0.12 0.25" pos="-1.55 -0.2 0.25" material="obstacle_cyl"/>
+
+    <!-- the target the task moves: visual only (group 2, no contacts) -->
+    <body name="target" mocap="true" pos="1.5 -1.5 0">
+      <!-- mocap bodies still need an inertia to compile; it plays no role -->
+      <inertial pos="0 0 0" mass="0.001" diaginertia="1e-6 1e-6 1e-6"/>
+      <geom name="target_disc" class="visual" type="cylinder" size="0.05 0.002" pos="0 0 0.002" material="target"/>
+      <geom name="target_pole" class="visual" type="cylinder" size="0.006 0.15" pos="0 0 0.15" material="target"/>
+    </body>
+
+    <!-- TurtleBot3 Burger-like: body frame on the floor below the wheel axle, x forward.
+         chassis 0.14 m across, wheels r 0.033 m 0.16 m apart, rear caster, 1 kg in total -->
+    <body name="robot" pos="-1.5 -1.5 0" euler="0 0 45">
+      <freejoint name="robot_root"/>
+      <geom name="chassis" class="robot" type="cylinder" size="0.07 0.08" pos="-0.03 0 0.1" mass="0.78" material="robot_body"/>
+      <geom name="plate" class="visual" type="cylinder" size="0.071 0.003" pos="-0.03 0 0.14" material="robot_plate"/>
+      <geom name="lidar" class="robot" type="cylinder" size="0.035 0.012" pos="-0.03 0 0.192" mass="0.1" material="lidar"/>
+      <geom name="caster" class="robot" type="sphere" size="0.01" pos="-0.085 0 0.01" mass="0.02"
+            priority="1" condim="1" friction="0 0 0"/>
+      <site name="laser" pos="-0.03 0 0.195" size="0.005" group="3"/>
+      <camera name="chase" pos="-0.7 0 0.5" xyaxes="0 -1 0 0.45 0 0.893" fovy="60"/>
+      <body name="left_wheel" pos="0 0.08 0.033">
+        <joint name="left_wheel_joint" type="hinge" axis="0 1 0" armature="0.002" damping="0.0005"/>
+        <geom name="left_tire" class="robot" type="cylinder" size="0.033 0.009" zaxis="0 1 0" mass="0.05" material="wheel"/>
+      </body>
+      <body name="right_wheel" pos="0 -0.08 0.033">
+        <joint name="right_wheel_joint" type="hinge" axis="0 1 0" armature="0.002" damping="0.0005"/>
+        <geom name="right_tire" class="robot" type="cylinder" size="0.033 0.009" zaxis="0 1 0" mass="0.05" material="wheel"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <!-- wheel velocity servos (rad/s): torque = kv*(ctrl - qvel), capped below the traction limit
+       (friction 1 x 4.9 N per wheel x 0.033 m = 0.16 N m) so the wheels do not slip -->
+  <actuator>
+    <velocity name="left_wheel" joint="left_wheel_joint" kv="0.1" ctrlrange="-12 12" forcerange="-0.15 0.15"/>
+    <velocity name="right_wheel" joint="right_wheel_joint" kv="0.1" ctrlrange="-12 12" forcerange="-0.15 0.15"/>
+  </actuator>
+</mujoco>

@@ -1,0 +1,216 @@
+#include "core/config.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "core/error.h"
+
+namespace superl {
+
+int edit_distance(const std::string& a, const std::string& b) {
+  std::vector<int> prev(b.size() + 1), cur(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) prev[j] = static_cast<int>(j);
+  for (size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = static_cast<int>(i);
+    for (size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] != b[j - 1])});
+    prev.swap(cur);
+  }
+  return prev[b.size()];
+}
+
+std::string closest(const std::string& word, const std::vector<std::string>& candidates) {
+  std::string best;
+  int best_d = std::max<int>(2, static_cast<int>(word.size()) / 3) + 1;
+  for (const auto& c : candidates) {
+    int d = edit_distance(word, c);
+    if (d < best_d) best_d = d, best = c;
+  }
+  return best;
+}
+
+void Config::add(const std::string& key, double* v, const std::string& doc, double lo, double hi) {
+  fields_.push_back({key, doc, v, lo, hi, {}});
+}
+void Config::add(const std::string& key, int* v, const std::string& doc, long lo, long hi) {
+  fields_.push_back({key, doc, v, static_cast<double>(lo), static_cast<double>(hi), {}});
+}
+void Config::add(const std::string& key, bool* v, const std::string& doc) {
+  fields_.push_back({key, doc, v, 0, 1, {}});
+}
+void Config::add(const std::string& key, std::string* v, const std::string& doc,
+                 std::vector<std::string> choices) {
+  fields_.push_back({key, doc, v, 0, 0, std::move(choices)});
+}
+
+Config::Field* Config::find(const std::string& key) {
+  for (auto& f : fields_)
+    if (f.key == key) return &f;
+  return nullptr;
+}
+const Config::Field* Config::find(const std::string& key) const {
+  return const_cast<Config*>(this)->find(key);
+}
+bool Config::has(const std::string& key) const { return find(key) != nullptr; }
+std::vector<std::string> Config::keys() const {
+  std::vector<std::string> k;
+  for (const auto& f : fields_) k.push_back(f.key);
+  return k;
+}
+
+std::string Config::unknown_key_message(const std::string& key) const {
+  std::string msg = "unknown config key '" + key + "'";
+  std::string hint = closest(key, keys());
+  if (!hint.empty()) msg += " (did you mean '" + hint + "'?)";
+  return msg;
+}
+
+namespace {
+std::string range_text(double lo, double hi) {
+  std::ostringstream os;
+  os << "[" << lo << ", " << hi << "]";
+  return os.str();
+}
+}  // namespace
+
+void Config::assign_text(Field& f, const std::string& text, const std::string& where) {
+  const std::string ctx = where + "'" + f.key + "'";
+  if (auto p = std::get_if<double*>(&f.value)) {
+    errno = 0;
+    char* end = nullptr;
+    double v = std::strtod(text.c_str(), &end);
+    if (text.empty() || *end != 0 || errno == ERANGE || !std::isfinite(v))
+      throw UsageError(ctx + ": '" + text + "' is not a number");
+    if (v < f.lo || v > f.hi)
+      throw UsageError(ctx + ": " + text + " is outside " + range_text(f.lo, f.hi));
+    **p = v;
+  } else if (auto p = std::get_if<int*>(&f.value)) {
+    errno = 0;
+    char* end = nullptr;
+    long v = std::strtol(text.c_str(), &end, 10);
+    if (text.empty() || *end != 0 || errno == ERANGE)
+      throw UsageError(ctx + ": '" + text + "' is not an integer");
+    if (v < f.lo || v > f.hi)
+      throw UsageError(ctx + ": " + text + " is outside " + range_text(f.lo, f.hi));
+    **p = static_cast<int>(v);
+  } else if (auto p = std::get_if<bool*>(&f.value)) {
+    if (text == "true" || text == "1") **p = true;
+    else if (text == "false" || text == "0") **p = false;
+    else throw UsageError(ctx + ": '" + text + "' is not a boolean (true or false)");
+  } else if (auto p = std::get_if<std::string*>(&f.value)) {
+    if (!f.choices.empty() &&
+        std::find(f.choices.begin(), f.choices.end(), text) == f.choices.end()) {
+      std::string all;
+      for (const auto& c : f.choices) all += (all.empty() ? "" : ", ") + c;
+      throw UsageError(ctx + ": '" + text + "' is not one of " + all);
+    }
+    **p = text;
+  }
+}
+
+void Config::set(const std::string& assignment) {
+  size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw UsageError("--set '" + assignment + "': expected key=value");
+  std::string key = assignment.substr(0, eq), value = assignment.substr(eq + 1);
+  Field* f = find(key);
+  if (!f) throw UsageError("--set: " + unknown_key_message(key));
+  assign_text(*f, value, "--set ");
+}
+
+namespace {
+std::string where(const std::string& label, const toml::source_region& src) {
+  std::ostringstream os;
+  os << "config " << label << ":" << src.begin.line << ":" << src.begin.column << ": ";
+  return os.str();
+}
+}  // namespace
+
+void Config::load_string(const std::string& text, const std::string& label) {
+  toml::table root;
+  try {
+    root = toml::parse(text, label);
+  } catch (const toml::parse_error& e) {
+    throw UsageError(where(label, e.source()) + std::string(e.description()));
+  }
+  // walk nested tables to dotted keys; every leaf must be a known field of the right type
+  std::vector<std::pair<std::string, const toml::table*>> stack = {{"", &root}};
+  while (!stack.empty()) {
+    auto [prefix, table] = stack.back();
+    stack.pop_back();
+    for (const auto& [k, node] : *table) {
+      std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+      if (const toml::table* sub = node.as_table()) {
+        stack.push_back({key, sub});
+        continue;
+      }
+      Field* f = find(key);
+      const std::string at = where(label, node.source());
+      if (!f) throw UsageError(at + unknown_key_message(key));
+      std::string text;
+      if (std::holds_alternative<double*>(f->value)) {
+        if (auto v = node.value<double>(); v && (node.is_floating_point() || node.is_integer()))
+          text = [&] { std::ostringstream os; os.precision(17); os << *v; return os.str(); }();
+        else throw UsageError(at + "'" + key + "' must be a number");
+      } else if (std::holds_alternative<int*>(f->value)) {
+        if (!node.is_integer()) throw UsageError(at + "'" + key + "' must be an integer");
+        text = std::to_string(*node.value<int64_t>());
+      } else if (std::holds_alternative<bool*>(f->value)) {
+        if (!node.is_boolean()) throw UsageError(at + "'" + key + "' must be true or false");
+        text = *node.value<bool>() ? "true" : "false";
+      } else {
+        if (!node.is_string()) throw UsageError(at + "'" + key + "' must be a string");
+        text = *node.value<std::string>();
+      }
+      assign_text(*f, text, at);
+    }
+  }
+}
+
+void Config::load_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw UsageError("cannot read config " + path + ": " + std::strerror(errno));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  load_string(ss.str(), path);
+}
+
+std::string Config::to_toml() const {
+  // group by table, in the order the fields were added
+  std::vector<std::string> tables;
+  for (const auto& f : fields_) {
+    std::string t = f.key.substr(0, f.key.find('.'));
+    if (std::find(tables.begin(), tables.end(), t) == tables.end()) tables.push_back(t);
+  }
+  std::ostringstream os;
+  os.precision(17);
+  for (const auto& t : tables) {
+    os << "[" << t << "]\n";
+    for (const auto& f : fields_) {
+      if (f.key.substr(0, f.key.find('.')) != t) continue;
+      os << "# " << f.doc << "\n" << f.key.substr(t.size() + 1) << " = ";
+      if (auto p = std::get_if<double*>(&f.value)) {
+        std::ostringstream v;
+        v.precision(17);
+        v << **p;
+        std::string s = v.str();
+        // keep it a TOML float
+        if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+        os << s;
+      } else if (auto p = std::get_if<int*>(&f.value)) os << **p;
+      else if (auto p = std::get_if<bool*>(&f.value)) os << (**p ? "true" : "false");
+      else if (auto p = std::get_if<std::string*>(&f.value)) os << toml::value<std::string>(**p);
+      os << "\n";
+    }
+    os << "\n";
+  }
+  return os.str();
+}
+
+}  // namespace superl

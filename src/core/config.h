@@ -1,0 +1,53 @@
+// a config is a set of named, typed, documented fields bound to members of the hyper-parameter
+// structs. It is filled from TOML files and `--set key=value` overrides, rejects unknown keys,
+// wrong types and out-of-range values with a message naming them, and writes itself back as
+// the resolved config.toml of a run.
+#pragma once
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace superl {
+
+class Config {
+ public:
+  // keys are dotted: "ppo.clip", "evo.tau"; the part before the first dot is the TOML table
+  void add(const std::string& key, double* value, const std::string& doc,
+           double lo = -1e300, double hi = 1e300);
+  void add(const std::string& key, int* value, const std::string& doc, long lo = -2147483647,
+           long hi = 2147483647);
+  void add(const std::string& key, bool* value, const std::string& doc);
+  void add(const std::string& key, std::string* value, const std::string& doc,
+           std::vector<std::string> choices = {});
+
+  // throws UsageError: "config FILE:LINE:COL: ..." for syntax errors, unknown keys, wrong types
+  void load_file(const std::string& path);
+  void load_string(const std::string& toml_text, const std::string& label);
+  // "key=value"; the value is parsed by the field's type
+  void set(const std::string& assignment);
+
+  bool has(const std::string& key) const;
+  std::vector<std::string> keys() const;
+  // TOML text with every field and its doc line
+  std::string to_toml() const;
+
+ private:
+  struct Field {
+    std::string key, doc;
+    std::variant<double*, int*, bool*, std::string*> value;
+    double lo = 0, hi = 0;
+    std::vector<std::string> choices;
+  };
+  Field* find(const std::string& key);
+  const Field* find(const std::string& key) const;
+  std::string unknown_key_message(const std::string& key) const;
+  void assign_text(Field& f, const std::string& text, const std::string& where);
+  std::vector<Field> fields_;
+};
+
+// Levenshtein distance, for "did you mean" hints
+int edit_distance(const std::string& a, const std::string& b);
+// the closest candidate within a small distance, or ""
+std::string closest(const std::string& word, const std::vector<std::string>& candidates);
+
+}  // namespace superl

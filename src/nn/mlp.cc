@@ -1,0 +1,172 @@
+#include "nn/mlp.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace superl {
+
+namespace {
+constexpr int kMaxWidth = 1024;  // single-input forward keeps two layers on the stack
+}
+
+const char* activation_name(Activation a) {
+  switch (a) {
+    case Activation::kLinear: return "linear";
+    case Activation::kRelu: return "relu";
+    case Activation::kTanh: return "tanh";
+  }
+  return "unknown";
+}
+
+void apply_activation(Activation a, float* y, int n) {
+  switch (a) {
+    case Activation::kLinear: break;
+    case Activation::kRelu:
+      for (int i = 0; i < n; ++i) y[i] = y[i] > 0.0f ? y[i] : 0.0f;
+      break;
+    case Activation::kTanh:
+      for (int i = 0; i < n; ++i) y[i] = std::tanh(y[i]);
+      break;
+  }
+}
+
+Mlp::Mlp(std::vector<int> sizes, std::vector<Activation> acts)
+    : sizes_(std::move(sizes)), acts_(std::move(acts)) {
+  SUPERL_CHECK(sizes_.size() >= 2 && acts_.size() == sizes_.size() - 1, "mlp shape");
+  int offset = 0;
+  for (int l = 0; l < nlayers(); ++l) {
+    SUPERL_CHECK(sizes_[l] > 0 && sizes_[l + 1] > 0, "mlp layer sizes must be positive");
+    offsets_.push_back(offset);
+    offset += sizes_[l] * sizes_[l + 1] + sizes_[l + 1];
+  }
+  for (int s : sizes_) max_width_ = std::max(max_width_, s);
+  SUPERL_CHECK(max_width_ <= kMaxWidth, "mlp layer wider than 1024");
+  params_.assign(offset, 0.0f);
+}
+
+std::string Mlp::describe() const {
+  std::ostringstream os;
+  for (size_t i = 0; i < sizes_.size(); ++i) os << (i ? "-" : "") << sizes_[i];
+  os << " ";
+  for (size_t i = 0; i < acts_.size(); ++i) os << (i ? "," : "") << activation_name(acts_[i]);
+  return os.str();
+}
+
+ConstMatrixMap Mlp::weight(int l, const float* buf) const {
+  return ConstMatrixMap(buf + weight_offset(l), nout(l), nin(l));
+}
+ConstVectorMap Mlp::bias(int l, const float* buf) const {
+  return ConstVectorMap(buf + bias_offset(l), nout(l));
+}
+MatrixMap Mlp::weight(int l, float* buf) const {
+  return MatrixMap(buf + weight_offset(l), nout(l), nin(l));
+}
+VectorMap Mlp::bias(int l, float* buf) const { return VectorMap(buf + bias_offset(l), nout(l)); }
+
+void Mlp::init(Rng& rng, float last_scale) {
+  for (int l = 0; l < nlayers(); ++l) {
+    // Glorot-uniform; ReLU layers get the He gain sqrt(2)
+    double gain = acts_[l] == Activation::kRelu ? std::sqrt(2.0) : 1.0;
+    double limit = gain * std::sqrt(6.0 / (nin(l) + nout(l)));
+    if (l == nlayers() - 1) limit *= last_scale;
+    float* w = params_.data() + weight_offset(l);
+    for (int i = 0; i < nin(l) * nout(l); ++i) w[i] = static_cast<float>(rng.uniform(-limit, limit));
+    float* b = params_.data() + bias_offset(l);
+    for (int i = 0; i < nout(l); ++i) b[i] = 0.0f;
+  }
+}
+
+void Mlp::forward(const float* x, float* y) const {
+  float buf[2][kMaxWidth];
+  const float* in = x;
+  for (int l = 0; l < nlayers(); ++l) {
+    float* out = (l == nlayers() - 1) ? y : buf[l & 1];
+    VectorMap o(out, nout(l));
+    o.noalias() = weight(l) * ConstVectorMap(in, nin(l));
+    o += bias(l);
+    apply_activation(acts_[l], out, nout(l));
+    in = out;
+  }
+}
+
+void MlpWorkspace::prepare(const Mlp& net, int b) {
+  if (static_cast<int>(acts.size()) != net.nlayers() + 1) {
+    acts.assign(net.nlayers() + 1, Eigen::MatrixXf());
+    grads.assign(net.nlayers() + 1, Eigen::MatrixXf());
+  }
+  if (batch == b && acts[0].rows() == net.nin()) return;
+  for (int l = 0; l <= net.nlayers(); ++l) {
+    acts[l].resize(net.sizes()[l], b);
+    grads[l].resize(net.sizes()[l], b);
+  }
+  batch = b;
+}
+
+const Eigen::MatrixXf& forward_batch(const Mlp& net, const float* x, int batch, MlpWorkspace& ws,
+                                     float* y) {
+  ws.prepare(net, batch);
+  ws.acts[0] = ConstMatrixMap(x, net.nin(), batch);
+  for (int l = 0; l < net.nlayers(); ++l) {
+    Eigen::MatrixXf& out = ws.acts[l + 1];  // (nout_l, batch)
+    out.noalias() = net.weight(l) * ws.acts[l];
+    out.colwise() += net.bias(l);
+    switch (net.activation(l)) {
+      case Activation::kLinear: break;
+      case Activation::kRelu: out = out.cwiseMax(0.0f); break;
+      case Activation::kTanh: out = out.array().tanh(); break;
+    }
+  }
+  if (y) MatrixMap(y, net.nout(), batch) = ws.acts.back();
+  return ws.acts.back();
+}
+
+void backward_batch(const Mlp& net, MlpWorkspace& ws, const float* dy, float* grad, float* dx) {
+  const int batch = ws.batch;
+  const int L = net.nlayers();
+  // delta = d loss / d pre-activation of the layer being processed, (nout_l, batch)
+  Eigen::MatrixXf& delta_top = ws.grads[L];
+  delta_top = ConstMatrixMap(dy, net.nout(), batch);
+  for (int l = L - 1; l >= 0; --l) {
+    Eigen::MatrixXf& delta = ws.grads[l + 1];
+    const Eigen::MatrixXf& y = ws.acts[l + 1];
+    // multiply by the activation's derivative, written in terms of its output y
+    switch (net.activation(l)) {
+      case Activation::kLinear: break;
+      case Activation::kRelu: delta = (y.array() > 0.0f).select(delta, 0.0f); break;
+      case Activation::kTanh: delta.array() *= 1.0f - y.array().square(); break;
+    }
+    // dW += delta * x^T, db += sum over the batch of delta
+    net.weight(l, grad).noalias() += delta * ws.acts[l].transpose();
+    net.bias(l, grad) += delta.rowwise().sum();
+    if (l > 0) {
+      ws.grads[l].noalias() = net.weight(l).transpose() * delta;
+    } else if (dx) {
+      MatrixMap(dx, net.nin(), batch).noalias() = net.weight(0).transpose() * delta;
+    }
+  }
+}
+
+void soft_update(float* theta, const float* other, int n, float tau) {
+  for (int i = 0; i < n; ++i) theta[i] = tau * theta[i] + (1.0f - tau) * other[i];
+}
+
+float clip_grad_norm(float* g, int n, float max_norm) {
+  double sq = 0.0;
+  for (int i = 0; i < n; ++i) sq += static_cast<double>(g[i]) * g[i];
+  float norm = static_cast<float>(std::sqrt(sq));
+  if (max_norm > 0.0f && norm > max_norm) {
+    float scale = max_norm / (norm + 1e-6f);
+    for (int i = 0; i < n; ++i) g[i] *= scale;
+  }
+  return norm;
+}
+
+bool all_finite(const float* x, int n) {
+  for (int i = 0; i < n; ++i)
+    if (!std::isfinite(x[i])) return false;
+  return true;
+}
+
+}  // namespace superl

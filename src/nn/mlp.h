@@ -1,0 +1,103 @@
+// a multi-layer perceptron over one flat float buffer.
+//
+// parameters: [W_0 | b_0 | W_1 | b_1 | ...], W_l is (nout_l, nin_l) column-major (Eigen's
+// default), b_l is (nout_l). Mutation, soft updates, checkpoints and verification all work on
+// this one buffer; layers are Eigen::Map views into it.
+// batches are column-major (n, batch): sample j is the contiguous column j, i.e. a row-major
+// (batch, n) array.
+#pragma once
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "core/rng.h"
+
+namespace superl {
+
+enum class Activation { kLinear = 0, kRelu = 1, kTanh = 2 };
+const char* activation_name(Activation a);
+
+// y = act(x) in place; dact/dpre given the activated output y
+void apply_activation(Activation a, float* y, int n);
+
+using MatrixMap = Eigen::Map<Eigen::MatrixXf>;
+using ConstMatrixMap = Eigen::Map<const Eigen::MatrixXf>;
+using VectorMap = Eigen::Map<Eigen::VectorXf>;
+using ConstVectorMap = Eigen::Map<const Eigen::VectorXf>;
+
+class Mlp {
+ public:
+  Mlp() = default;
+  // sizes: (nlayers + 1) widths, input first; acts: (nlayers) activation after each layer
+  Mlp(std::vector<int> sizes, std::vector<Activation> acts);
+
+  int nlayers() const { return static_cast<int>(acts_.size()); }
+  int nin() const { return sizes_.front(); }
+  int nout() const { return sizes_.back(); }
+  int nin(int layer) const { return sizes_[layer]; }
+  int nout(int layer) const { return sizes_[layer + 1]; }
+  int max_width() const { return max_width_; }
+  Activation activation(int layer) const { return acts_[layer]; }
+  const std::vector<int>& sizes() const { return sizes_; }
+  const std::vector<Activation>& activations() const { return acts_; }
+  std::string describe() const;  // "21-64-64-5 relu,relu,linear"
+
+  int nparams() const { return static_cast<int>(params_.size()); }
+  float* params() { return params_.data(); }
+  const float* params() const { return params_.data(); }
+  int weight_offset(int layer) const { return offsets_[layer]; }
+  int bias_offset(int layer) const { return offsets_[layer] + nin(layer) * nout(layer); }
+
+  // views of a layer inside any buffer laid out like params() (e.g. a gradient buffer)
+  ConstMatrixMap weight(int layer, const float* buf) const;
+  ConstVectorMap bias(int layer, const float* buf) const;
+  MatrixMap weight(int layer, float* buf) const;
+  VectorMap bias(int layer, float* buf) const;
+  ConstMatrixMap weight(int layer) const { return weight(layer, params()); }
+  ConstVectorMap bias(int layer) const { return bias(layer, params()); }
+
+  // weights uniform in +-sqrt(6/(nin+nout)) * gain (Glorot; gain sqrt(2) before ReLU), biases 0;
+  // `last_scale` multiplies the output layer's weights (small policy heads)
+  void init(Rng& rng, float last_scale = 1.0f);
+
+  // one input: x (nin) -> y (nout); thread-safe, allocation-free (stack scratch)
+  void forward(const float* x, float* y) const;
+
+  bool same_shape(const Mlp& other) const {
+    return sizes_ == other.sizes_ && acts_ == other.acts_;
+  }
+
+ private:
+  std::vector<int> sizes_;
+  std::vector<Activation> acts_;
+  std::vector<int> offsets_;  // (nlayers) start of W_l in params_
+  std::vector<float> params_;
+  int max_width_ = 0;
+};
+
+// activations of a batch, kept for the backward pass; made once, reused (no per-step
+// allocation once it has seen its largest batch)
+struct MlpWorkspace {
+  std::vector<Eigen::MatrixXf> acts;   // acts[l]: (sizes[l], batch); acts[0] is the input
+  std::vector<Eigen::MatrixXf> grads;  // grads[l]: d loss / d pre-activation output of layer l-1
+  int batch = 0;
+  void prepare(const Mlp& net, int batch);
+};
+
+// batch forward: x (nin, batch) -> returns acts.back() (nout, batch), also copied to y if given
+const Eigen::MatrixXf& forward_batch(const Mlp& net, const float* x, int batch, MlpWorkspace& ws,
+                                     float* y = nullptr);
+
+// backward after forward_batch: dy (nout, batch) is d loss / d output; ADDS the parameter
+// gradient into grad (nparams); writes d loss / d input (nin, batch) into dx if given
+void backward_batch(const Mlp& net, MlpWorkspace& ws, const float* dy, float* grad,
+                    float* dx = nullptr);
+
+// flat-buffer helpers
+// theta = tau * theta + (1 - tau) * other
+void soft_update(float* theta, const float* other, int n, float tau);
+// scales g so that its L2 norm is at most max_norm; returns the norm before clipping
+float clip_grad_norm(float* g, int n, float max_norm);
+bool all_finite(const float* x, int n);
+
+}  // namespace superl

@@ -1,0 +1,83 @@
+// the Learner interface: a gradient-based DRL agent (PPO, Rainbow) seen from the trainer and
+// from the genetic layer. The genetic layer only needs the genome (the acting network's flat
+// parameter buffer), a forward-only Policy that can run any genome, and genetic_update().
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "core/rng.h"
+#include "sim/task.h"
+
+namespace superl {
+
+// a forward-only copy of a learner's acting network (no gradients, no optimizer state).
+// Each evaluation thread owns its own instance; act() is greedy and deterministic.
+class Policy {
+ public:
+  virtual ~Policy() = default;
+  virtual int genome_size() const = 0;
+  virtual float* genome() = 0;                 // (genome_size) writable flat parameters
+  virtual const float* genome() const = 0;
+  // greedy action for obs (nobs): discrete tasks set *index, continuous tasks fill values (nact)
+  virtual void act(const float* obs, int* index, float* values) = 0;
+  virtual std::unique_ptr<Policy> clone() const = 0;
+};
+
+// one environment step as the learner sees it
+struct Transition {
+  const float* obs = nullptr;       // (nobs) s_t
+  int action = 0;                   // discrete action index
+  const float* values = nullptr;    // (nact) continuous action actually executed, or null
+  float reward = 0.0f;              // r_t
+  const float* next_obs = nullptr;  // (nobs) s_{t+1}
+  bool terminal = false;            // s_{t+1} is terminal: do not bootstrap
+  bool truncated = false;           // the episode was cut (timeout) without a terminal state
+};
+
+// how the agent moves towards the best child (paper 3.1.1, appendix C)
+enum class GeneticRule {
+  kSoftBoth,            // SGRainbow, GPPO: agent and target theta = tau*theta + (1-tau)*best
+  kCopyAgentSoftTarget, // GRainbow (SGD): agent = best; target = tau*target + (1-tau)*best
+  kSoftAgentCopyTarget, // GRainbow (Adam, appendix C): agent soft-updated; target = best
+};
+
+// diagnostics of the last update, for metrics (names are namespaced as in CleanRL)
+struct LearnerStats {
+  std::vector<std::pair<std::string, double>> values;  // e.g. {"losses/value_loss", 0.3}
+};
+
+class Learner {
+ public:
+  virtual ~Learner() = default;
+  virtual std::string name() const = 0;
+
+  // training-time action for obs (nobs), exploring with the explicit rng: discrete tasks set
+  // *index, continuous tasks fill values (nact, the executed action in [-1,1])
+  virtual void act(const float* obs, Rng& rng, int* index, float* values) = 0;
+  // the outcome of the last act(); the learner stores it and trains when its schedule says
+  virtual void observe(const Transition& t) = 0;
+  // end of a training episode; success_rate is over the last 100 episodes (schedules use it)
+  virtual void end_episode(bool success, double success_rate) = 0;
+
+  // the genome: the acting network's parameters as one flat buffer
+  virtual int genome_size() const = 0;
+  virtual const float* genome() const = 0;
+  // a greedy Policy holding a copy of the current genome
+  virtual std::unique_ptr<Policy> make_policy() const = 0;
+  // move the agent (and its target network, if any) towards `best` (genome_size floats)
+  virtual void genetic_update(const float* best, GeneticRule rule, double tau) = 0;
+  // value-based learners take transitions collected during the genetic evaluation;
+  // returns false (and ignores them) when the algorithm is on-policy
+  virtual bool add_experience(const std::vector<Transition>& batch) { return false; }
+
+  // diagnostics for metrics
+  virtual LearnerStats stats() const { return {}; }
+  // current exploration level for metrics: epsilon (Rainbow) or policy std (PPO)
+  virtual double exploration() const = 0;
+  // number of gradient updates so far
+  virtual long updates() const = 0;
+};
+
+}  // namespace superl

@@ -1,0 +1,141 @@
+#include "run/bench.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <memory>
+#include <vector>
+
+#include "core/timer.h"
+#include "nn/mlp.h"
+#include "sim/registry.h"
+
+namespace superl {
+
+namespace {
+
+// a random action for any task
+void random_action(const TaskInfo& info, Rng& rng, Action& a, float* values) {
+  if (info.discrete) {
+    a = Action::discrete(static_cast<int>(rng.below(info.nact)));
+  } else {
+    for (int i = 0; i < info.nact; ++i) values[i] = static_cast<float>(rng.uniform(-1, 1));
+    a = Action::continuous(values);
+  }
+}
+
+// control steps per second of `nthreads` tasks stepping random actions in parallel
+double control_steps_per_second(const std::shared_ptr<const Scene>& scene, const TaskSpec& spec,
+                                int nthreads, double seconds) {
+  std::vector<std::unique_ptr<Task>> tasks;
+  for (int t = 0; t < nthreads; ++t) tasks.push_back(spec.make(scene));
+  std::vector<long> counts(nthreads, 0);
+  std::vector<double> walls(nthreads, 0.0);
+#pragma omp parallel num_threads(nthreads)
+  {
+    const int t = omp_get_thread_num();
+    Task& task = *tasks[t];
+    Rng rng(1, Stream::kBench, t);
+    Rng episode_rng(1, Stream::kEpisode, t);
+    float values[16];
+    Action a;
+    task.restart();
+    task.reset(episode_rng);
+    Timer timer;
+    long n = 0;
+    while (timer.seconds() < seconds) {
+      for (int k = 0; k < 100; ++k) {
+        random_action(task.info(), rng, a, values);
+        if (task.step(a).terminal != Terminal::kNone) task.reset(episode_rng);
+        ++n;
+      }
+    }
+    counts[t] = n;
+    walls[t] = timer.seconds();
+  }
+  double rate = 0.0;
+  for (int t = 0; t < nthreads; ++t) rate += counts[t] / walls[t];
+  return rate;
+}
+
+// raw mj_step/s on the task's own model and state, the same controls held
+double raw_steps_per_second(const TaskSpec& spec, const std::shared_ptr<const Scene>& scene,
+                            double seconds, int* physics_per_control) {
+  auto task = spec.make(scene);
+  Rng episode_rng(1, Stream::kEpisode, 0);
+  task->restart();
+  task->reset(episode_rng);
+  Rng rng(2, Stream::kBench);
+  float values[16];
+  Action a;
+  random_action(task->info(), rng, a, values);
+  long before = task->physics_steps();
+  task->step(a);
+  *physics_per_control = static_cast<int>(task->physics_steps() - before);
+  const mjModel* m = task->model();
+  mjData* d = task->data();
+  SimData snapshot(m);
+  mj_copyData(snapshot.get(), m, d);
+  Timer timer;
+  long n = 0;
+  while (timer.seconds() < seconds) {
+    for (int k = 0; k < 200; ++k) mj_step(m, d);
+    n += 200;
+    mj_copyData(d, m, snapshot.get());  // stay near the task's operating point
+  }
+  return n / timer.seconds();
+}
+
+void bench_mlp(double seconds) {
+  Mlp net({21, 64, 64, 5}, {Activation::kRelu, Activation::kRelu, Activation::kLinear});
+  Rng rng(3, Stream::kBench);
+  net.init(rng);
+  const int batch = 64;
+  std::vector<float> x(batch * 21), dy(batch * 5), grad(net.nparams(), 0.0f);
+  for (auto& v : x) v = static_cast<float>(rng.uniform());
+  for (auto& v : dy) v = static_cast<float>(rng.uniform(-1, 1));
+  MlpWorkspace ws;
+  std::vector<double> samples;
+  Timer total;
+  while (total.seconds() < seconds) {
+    Timer t;
+    for (int i = 0; i < 100; ++i) {
+      forward_batch(net, x.data(), batch, ws);
+      backward_batch(net, ws, dy.data(), grad.data());
+    }
+    samples.push_back(t.seconds() / 100);
+  }
+  std::sort(samples.begin(), samples.end());
+  const double us = samples[samples.size() / 2] * 1e6;
+  // forward 2*MACs, backward 4*MACs (dW and dX)
+  const double macs = 21.0 * 64 + 64.0 * 64 + 64.0 * 5;
+  const double flops = 6.0 * macs * batch;
+  std::printf("mlp 21-64-64-5 batch 64 forward+backward: %.2f us (median), %.2f GFLOP/s\n", us,
+              flops / (us * 1e-6) / 1e9);
+}
+
+}  // namespace
+
+void run_bench(const BenchOptions& opt) {
+  const int all = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  std::printf("%-8s %14s %10s %16s %16s %14s\n", "task", "mj_step/s", "phys/ctrl",
+              "ctrl/s 1 thread", "ctrl/s threads", "ctrl cost");
+  for (const auto& spec : task_specs()) {
+    if (!opt.only_task.empty() && spec.name != opt.only_task) continue;
+    auto scene = Scene::load(default_scene_path(spec));
+    int per_control = 0;
+    const double raw = raw_steps_per_second(spec, scene, opt.seconds, &per_control);
+    const double one = control_steps_per_second(scene, spec, 1, opt.seconds);
+    const double many = control_steps_per_second(scene, spec, all, opt.seconds);
+    // a control step's cost relative to the raw physics it contains
+    const double ratio = (1.0 / one) / (per_control / raw);
+    char threads_label[32];
+    std::snprintf(threads_label, sizeof threads_label, "(%d)", all);
+    std::printf("%-8s %14.0f %10d %16.0f %11.0f %-4s %13.2fx\n", spec.name.c_str(), raw,
+                per_control, one, many, threads_label, ratio);
+  }
+  bench_mlp(opt.seconds);
+}
+
+}  // namespace superl

@@ -1,0 +1,39 @@
+// the one list of tasks. Every test that should cover all tasks iterates over task_specs().
+#pragma once
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sim/task.h"
+
+namespace superl {
+
+struct TaskSpec {
+  std::string name;           // "indoor"
+  std::string scene_file;     // default scene, relative to the model directory
+  std::string description;    // one line for `superl list`
+  // makes a task on a scene; throws superl::Error naming what the scene lacks
+  std::function<std::unique_ptr<Task>(std::shared_ptr<const Scene>)> make;
+};
+
+const std::vector<TaskSpec>& task_specs();
+// the spec by name; throws UsageError listing the valid names
+const TaskSpec& task_spec(const std::string& name);
+std::string task_names();  // "indoor, aquatic"
+
+// the folder holding our scenes: $SUPERL_MODEL_DIR, else model/ beside the executable, else
+// ./model
+std::string model_dir();
+// the default scene path of a task
+std::string default_scene_path(const TaskSpec& spec);
+
+// loads a scene (default path when `scene_path` is empty) and makes one task on it, which
+// validates that the scene has everything the task needs
+struct LoadedTask {
+  std::shared_ptr<const Scene> scene;
+  std::unique_ptr<Task> task;
+};
+LoadedTask load_task(const std::string& name, const std::string& scene_path = "");
+
+}  // namespace superl

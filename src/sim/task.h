@@ -1,0 +1,73 @@
+// the Task interface: a navigation task over one MuJoCo scene. A Task owns its mjData and holds
+// no global state, so a program runs as many tasks as it has threads, all sharing one Scene.
+//
+// episode life cycle:
+//   restart()            forget everything: robot back to its start pose
+//   reset(rng)           begin the next episode; all randomness (targets, starts, waves) comes
+//                        from `rng`, so an episode set is a list of seeds. Whether the robot keeps
+//                        its pose (indoor: after a success) is the task's own rule.
+//   observe(obs)         the observation, nobs floats, each within [obs_low, obs_high]
+//   step(action)         one control step; returns the reward and why the episode ended (if it did)
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/rng.h"
+#include "sim/scene.h"
+
+namespace superl {
+
+// why an episode ended; kNone while it runs
+enum class Terminal { kNone = 0, kSuccess, kCollision, kTimeout, kDiverged };
+const char* terminal_name(Terminal t);
+
+struct TaskInfo {
+  std::string name;                // registry name: "indoor", "aquatic"
+  int nobs = 0;                    // observation size
+  int nact = 0;                    // discrete: number of actions; continuous: action size
+  bool discrete = false;           // discrete (index) or continuous (vector in [-1,1]^nact)
+  std::vector<float> obs_low;      // (nobs) declared observation range
+  std::vector<float> obs_high;     // (nobs)
+  std::vector<std::string> obs_names;     // (nobs) e.g. "laser_0", "target_distance"
+  std::vector<std::string> action_names;  // discrete: (nact) e.g. "turn_-90"; continuous: (nact)
+  int max_steps = 0;               // control steps before a timeout
+  double control_dt = 0.0;         // simulated seconds per control step
+};
+
+// one control action: `index` for discrete tasks, `values` (nact floats in [-1,1]) otherwise
+struct Action {
+  int index = 0;
+  const float* values = nullptr;
+  static Action discrete(int i) { return Action{i, nullptr}; }
+  static Action continuous(const float* v) { return Action{0, v}; }
+};
+
+struct StepResult {
+  double reward = 0.0;
+  Terminal terminal = Terminal::kNone;
+  // the dense shaping term omega*(d_prev - d) of this step, also reported where it is not part
+  // of the training reward (aquatic), for the paper's Table 1 "reward" column
+  double dense_reward = 0.0;
+};
+
+class Task {
+ public:
+  virtual ~Task() = default;
+  virtual const TaskInfo& info() const = 0;
+  virtual void restart() = 0;
+  virtual void reset(Rng& rng) = 0;
+  virtual void observe(float* obs) const = 0;  // obs: (nobs)
+  virtual StepResult step(const Action& action) = 0;
+
+  // introspection for tests, rendering and verification
+  virtual const mjModel* model() const = 0;
+  virtual mjData* data() const = 0;
+  virtual int steps() const = 0;             // control steps in the current episode
+  virtual double target_distance() const = 0;
+  virtual void target_position(double xy[2]) const = 0;
+  // physics steps taken since construction (for benchmarks)
+  virtual long physics_steps() const = 0;
+};
+
+}  // namespace superl
