@@ -1,24 +1,33 @@
 <!-- indoor navigation (Supe-RL paper 3.1.1): a TurtleBot3-Burger-like differential-drive robot
      in a walled 4 m x 4 m room with static obstacles. Read by src/sim/indoor.cc.
 
-     geom groups (the task relies on them):
-       0  floor                      collides with the robot, invisible to the laser
-       1  walls and obstacles        the laser sees only this group; robot contact = collision
-       2  robot and target marker    rendered, never hit by the laser
-     the robot's wheel radius and separation are read from the wheel geometry below. -->
+     geom groups:
+       0  floor                 carries the robot; a contact with it is not a collision
+       1  walls and obstacles   the only group the laser sees (indoor_obstacle_group); any robot
+                                contact with a geom other than the floor is a collision
+       2  rendered visuals      robot shell, target marker; no contacts, no mass
+       3  robot collision       hull box, wheel spheres, caster; hidden in renders
+     the task finds by name: bodies robot (free joint robot_root) and target (mocap), site
+     laser, actuators left_wheel/right_wheel on joints left_wheel_joint/right_wheel_joint, geoms
+     floor, left_tire, right_tire; the wheel radius and separation come from those geoms. -->
 <mujoco model="superl_indoor">
   <compiler autolimits="true" angle="degree"/>
 
-  <!-- 5 ms steps, 20 per control period: explicit Euler is stable with the wheel armature below
-       (kv*dt/armature = 0.25 << 2) and contacts stay stiff enough for a 1 kg robot -->
-  <option timestep="0.005" iterations="20" tolerance="1e-8" solver="Newton" cone="pyramidal"/>
+  <!-- 10 ms steps, 10 per control period. Explicit Euler is stable with the wheel armature
+       below (kv*dt/armature = 0.5 < 2); 5 ms gives the same trajectories within 1 mm over 2 s
+       at twice the cost. Newton with pyramidal cones was the fastest solver here. -->
+  <option timestep="0.01" iterations="20" tolerance="1e-8" solver="Newton" cone="pyramidal"/>
+
+  <!-- the solver's scratch: a control step uses under 1000 numbers, the automatic size (1.3 M,
+       10 MB per simulation) mostly costs memory when many tasks run at once -->
+  <size nstack="100000"/>
 
   <custom>
     <!-- motion: constant forward speed (m/s, the real robot's max is 0.22) and the turn rate of
          each discrete action (deg/s, counter-clockwise positive, paper 3.1.1) -->
     <numeric name="indoor_forward_speed" data="0.2"/>
     <numeric name="indoor_turn_rates" data="-90 -45 0 45 90"/>
-    <!-- seconds of simulation per action: 10 Hz, i.e. 20 physics steps -->
+    <!-- seconds of simulation per action: 10 Hz, i.e. 10 physics steps -->
     <numeric name="indoor_control_period" data="0.1"/>
     <!-- reward (paper 3.1.1): reach within mu, crash, dense omega*(d_prev - d) -->
     <numeric name="indoor_success_radius" data="0.05"/>
@@ -27,7 +36,9 @@
     <numeric name="indoor_dense_weight" data="10"/>
     <numeric name="indoor_max_steps" data="500"/>
     <!-- targets: uniform in [xmin xmax ymin ymax], at least `clearance` m from any wall or
-         obstacle surface (robot half-width 0.09 m + margin) and `min_distance` m from the robot -->
+         obstacle surface and `min_distance` m from the robot. clearance - success_radius (0.15)
+         exceeds the hull's reach from the robot origin (0.135), so a robot that has just reached
+         a target touches nothing, whatever its heading -->
     <numeric name="indoor_target_region" data="-1.85 1.85 -1.85 1.85"/>
     <numeric name="indoor_target_clearance" data="0.2"/>
     <numeric name="indoor_target_min_distance" data="0.5"/>
@@ -37,6 +48,8 @@
     <numeric name="indoor_laser_rays" data="19"/>
     <numeric name="indoor_laser_fov" data="180"/>
     <numeric name="indoor_laser_range" data="3.5"/>
+    <!-- the geom group the laser sees: walls and obstacles -->
+    <numeric name="indoor_obstacle_group" data="1"/>
     <!-- the target distance is observed as d / scale clipped to [0, 1]: the room diagonal -->
     <numeric name="indoor_distance_scale" data="5.657"/>
   </custom>
@@ -65,12 +78,17 @@
   </asset>
 
   <default>
-    <geom friction="1 0.005 0.0001" solref="0.005 1"/>
+    <!-- contact bits: 1 = floor, 2 = walls and obstacles. Only the wheels and the caster touch the
+         floor, the chassis only obstacles, and robot geoms never test each other: fewer pairs -->
+    <geom friction="1 0.005 0.0001"/>
     <default class="obstacle">
-      <geom group="1" contype="1" conaffinity="1"/>
+      <geom group="1" contype="2" conaffinity="0"/>
     </default>
     <default class="robot">
-      <geom group="2" contype="1" conaffinity="1"/>
+      <geom group="3" contype="0" conaffinity="2"/>
+    </default>
+    <default class="wheel">
+      <geom group="3" contype="0" conaffinity="1"/>
     </default>
     <default class="visual">
       <geom group="2" contype="0" conaffinity="0" mass="0"/>
@@ -84,7 +102,7 @@
 
     <camera name="overview" pos="0 -3.6 5.6" xyaxes="1 0 0 0 0.842 0.540" fovy="50"/>
 
-    <geom name="floor" type="plane" size="2.5 2.5 0.05" material="floor" group="0"/>
+    <geom name="floor" type="plane" size="2.5 2.5 0.05" material="floor" group="0" contype="1" conaffinity="0"/>
 
     <!-- walls: inner faces at x, y = +-2 -->
     <geom name="wall_north" class="obstacle" type="box" size="2.1 0.05 0.2" pos="0 2.05 0.2" material="wall"/>
@@ -92,8 +110,8 @@
     <geom name="wall_east" class="obstacle" type="box" size="0.05 2.0 0.2" pos="2.05 0 0.2" material="wall"/>
     <geom name="wall_west" class="obstacle" type="box" size="0.05 2.0 0.2" pos="-2.05 0 0.2" material="wall"/>
 
-    <!-- obstacles: the diagonal from the start is blocked, a partition splits the east side;
-         every gap is at least 0.45 m so the 0.18 m wide robot can pass -->
+    <!-- obstacles: the diagonal from the start is blocked, a partition splits the east side.
+         Every gap is at least 0.33 m (the robot is 0.18 m wide), so all free space connects -->
     <geom name="obstacle_0" class="obstacle" type="box" size="0.2 0.2 0.25" pos="-0.7 -0.7 0.25" euler="0 0 45" material="obstacle_box"/>
     <geom name="obstacle_1" class="obstacle" type="cylinder" size="0.2 0.25" pos="0.65 -1.2 0.25" material="obstacle_cyl"/>
     <geom name="obstacle_2" class="obstacle" type="box" size="0.12 0.6 0.25" pos="1.1 0.1 0.25" material="obstacle_box"/>
@@ -115,20 +133,28 @@
          chassis 0.14 m across, wheels r 0.033 m 0.16 m apart, rear caster, 1 kg in total -->
     <body name="robot" pos="-1.5 -1.5 0" euler="0 0 45">
       <freejoint name="robot_root"/>
-      <geom name="chassis" class="robot" type="cylinder" size="0.07 0.08" pos="-0.03 0 0.1" mass="0.78" material="robot_body"/>
+      <!-- collision: one box over the whole footprint (0.14 m long, 0.18 m wide with the wheels,
+           like the real Burger), so that robot-wall pairs use MuJoCo's analytic box-box test -->
+      <geom name="hull" class="robot" type="box" size="0.07 0.09 0.085" pos="-0.03 0 0.105" mass="0.78"/>
+      <geom name="chassis" class="visual" type="cylinder" size="0.07 0.08" pos="-0.03 0 0.1" material="robot_body"/>
       <geom name="plate" class="visual" type="cylinder" size="0.071 0.003" pos="-0.03 0 0.14" material="robot_plate"/>
-      <geom name="lidar" class="robot" type="cylinder" size="0.035 0.012" pos="-0.03 0 0.192" mass="0.1" material="lidar"/>
-      <geom name="caster" class="robot" type="sphere" size="0.01" pos="-0.085 0 0.01" mass="0.02"
-            priority="1" condim="1" friction="0 0 0"/>
+      <geom name="lidar" class="visual" type="cylinder" size="0.035 0.012" pos="-0.03 0 0.192" material="lidar"/>
+      <geom name="caster" class="wheel" type="sphere" size="0.01" pos="-0.085 0 0.01" mass="0.02"
+            priority="1" condim="1" friction="0 0 0" material="robot_plate"/>
       <site name="laser" pos="-0.03 0 0.195" size="0.005" group="3"/>
-      <camera name="chase" pos="-0.7 0 0.5" xyaxes="0 -1 0 0.45 0 0.893" fovy="60"/>
+      <!-- chase: rides behind the robot, looking 0.4 m ahead of it -->
+      <camera name="chase" pos="-0.8 0 0.75" xyaxes="0 -1 0 0.53 0 0.848" fovy="60"/>
+      <!-- wheels: a sphere of the wheel radius touches the floor at one point (one contact, the
+           same rolling kinematics as the tyre); the cylinder is what is rendered -->
       <body name="left_wheel" pos="0 0.08 0.033">
         <joint name="left_wheel_joint" type="hinge" axis="0 1 0" armature="0.002" damping="0.0005"/>
-        <geom name="left_tire" class="robot" type="cylinder" size="0.033 0.009" zaxis="0 1 0" mass="0.05" material="wheel"/>
+        <geom name="left_tire" class="wheel" type="sphere" size="0.033" mass="0.05"/>
+        <geom class="visual" type="cylinder" size="0.033 0.009" zaxis="0 1 0" material="wheel"/>
       </body>
       <body name="right_wheel" pos="0 -0.08 0.033">
         <joint name="right_wheel_joint" type="hinge" axis="0 1 0" armature="0.002" damping="0.0005"/>
-        <geom name="right_tire" class="robot" type="cylinder" size="0.033 0.009" zaxis="0 1 0" mass="0.05" material="wheel"/>
+        <geom name="right_tire" class="wheel" type="sphere" size="0.033" mass="0.05"/>
+        <geom class="visual" type="cylinder" size="0.033 0.009" zaxis="0 1 0" material="wheel"/>
       </body>
     </body>
   </worldbody>

@@ -79,16 +79,20 @@ void Mlp::init(Rng& rng, float last_scale) {
 }
 
 void Mlp::forward(const float* x, float* y) const {
-  float buf[2][kMaxWidth];
-  const float* in = x;
+  // aligned scratch: the kernels' split into vector and scalar parts is then the same for any
+  // caller's x and y
+  alignas(64) float buf[3][kMaxWidth];
+  std::copy(x, x + nin(), buf[2]);
+  const float* in = buf[2];
   for (int l = 0; l < nlayers(); ++l) {
-    float* out = (l == nlayers() - 1) ? y : buf[l & 1];
+    float* out = buf[l & 1];
     VectorMap o(out, nout(l));
     o.noalias() = weight(l) * ConstVectorMap(in, nin(l));
     o += bias(l);
     apply_activation(acts_[l], out, nout(l));
     in = out;
   }
+  std::copy(in, in + nout(), y);
 }
 
 void MlpWorkspace::prepare(const Mlp& net, int b) {
@@ -139,7 +143,9 @@ void backward_batch(const Mlp& net, MlpWorkspace& ws, const float* dy, float* gr
     }
     // dW += delta * x^T, db += sum over the batch of delta
     net.weight(l, grad).noalias() += delta * ws.acts[l].transpose();
-    net.bias(l, grad) += delta.rowwise().sum();
+    // column by column: a fixed summation order per element, whatever grad's alignment
+    VectorMap gb = net.bias(l, grad);
+    for (int j = 0; j < batch; ++j) gb += delta.col(j);
     if (l > 0) {
       ws.grads[l].noalias() = net.weight(l).transpose() * delta;
     } else if (dx) {

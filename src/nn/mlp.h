@@ -20,6 +20,10 @@ const char* activation_name(Activation a);
 // y = act(x) in place; dact/dpre given the activated output y
 void apply_activation(Activation a, float* y, int n);
 
+// flat buffers are aligned to Eigen's widest packet: the vectorised kernels then split work the
+// same way for every copy of a network, so results do not depend on where malloc put a buffer
+using AlignedFloats = std::vector<float, Eigen::aligned_allocator<float>>;
+
 using MatrixMap = Eigen::Map<Eigen::MatrixXf>;
 using ConstMatrixMap = Eigen::Map<const Eigen::MatrixXf>;
 using VectorMap = Eigen::Map<Eigen::VectorXf>;
@@ -71,7 +75,7 @@ class Mlp {
   std::vector<int> sizes_;
   std::vector<Activation> acts_;
   std::vector<int> offsets_;  // (nlayers) start of W_l in params_
-  std::vector<float> params_;
+  AlignedFloats params_;
   int max_width_ = 0;
 };
 

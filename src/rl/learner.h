@@ -8,6 +8,7 @@
 
 #include "core/config.h"
 #include "core/rng.h"
+#include "nn/mlp.h"
 #include "sim/task.h"
 
 namespace superl {
@@ -23,6 +24,8 @@ class Policy {
   // greedy action for obs (nobs): discrete tasks set *index, continuous tasks fill values (nact)
   virtual void act(const float* obs, int* index, float* values) = 0;
   virtual std::unique_ptr<Policy> clone() const = 0;
+  // the acting network whose parameters are the genome (shape for checkpoints and the verifier)
+  virtual const Mlp* network() const { return nullptr; }
 };
 
 // one environment step as the learner sees it

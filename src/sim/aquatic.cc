@@ -1,6 +1,536 @@
-// placeholder until the aquatic task lands
+// the aquatic navigation task (paper 3.1.2): a catamaran drone with two thrusters reaches targets
+// on a seeded wave field. MuJoCo integrates a free body under gravity; the water is ours: every
+// physics step, between mj_step1 (kinematics) and mj_step2 (dynamics), apply_forces writes
+// buoyancy, drag, damping and thrust as the boat's applied force (qfrc_applied of its free
+// joint, the same as xfrc_applied without MuJoCo's per-step Jacobian). No callbacks, no globals.
+//
+// episodes: a timeout, a divergence or restart() puts the boat back at its start pose, at rest
+// on calm water (the paper: a timeout resets the robot to its starting position); after a
+// success the next episode continues from the current pose and velocity, and its sea
+// crossfades from the present one so the surface under the boat stays continuous. Every reset
+// draws a target (uniform direction, distance in range, from the boat) and a sea, in that order.
 #include "sim/aquatic.h"
+
+#include <cmath>
+#include <cstdio>
+
 #include "core/error.h"
+#include "sim/aquatic_task.h"
+
 namespace superl {
-std::unique_ptr<Task> make_aquatic_task(std::shared_ptr<const Scene>) { throw Error("aquatic task not built yet"); }
+
+namespace {
+
+constexpr double kPi = 3.141592653589793;
+constexpr double kGravity = 9.81;
+constexpr const char* kTaskName = "aquatic";
+
+// wraps an angle to [-pi, pi]
+double wrap_angle(double a) {
+  a = std::fmod(a + kPi, 2.0 * kPi);
+  if (a < 0) a += 2.0 * kPi;
+  return a - kPi;
+}
+
+double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+// typed, validated access to the scene's aquatic_* numerics
+class ParamReader {
+ public:
+  explicit ParamReader(const Scene& scene) : scene_(scene) {}
+
+  double scalar(const char* name, double fallback, double lo, double hi) const {
+    const double v = scene_.param(name, fallback);
+    if (!(v >= lo && v <= hi)) fail(name, "= " + num(v) + " must be in [" + num(lo) + ", " + num(hi) + "]");
+    return v;
+  }
+  int integer(const char* name, int fallback, int lo, int hi) const {
+    const double v = scalar(name, fallback, lo, hi);
+    if (v != std::floor(v)) fail(name, "= " + num(v) + " must be a whole number");
+    return static_cast<int>(v);
+  }
+  // n values, each in [lo, hi]
+  void vector(const char* name, int n, double* inout, double lo, double hi) const {
+    std::vector<double> fallback(inout, inout + n);
+    std::vector<double> v = scene_.param_vector(name, fallback);
+    if (static_cast<int>(v.size()) != n)
+      fail(name, "has " + std::to_string(v.size()) + " values, needs " + std::to_string(n));
+    for (int i = 0; i < n; ++i) {
+      if (!(v[i] >= lo && v[i] <= hi))
+        fail(name, "value " + num(v[i]) + " must be in [" + num(lo) + ", " + num(hi) + "]");
+      inout[i] = v[i];
+    }
+  }
+  // a [min max] pair within [lo, hi], min <= max
+  void range(const char* name, double* min, double* max, double lo, double hi) const {
+    double v[2] = {*min, *max};
+    vector(name, 2, v, lo, hi);
+    if (v[0] > v[1]) fail(name, "= [" + num(v[0]) + " " + num(v[1]) + "] must have min <= max");
+    *min = v[0];
+    *max = v[1];
+  }
+  [[noreturn]] void fail(const char* name, const std::string& why) const {
+    throw Error("scene " + scene_.path() + ": custom numeric '" + name + "' " + why +
+                " (task aquatic)");
+  }
+
+ private:
+  static std::string num(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof(buf), "%g", v);
+    return buf;
+  }
+  const Scene& scene_;
+};
+
+}  // namespace
+
+AquaticParams read_aquatic_params(const Scene& scene) {
+  ParamReader r(scene);
+  AquaticParams p;
+  p.thrust_max = r.scalar("aquatic_thrust_max", p.thrust_max, 0.0, 1e4);
+  p.water_density = r.scalar("aquatic_water_density", p.water_density, 1.0, 1e5);
+  p.hull_samples = r.integer("aquatic_hull_samples", p.hull_samples, 1, 16);
+  r.vector("aquatic_drag_linear", 3, p.drag_linear, 0.0, 1e5);
+  r.vector("aquatic_drag_quadratic", 3, p.drag_quadratic, 0.0, 1e5);
+  r.vector("aquatic_angular_damping", 3, p.angular_damping, 0.0, 1e5);
+  r.range("aquatic_target_distance", &p.target_distance_min, &p.target_distance_max, 0.0, 1e4);
+  if (p.target_distance_max <= 0.0)
+    r.fail("aquatic_target_distance", "must have a positive maximum");
+  p.success_radius = r.scalar("aquatic_success_radius", p.success_radius, 1e-6, 1e4);
+  p.control_dt = r.scalar("aquatic_control_dt", p.control_dt, 1e-6, 100.0);
+  p.max_steps = r.integer("aquatic_max_steps", p.max_steps, 1, 10000000);
+  r.vector("aquatic_start", 3, p.start, -1e4, 1e4);
+  WaveRanges& w = p.waves;
+  w.ncomponents = r.integer("aquatic_wave_components", w.ncomponents, 0,
+                            WaveField::kMaxComponents / 2);
+  r.range("aquatic_wave_amplitude", &w.amplitude_min, &w.amplitude_max, 0.0, 10.0);
+  r.range("aquatic_wave_length", &w.wavelength_min, &w.wavelength_max, 1e-3, 1e4);
+  w.spread = r.scalar("aquatic_wave_spread", w.spread, 0.0, kPi);
+  r.range("aquatic_wave_speed", &w.speed_min, &w.speed_max, 0.0, 100.0);
+  w.ramp = r.scalar("aquatic_wave_ramp", w.ramp, 0.0, 1e4);
+  p.pitch_scale = r.scalar("aquatic_pitch_scale", p.pitch_scale, 1e-6, kPi);
+  p.max_tilt = r.scalar("aquatic_max_tilt", p.max_tilt, 0.0, kPi);
+  return p;
+}
+
+AquaticTask::AquaticTask(std::shared_ptr<const Scene> scene)
+    : scene_(std::move(scene)), model_(scene_->model()), data_(model_) {
+  const Scene& s = *scene_;
+  const mjModel* m = model_;
+  params_ = read_aquatic_params(s);
+  const std::string where = "scene " + s.path() + ": ";
+
+  // the boat: a body with a free joint as its first joint
+  boat_body_ = s.require(mjOBJ_BODY, "drone", kTaskName);
+  if (m->body_jntnum[boat_body_] < 1 || m->jnt_type[m->body_jntadr[boat_body_]] != mjJNT_FREE)
+    throw Error(where + "body 'drone' needs a free joint (needed by task aquatic)");
+  const int joint = m->body_jntadr[boat_body_];
+  qpos_adr_ = m->jnt_qposadr[joint];
+  dof_adr_ = m->jnt_dofadr[joint];
+
+  // the thrusters push along the body x axis at their sites
+  const char* thruster_names[2] = {"thruster_left", "thruster_right"};
+  for (int side = 0; side < 2; ++side) {
+    thruster_site_[side] = s.require(mjOBJ_SITE, thruster_names[side], kTaskName);
+    if (m->site_bodyid[thruster_site_[side]] != boat_body_)
+      throw Error(where + "site '" + thruster_names[side] +
+                  "' must be on body 'drone' (needed by task aquatic)");
+  }
+
+  // the hulls carry buoyancy: `hull_samples` points along the bottom of each hull box, each
+  // standing for an equal share of its waterplane (length x width) and its height
+  const char* hull_names[2] = {"hull_left", "hull_right"};
+  double waterplane = 0.0;
+  double bottom_z = 0.0;
+  const int n = params_.hull_samples;
+  for (const char* name : hull_names) {
+    const int g = s.require(mjOBJ_GEOM, name, kTaskName);
+    if (m->geom_type[g] != mjGEOM_BOX || m->geom_bodyid[g] != boat_body_)
+      throw Error(where + "geom '" + name +
+                  "' must be a box on body 'drone' (needed by task aquatic)");
+    const mjtNum* size = m->geom_size + 3 * g;  // half sizes
+    double rot[9];
+    mju_quat2Mat(rot, m->geom_quat + 4 * g);
+    for (int j = 0; j < n; ++j) {
+      // in the geom frame: evenly along x, on the bottom face
+      const double in_geom[3] = {size[0] * (-1.0 + (2.0 * j + 1.0) / n), 0.0, -size[2]};
+      HullPoint p;
+      mju_rotVecMat(p.local, in_geom, rot);
+      for (int i = 0; i < 3; ++i) p.local[i] += m->geom_pos[3 * g + i];
+      p.area = 4.0 * size[0] * size[1] / n;
+      p.depth_max = 2.0 * size[2];
+      points_.push_back(p);
+      bottom_z += p.local[2];
+    }
+    waterplane += 4.0 * size[0] * size[1];
+  }
+  bottom_z /= static_cast<double>(points_.size());
+  // Archimedes at rest on calm water: mass = rho * waterplane * draft
+  const double mass = m->body_subtreemass[boat_body_];
+  rest_draft_ = mass / (params_.water_density * waterplane);
+  if (rest_draft_ >= points_[0].depth_max)
+    throw Error(where + "the hulls cannot float body 'drone' (" + std::to_string(mass) +
+                " kg needs a draft of " + std::to_string(rest_draft_) + " m, hull height " +
+                std::to_string(points_[0].depth_max) + " m) (task aquatic)");
+  inv_rest_draft_ = 1.0 / rest_draft_;
+  start_z_ = -rest_draft_ - bottom_z;
+  // whole-boat drag shared equally by the points
+  for (int i = 0; i < 3; ++i) {
+    point_drag_linear_[i] = params_.drag_linear[i] / points_.size();
+    point_drag_quadratic_[i] = params_.drag_quadratic[i] / points_.size();
+  }
+
+  // the target marker and the water surface
+  const int target_body = s.require(mjOBJ_BODY, "target", kTaskName);
+  target_mocap_ = m->body_mocapid[target_body];
+  if (target_mocap_ < 0) throw Error(where + "body 'target' must be a mocap body (task aquatic)");
+  hfield_id_ = s.require(mjOBJ_HFIELD, "waves", kTaskName);
+  water_geom_ = s.require(mjOBJ_GEOM, "water", kTaskName);
+  if (m->geom_type[water_geom_] != mjGEOM_HFIELD || m->geom_dataid[water_geom_] != hfield_id_)
+    throw Error(where + "geom 'water' must be of type hfield on hfield 'waves' (task aquatic)");
+  water_mocap_ = m->body_mocapid[m->geom_bodyid[water_geom_]];
+  if (water_mocap_ < 0)
+    throw Error(where + "geom 'water' must be on a mocap body (task aquatic)");
+
+  // whole physics steps per control step
+  const double dt = m->opt.timestep;
+  substeps_ = static_cast<int>(std::lround(params_.control_dt / dt));
+  if (substeps_ < 1 || std::fabs(substeps_ * dt - params_.control_dt) > 1e-6 * params_.control_dt)
+    throw Error(where + "custom numeric 'aquatic_control_dt' = " +
+                std::to_string(params_.control_dt) + " must be a whole multiple of the timestep " +
+                std::to_string(dt) + " (task aquatic)");
+
+  info_.name = kTaskName;
+  info_.nobs = 3;
+  info_.nact = 2;
+  info_.discrete = false;
+  info_.obs_low = {0.0f, -1.0f, -1.0f};
+  info_.obs_high = {1.0f, 1.0f, 1.0f};
+  info_.obs_names = {"target_distance", "target_bearing", "pitch"};
+  info_.action_names = {"thrust_left", "thrust_right"};
+  info_.max_steps = params_.max_steps;
+  info_.control_dt = substeps_ * dt;
+
+  restart();
+}
+
+void AquaticTask::set_wave_ranges(const WaveRanges& ranges) {
+  SUPERL_CHECK(ranges.ncomponents >= 0 && ranges.ncomponents <= WaveField::kMaxComponents / 2,
+               "wave component count out of range");
+  params_.waves = ranges;
+}
+
+void AquaticTask::place_at_start() {
+  mjData* d = data_.get();
+  mj_resetData(model_, d);
+  // at rest on calm water, level, facing `start` yaw
+  mjtNum* q = d->qpos + qpos_adr_;
+  q[0] = params_.start[0];
+  q[1] = params_.start[1];
+  q[2] = start_z_;
+  const double half = 0.5 * params_.start[2];
+  q[3] = std::cos(half);
+  q[4] = 0.0;
+  q[5] = 0.0;
+  q[6] = std::sin(half);
+  waves_.set_calm();
+  wave_t0_ = d->time;
+}
+
+void AquaticTask::restart() {
+  place_at_start();
+  continue_next_ = false;
+  steps_ = 0;
+  // until the first reset the target sits at the start
+  target_[0] = params_.start[0];
+  target_[1] = params_.start[1];
+  mjData* d = data_.get();
+  for (int i = 0; i < 2; ++i) d->mocap_pos[3 * target_mocap_ + i] = target_[i];
+  move_water_under_boat();
+  clear_warnings(d);
+  mj_forward(model_, d);
+  distance_prev_ = target_distance();
+}
+
+void AquaticTask::reset(Rng& rng) {
+  mjData* d = data_.get();
+  const bool keep_pose = continue_next_;
+  if (!keep_pose) place_at_start();
+  continue_next_ = false;
+  steps_ = 0;
+
+  // the target: a uniformly random direction, a distance in range, from where the boat is
+  const double angle = rng.uniform(-kPi, kPi);
+  const double distance = rng.uniform(params_.target_distance_min, params_.target_distance_max);
+  const mjtNum* q = d->qpos + qpos_adr_;
+  target_[0] = q[0] + distance * std::cos(angle);
+  target_[1] = q[1] + distance * std::sin(angle);
+  d->mocap_pos[3 * target_mocap_ + 0] = target_[0];
+  d->mocap_pos[3 * target_mocap_ + 1] = target_[1];
+  d->mocap_pos[3 * target_mocap_ + 2] = 0.0;
+
+  // the sea: from calm at the start pose, crossfading from the present one when continuing
+  if (keep_pose)
+    waves_.crossfade(params_.waves, rng, wave_time());
+  else
+    waves_.randomize(params_.waves, rng);
+  wave_t0_ = d->time;
+
+  move_water_under_boat();
+  clear_warnings(d);
+  // derived quantities (geom and site poses for rendering) consistent with the new episode
+  mj_forward(model_, d);
+  distance_prev_ = target_distance();
+}
+
+double AquaticTask::wave_time() const { return data_->time - wave_t0_; }
+
+void AquaticTask::move_water_under_boat() {
+  // whole grid cells, so the nodes sample the field at the same world points as the boat moves
+  const mjModel* m = model_;
+  const mjtNum* size = m->hfield_size + 4 * hfield_id_;
+  const double cell_x = 2.0 * size[0] / (m->hfield_ncol[hfield_id_] - 1);
+  const double cell_y = 2.0 * size[1] / (m->hfield_nrow[hfield_id_] - 1);
+  const mjtNum* q = data_->qpos + qpos_adr_;
+  mjtNum* water = data_->mocap_pos + 3 * water_mocap_;
+  if (std::isfinite(q[0]) && std::isfinite(q[1])) {
+    water[0] = cell_x * std::nearbyint(q[0] / cell_x);
+    water[1] = cell_y * std::nearbyint(q[1] / cell_y);
+  }
+}
+
+void AquaticTask::fill_hfield(float* out) const {
+  fill_wave_hfield(waves_, wave_time(), model_, hfield_id_, data_->geom_xpos + 3 * water_geom_,
+                   out);
+}
+
+void AquaticTask::boat_rotation(double mat[9]) const {
+  double quat[4];
+  mju_copy4(quat, data_->qpos + qpos_adr_ + 3);
+  mju_normalize4(quat);
+  mju_quat2Mat(mat, quat);
+}
+
+double AquaticTask::yaw() const {
+  double r[9];
+  boat_rotation(r);
+  // the body x axis (column 0) projected on the ground
+  return std::atan2(r[3], r[0]);
+}
+
+double AquaticTask::pitch() const {
+  double r[9];
+  boat_rotation(r);
+  // elevation of the body x axis: positive bow up
+  return std::atan2(r[6], std::sqrt(r[0] * r[0] + r[3] * r[3]));
+}
+
+double AquaticTask::tilt() const {
+  double r[9];
+  boat_rotation(r);
+  return std::acos(clamp(r[8], -1.0, 1.0));
+}
+
+double AquaticTask::height() const { return data_->qpos[qpos_adr_ + 2]; }
+
+double AquaticTask::target_distance() const {
+  const mjtNum* q = data_->qpos + qpos_adr_;
+  return std::hypot(target_[0] - q[0], target_[1] - q[1]);
+}
+
+void AquaticTask::target_position(double xy[2]) const {
+  xy[0] = target_[0];
+  xy[1] = target_[1];
+}
+
+void AquaticTask::observe(float* obs) const {
+  const mjtNum* q = data_->qpos + qpos_adr_;
+  const double dx = target_[0] - q[0];
+  const double dy = target_[1] - q[1];
+  // (distance / max spawn distance, bearing / pi with bearing > 0 to port, pitch / scale)
+  const double values[3] = {
+      std::hypot(dx, dy) / params_.target_distance_max,
+      wrap_angle(std::atan2(dy, dx) - yaw()) / kPi,
+      pitch() / params_.pitch_scale,
+  };
+  for (int i = 0; i < 3; ++i) {
+    const double v = std::isfinite(values[i]) ? values[i] : 0.0;
+    obs[i] = static_cast<float>(clamp(v, info_.obs_low[i], info_.obs_high[i]));
+  }
+}
+
+// small 3-vector helpers, inlined (the mju_ versions are calls into the shared library, and
+// this loop runs at every physics step)
+namespace {
+inline void cross(double out[3], const double a[3], const double b[3]) {
+  out[0] = a[1] * b[2] - a[2] * b[1];
+  out[1] = a[2] * b[0] - a[0] * b[2];
+  out[2] = a[0] * b[1] - a[1] * b[0];
+}
+// out = mat * v, mat row-major 3x3
+inline void rotate(double out[3], const double* mat, const double v[3]) {
+  out[0] = mat[0] * v[0] + mat[1] * v[1] + mat[2] * v[2];
+  out[1] = mat[3] * v[0] + mat[4] * v[1] + mat[5] * v[2];
+  out[2] = mat[6] * v[0] + mat[7] * v[1] + mat[8] * v[2];
+}
+// out = mat^T * v
+inline void rotate_back(double out[3], const double* mat, const double v[3]) {
+  out[0] = mat[0] * v[0] + mat[3] * v[1] + mat[6] * v[2];
+  out[1] = mat[1] * v[0] + mat[4] * v[1] + mat[7] * v[2];
+  out[2] = mat[2] * v[0] + mat[5] * v[1] + mat[8] * v[2];
+}
+}  // namespace
+
+void AquaticTask::apply_forces(double thrust_left, double thrust_right) {
+  const mjData* d = data_.get();
+  const mjtNum* rot = d->xmat + 9 * boat_body_;     // body -> world, row-major
+  const mjtNum* origin = d->xpos + 3 * boat_body_;  // the free joint's anchor
+  const mjtNum* linear = d->qvel + dof_adr_;        // world frame, of the body origin
+  const mjtNum* angular_body = d->qvel + dof_adr_ + 3;
+  double angular[3];
+  rotate(angular, rot, angular_body);
+  const double t = wave_time();
+  const double rho_g = params_.water_density * kGravity;
+
+  // the resultant force (world) and its moment about the body origin (world)
+  double force[3] = {0, 0, 0};
+  double moment[3] = {0, 0, 0};
+  // adds force f applied at offset `arm` from the body origin
+  auto add = [&](const double arm[3], const double f[3]) {
+    double m[3];
+    cross(m, arm, f);
+    for (int i = 0; i < 3; ++i) {
+      force[i] += f[i];
+      moment[i] += m[i];
+    }
+  };
+
+  // the points in the world, and the sea at each (all at once: the wave loop vectorizes)
+  const int npoints = static_cast<int>(points_.size());
+  WavePoints& water = wave_points_;
+  water.n = npoints;
+  for (int j = 0; j < npoints; ++j) {
+    double* offset = point_offset_[j];
+    rotate(offset, rot, points_[j].local);
+    water.x[j] = origin[0] + offset[0];
+    water.y[j] = origin[1] + offset[1];
+  }
+  waves_.sample(water, t);
+
+  for (int j = 0; j < npoints; ++j) {
+    const double* offset = point_offset_[j];
+    double depth = water.height[j] - (origin[2] + offset[2]);
+    if (depth <= 0.0) continue;  // out of the water: no buoyancy, no drag
+    if (depth > points_[j].depth_max) depth = points_[j].depth_max;
+
+    // buoyancy of the point's column, rho g A h up; on a sloping surface the pressure gradient
+    // also pushes it down-slope by rho g A h * slope (the Froude-Krylov force of a small body)
+    const double lift = rho_g * points_[j].area * depth;
+    double f[3] = {-water.slope_x[j] * lift, -water.slope_y[j] * lift, lift};
+
+    // drag on the velocity relative to the water, per body axis: -(c1 + c2 |v|) v, scaled by
+    // how wet the point is (full at the rest draft and deeper)
+    double relative[3], relative_body[3], drag_body[3], drag[3];
+    cross(relative, angular, offset);
+    relative[0] += linear[0] - water.velocity_x[j];
+    relative[1] += linear[1] - water.velocity_y[j];
+    relative[2] += linear[2] - water.velocity_z[j];
+    rotate_back(relative_body, rot, relative);
+    const double wet = depth < rest_draft_ ? depth * inv_rest_draft_ : 1.0;
+    for (int i = 0; i < 3; ++i) {
+      const double v = relative_body[i];
+      drag_body[i] = -wet * (point_drag_linear_[i] + point_drag_quadratic_[i] * std::fabs(v)) * v;
+    }
+    rotate(drag, rot, drag_body);
+    for (int i = 0; i < 3; ++i) f[i] += drag[i];
+    add(offset, f);
+  }
+
+  // thrust along the hull axis (body x) at each thruster
+  const double axis[3] = {rot[0], rot[3], rot[6]};
+  const double thrust[2] = {thrust_left, thrust_right};
+  for (int side = 0; side < 2; ++side) {
+    const mjtNum* site = d->site_xpos + 3 * thruster_site_[side];
+    const double arm[3] = {site[0] - origin[0], site[1] - origin[1], site[2] - origin[2]};
+    const double f[3] = {axis[0] * thrust[side], axis[1] * thrust[side], axis[2] * thrust[side]};
+    add(arm, f);
+  }
+
+  // as generalized forces of the free joint (its dofs: world translation of the origin, then
+  // rotation about the body axes): J^T f = (F, R^T M) with M the moment about the origin.
+  // Equivalent to xfrc_applied, without MuJoCo's per-step Jacobian for it.
+  mjtNum* generalized = data_->qfrc_applied + dof_adr_;
+  double moment_body[3];
+  rotate_back(moment_body, rot, moment);
+  for (int i = 0; i < 3; ++i) {
+    generalized[i] = force[i];
+    // angular damping about the body axes, directly in body coordinates
+    generalized[3 + i] = moment_body[i] - params_.angular_damping[i] * angular_body[i];
+  }
+}
+
+bool AquaticTask::absurd_state() const {
+  const mjtNum* q = data_->qpos + qpos_adr_;
+  const mjtNum* v = data_->qvel + dof_adr_;
+  for (int i = 0; i < 7; ++i)
+    if (!std::isfinite(q[i])) return true;
+  for (int i = 0; i < 6; ++i)
+    if (!std::isfinite(v[i])) return true;
+  // sunk or flown off (the hulls are 0.12 m high; waves a few decimetres), too fast, capsized
+  if (std::fabs(q[2]) > 2.0) return true;
+  if (std::fabs(q[0]) > 1e4 || std::fabs(q[1]) > 1e4) return true;
+  if (mju_norm3(v) > 20.0 || mju_norm3(v + 3) > 50.0) return true;
+  return tilt() > params_.max_tilt;
+}
+
+StepResult AquaticTask::step(const Action& action) {
+  SUPERL_CHECK(action.values != nullptr, "aquatic takes a continuous action");
+  mjData* d = data_.get();
+  // action in [-1, 1]^2 -> thrust of each motor
+  double thrust[2];
+  for (int side = 0; side < 2; ++side) {
+    const double a = action.values[side];
+    thrust[side] = params_.thrust_max * (std::isfinite(a) ? clamp(a, -1.0, 1.0) : 0.0);
+  }
+
+  move_water_under_boat();
+  StepResult result;
+  bool diverged = false;
+  for (int i = 0; i < substeps_ && !diverged; ++i) {
+    mj_step1(model_, d);
+    apply_forces(thrust[0], thrust[1]);
+    mj_step2(model_, d);
+    ++physics_steps_;
+    diverged = sim_diverged(d);
+  }
+  ++steps_;
+  waves_.settle(wave_time());
+
+  if (diverged || absurd_state()) {
+    // the episode is over and will restart from the start pose; observe() stays finite
+    result.terminal = Terminal::kDiverged;
+    continue_next_ = false;
+    return result;
+  }
+
+  // dense shaping 10 (d_prev - d): reported, not part of the sparse training reward
+  const double distance = target_distance();
+  result.dense_reward = 10.0 * (distance_prev_ - distance);
+  distance_prev_ = distance;
+  if (distance < params_.success_radius) {
+    result.reward = 1.0;
+    result.terminal = Terminal::kSuccess;
+    continue_next_ = true;
+  } else if (steps_ >= params_.max_steps) {
+    result.reward = -1.0;
+    result.terminal = Terminal::kTimeout;
+  }
+  return result;
+}
+
+std::unique_ptr<Task> make_aquatic_task(std::shared_ptr<const Scene> scene) {
+  return std::unique_ptr<Task>(new AquaticTask(std::move(scene)));
+}
+
 }  // namespace superl

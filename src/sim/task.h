@@ -21,6 +21,9 @@ namespace superl {
 // why an episode ended; kNone while it runs
 enum class Terminal { kNone = 0, kSuccess, kCollision, kTimeout, kDiverged };
 const char* terminal_name(Terminal t);
+// for learning: a success or a collision ends the MDP (no bootstrapping past it); a timeout
+// only cuts the episode short (the state had a future); a divergence is never learned from
+inline bool ends_mdp(Terminal t) { return t == Terminal::kSuccess || t == Terminal::kCollision; }
 
 struct TaskInfo {
   std::string name;                // registry name: "indoor", "aquatic"

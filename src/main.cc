@@ -1,0 +1,248 @@
+// superl: subcommands and dispatch only
+#include <omp.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "core/error.h"
+#include "core/fs.h"
+#include "rl/algos.h"
+#include "run/bench.h"
+#include "run/checkpoint.h"
+#include "run/trainer.h"
+#include "sim/registry.h"
+
+using namespace superl;
+
+namespace {
+
+const char* kSubcommands[] = {"train", "eval", "list", "bench"};
+
+// the options shared by commands that build a run configuration
+struct RunFlags {
+  std::string task, algo, scene, config_file, out = "runs";
+  int seed = 1, episodes = 0, threads = 0;
+  std::vector<std::string> sets;
+  bool quiet = false;
+  CLI::Option *task_opt = nullptr, *algo_opt = nullptr, *seed_opt = nullptr,
+              *episodes_opt = nullptr, *scene_opt = nullptr;
+};
+
+void add_run_flags(CLI::App* cmd, RunFlags& f) {
+  f.task_opt = cmd->add_option("--task", f.task, "task: " + task_names() + " (default aquatic)");
+  f.algo_opt = cmd->add_option("--algo", f.algo, "algorithm: " + algo_names() + " (default gppo)");
+  f.seed_opt = cmd->add_option("--seed", f.seed, "seed of every random stream (default 1)");
+  f.episodes_opt = cmd->add_option(
+      "--episodes", f.episodes, "training episodes (default: enough for the paper's threshold)");
+  cmd->add_option("--threads", f.threads, "threads for the genetic evaluation (default: all cores)");
+  cmd->add_option("--config", f.config_file, "TOML file of hyper-parameters");
+  cmd->add_option("--set", f.sets, "override one hyper-parameter: key=value (repeatable)")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  cmd->add_option("--out", f.out, "parent folder of run folders (default runs)");
+  f.scene_opt = cmd->add_option("--scene", f.scene, "MJCF scene file instead of the task's own");
+  cmd->add_flag("--quiet", f.quiet, "no progress lines");
+}
+
+// defaults < algorithm defaults < --config file < --set < explicit flags
+RunConfig resolve_config(const RunFlags& f, std::string* toml_out) {
+  // the file may name the task and algorithm; flags win
+  RunConfig probe;
+  if (!f.config_file.empty()) {
+    Config c;
+    probe.bind(c);
+    c.load_file(f.config_file);
+  }
+  RunConfig cfg;
+  cfg.run.task = f.task_opt->count() ? f.task : probe.run.task;
+  cfg.run.algo = f.algo_opt->count() ? f.algo : probe.run.algo;
+  const AlgoSpec& algo = algo_spec(cfg.run.algo);
+  const TaskSpec& spec = task_spec(cfg.run.task);
+  std::string scene = f.scene_opt->count() ? f.scene : probe.run.scene;
+  // the task's info decides some defaults (discrete or continuous heads)
+  LoadedTask loaded = load_task(spec.name, scene);
+  const TaskInfo& info = loaded.task->info();
+  if (algo.needs_discrete && !info.discrete)
+    throw UsageError("--algo " + algo.name + " needs a discrete-action task; " + spec.name +
+                     " is continuous (use ppo or gppo)");
+  cfg.apply_algo_defaults(algo, info);
+  Config c;
+  cfg.bind(c);
+  if (!f.config_file.empty()) c.load_file(f.config_file);
+  for (const auto& s : f.sets) c.set(s);
+  cfg.run.task = spec.name;
+  cfg.run.algo = algo.name;
+  cfg.run.scene = scene;
+  if (f.seed_opt->count()) cfg.run.seed = f.seed;
+  if (f.episodes_opt->count()) {
+    if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
+    cfg.run.episodes = f.episodes;
+  }
+  if (cfg.run.episodes <= 0) cfg.run.episodes = default_episodes(cfg.run.task, cfg.run.algo);
+  if (f.threads < 0) throw UsageError("--threads must be positive (got " + std::to_string(f.threads) + ")");
+  if (toml_out) *toml_out = c.to_toml();
+  return cfg;
+}
+
+int cmd_train(const RunFlags& f) {
+  TrainOptions opt;
+  opt.config = resolve_config(f, &opt.config_text);
+  opt.out = f.out;
+  opt.threads = f.threads;
+  opt.quiet = f.quiet;
+  train(opt);
+  return 0;
+}
+
+int cmd_list() {
+  std::printf("tasks:\n");
+  for (const auto& spec : task_specs()) {
+    auto loaded = load_task(spec.name);
+    const TaskInfo& info = loaded.task->info();
+    std::printf("  %-9s obs %2d  act %d %-10s  %s\n", spec.name.c_str(), info.nobs, info.nact,
+                info.discrete ? "discrete" : "continuous", spec.description.c_str());
+  }
+  std::printf("algorithms:\n");
+  for (const auto& a : algo_specs())
+    std::printf("  %-9s %s\n", a.name.c_str(), a.description.c_str());
+  return 0;
+}
+
+struct EvalFlags {
+  std::string run, checkpoint, scene;
+  int episodes = 100, seed = 12345, threads = 0;
+};
+
+int cmd_eval(const EvalFlags& f) {
+  if (f.run.empty() == f.checkpoint.empty())
+    throw UsageError("eval needs exactly one of --run FOLDER or --checkpoint FILE");
+  if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
+  std::string ckpt_path = f.checkpoint;
+  RunConfig cfg;
+  if (!f.run.empty()) {
+    if (!is_directory(f.run)) throw UsageError("--run " + f.run + ": not a folder");
+    ckpt_path = f.run + "/checkpoints/final.ckpt";
+    if (!path_exists(ckpt_path))
+      throw UsageError("--run " + f.run + ": no checkpoints/final.ckpt (not a finished run)");
+    Config c;
+    cfg.bind(c);
+    c.load_file(f.run + "/config.toml");
+  }
+  PolicyCheckpoint ck = load_checkpoint(ckpt_path);
+  if (f.run.empty()) {
+    cfg.run.task = ck.task;
+    cfg.run.algo = ck.algo;
+  }
+  if (ck.task != cfg.run.task || ck.algo != cfg.run.algo)
+    throw Error("checkpoint " + ckpt_path + " is " + ck.task + "/" + ck.algo +
+                " but the run's config says " + cfg.run.task + "/" + cfg.run.algo);
+  const AlgoSpec& algo = algo_spec(ck.algo);
+  const TaskSpec& spec = task_spec(ck.task);
+  std::string scene = f.scene.empty() ? cfg.run.scene : f.scene;
+  LoadedTask loaded = load_task(spec.name, scene);
+  if (f.run.empty()) cfg.apply_algo_defaults(algo, loaded.task->info());
+  auto learner = make_learner(algo, loaded.task->info(), cfg);
+  auto policy = learner->make_policy();
+  const Mlp* net = policy->network();
+  if (!net || net->sizes() != ck.sizes || net->activations() != ck.acts ||
+      policy->genome_size() != static_cast<int>(ck.genome.size()))
+    throw Error("checkpoint " + ckpt_path + ": network shape does not match task " + spec.name +
+                " with algo " + algo.name);
+  std::copy(ck.genome.begin(), ck.genome.end(), policy->genome());
+  const int threads = f.threads > 0 ? f.threads : omp_get_num_procs();
+  EvalResult r = evaluate_policy(spec, loaded.scene, *policy, f.episodes,
+                                 static_cast<uint64_t>(f.seed), threads);
+  std::printf("%-10s %-8s %9s %9s %8s %8s %9s\n", "algo", "task", "episodes", "success", "reward",
+              "steps", "time (s)");
+  std::printf("%-10s %-8s %9d %8.1f%% %8.2f %8.1f %9.1f\n", algo.name.c_str(), spec.name.c_str(),
+              r.episodes, 100.0 * r.success_rate, r.mean_dense_reward, r.mean_steps,
+              r.mean_sim_seconds);
+  if (r.diverged) std::printf("(%d episodes diverged)\n", r.diverged);
+  return 0;
+}
+
+// "did you mean" for an unexpected argument
+std::string suggest(const CLI::App* cmd, const std::string& arg) {
+  std::vector<std::string> names;
+  for (const CLI::Option* o : cmd->get_options())
+    for (const auto& n : o->get_lnames()) names.push_back("--" + n);
+  std::string word = arg.substr(0, arg.find('='));
+  std::string best = closest(word, names);
+  return best.empty() ? "" : " (did you mean " + best + "?)";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // `superl --task T ...` means `superl train --task T ...`
+  std::vector<std::string> args(argv + 1, argv + argc);
+  bool has_sub = false;
+  if (!args.empty())
+    for (const char* s : kSubcommands) has_sub |= args[0] == s;
+  const bool top_help = !args.empty() && (args[0] == "-h" || args[0] == "--help");
+  if (!has_sub && !top_help) args.insert(args.begin(), "train");
+
+  CLI::App app{"superl: Supe-RL (genetic soft updates for deep RL) for robot navigation, in one "
+               "binary"};
+  app.require_subcommand(1, 1);
+  RunFlags train_flags;
+  CLI::App* train_cmd = app.add_subcommand("train", "train a policy (the default command)");
+  add_run_flags(train_cmd, train_flags);
+
+  EvalFlags eval_flags;
+  CLI::App* eval_cmd =
+      app.add_subcommand("eval", "run a trained policy greedily on a fixed set of episodes");
+  eval_cmd->add_option("--run", eval_flags.run, "run folder (uses checkpoints/final.ckpt)");
+  eval_cmd->add_option("--checkpoint", eval_flags.checkpoint, "checkpoint file");
+  eval_cmd->add_option("--episodes", eval_flags.episodes, "episodes (default 100)");
+  eval_cmd->add_option("--seed", eval_flags.seed, "seed of the episode set (default 12345)");
+  eval_cmd->add_option("--threads", eval_flags.threads, "threads (default: all cores)");
+  eval_cmd->add_option("--scene", eval_flags.scene, "MJCF scene file instead of the run's");
+
+  CLI::App* list_cmd = app.add_subcommand("list", "tasks and algorithms");
+  BenchOptions bench;
+  CLI::App* bench_cmd = app.add_subcommand("bench", "physics, task and network throughput");
+  bench_cmd->add_option("--seconds", bench.seconds, "seconds per measurement (default 1)");
+  bench_cmd->add_option("--threads", bench.threads, "threads for the parallel figure (default all)");
+  bench_cmd->add_option("--task", bench.only_task, "only this task");
+
+  std::vector<char*> cargv = {argv[0]};
+  for (auto& a : args) cargv.push_back(a.data());
+  try {
+    try {
+      app.parse(static_cast<int>(cargv.size()), cargv.data());
+    } catch (const CLI::CallForHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+      return app.exit(e);
+    } catch (const CLI::ExtrasError& e) {
+      const CLI::App* cmd = app.get_subcommands().empty() ? &app : app.get_subcommands()[0];
+      std::string msg = e.what();
+      for (const auto& rest : cmd->remaining()) msg += suggest(cmd, rest);
+      throw UsageError(msg);
+    } catch (const CLI::ParseError& e) {
+      throw UsageError(e.what());
+    }
+    if (train_cmd->parsed()) return cmd_train(train_flags);
+    if (eval_cmd->parsed()) return cmd_eval(eval_flags);
+    if (list_cmd->parsed()) return cmd_list();
+    if (bench_cmd->parsed()) {
+      if (bench.seconds <= 0) throw UsageError("--seconds must be positive");
+      run_bench(bench);
+      return 0;
+    }
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "superl: %s\nsee 'superl --help'\n", e.what());
+    return e.exit_code();
+  } catch (const Error& e) {
+    std::fprintf(stderr, "superl: %s\n", e.what());
+    return e.exit_code();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "superl: error: %s\n", e.what());
+    return kExitFailure;
+  }
+  return 0;
+}

@@ -1,0 +1,53 @@
+// the algorithms (`--algo` values): a base learner, optionally wrapped by Supe-RL's genetic layer
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "evo/genetic.h"
+#include "rl/learner.h"
+#include "rl/ppo.h"
+#include "rl/rainbow.h"
+
+namespace superl {
+
+struct AlgoSpec {
+  std::string name;         // "sgrainbow"
+  std::string base;         // "ppo" | "rainbow"
+  bool genetic = false;     // wrapped by the genetic layer
+  bool needs_discrete = false;
+  std::string description;  // one line for `superl list`
+};
+
+const std::vector<AlgoSpec>& algo_specs();
+const AlgoSpec& algo_spec(const std::string& name);  // throws UsageError listing valid names
+std::string algo_names();
+
+// every hyper-parameter of a run, bound to one Config (the resolved config.toml)
+struct RunSettings {
+  std::string task = "aquatic";  // task registry name
+  std::string algo = "gppo";     // algorithm
+  std::string scene;             // MJCF file; empty: the task's own scene
+  int seed = 1;                  // the run's seed: every RNG stream is keyed by it
+  int episodes = 0;              // training episodes; 0: the algorithm's default for the task
+  int progress_every = 0;        // 0: progress by time; else every K episodes
+};
+
+struct RunConfig {
+  RunSettings run;
+  PpoConfig ppo;
+  RainbowConfig rainbow;
+  GeneticConfig genetic;
+  // the defaults of an algorithm on a task (GRainbow's SGD, tau'=0.1, ...)
+  void apply_algo_defaults(const AlgoSpec& algo, const TaskInfo& info);
+  void bind(Config& c);
+};
+
+// default training episodes of an algorithm on a task: enough to reach the thresholds
+int default_episodes(const std::string& task, const std::string& algo);
+
+std::unique_ptr<Learner> make_learner(const AlgoSpec& algo, const TaskInfo& info,
+                                      const RunConfig& cfg);
+
+}  // namespace superl

@@ -1,0 +1,543 @@
+#include "rl/ppo.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "core/error.h"
+#include "rl/distributions.h"
+
+namespace superl {
+
+// ---------------------------------------------------------------------------------------------
+// configuration
+
+void PpoConfig::bind(Config& c) {
+  c.add("ppo.horizon", &horizon, "steps per rollout, one update each (paper appendix D)", 2,
+        1 << 20);
+  c.add("ppo.minibatch", &minibatch, "samples per gradient step (paper appendix D)", 1, 1 << 16);
+  c.add("ppo.epochs", &epochs, "passes over a rollout per update", 1, 1000);
+  c.add("ppo.gamma", &gamma, "discount factor", 0.0, 1.0);
+  c.add("ppo.gae_lambda", &gae_lambda, "GAE lambda", 0.0, 1.0);
+  c.add("ppo.normalize_advantages", &normalize_advantages,
+        "advantages to zero mean and unit std per rollout");
+  c.add("ppo.clip", &clip, "surrogate clip: ratio kept in [1-clip, 1+clip]", 1e-6, 10.0);
+  c.add("ppo.clip_value", &clip_value, "clip the value update to +-clip around the old value");
+  c.add("ppo.value_coef", &value_coef, "weight of the value loss 0.5*(V-R)^2", 0.0, 1e3);
+  c.add("ppo.entropy_coef", &entropy_coef, "entropy bonus weight, Gaussian policy", 0.0, 10.0);
+  c.add("ppo.entropy_coef_discrete", &entropy_coef_discrete,
+        "entropy bonus weight, categorical policy", 0.0, 10.0);
+  c.add("ppo.target_kl", &target_kl, "stop an update's epochs once approx KL exceeds it; 0 = off",
+        0.0, 100.0);
+  c.add("ppo.actor_lr", &actor_lr, "Adam step size of the actor and log-std", 0.0, 1.0);
+  c.add("ppo.critic_lr", &critic_lr, "Adam step size of the value network", 0.0, 1.0);
+  c.add("ppo.adam_eps", &adam_eps, "Adam denominator guard", 1e-12, 1.0);
+  c.add("ppo.max_grad_norm", &max_grad_norm, "L2 gradient clip per network; 0 = off", 0.0, 1e6);
+  c.add("ppo.init_log_std", &init_log_std, "initial log-std of every action dimension", -20.0,
+        5.0);
+  c.add("ppo.min_log_std", &min_log_std, "lower clamp of the log-std", -20.0, 5.0);
+  c.add("ppo.max_log_std", &max_log_std, "upper clamp of the log-std", -20.0, 5.0);
+  c.add("ppo.actor_hidden", &actor_hidden, "continuous actor hidden width (paper: 32)", 1, 1024);
+  c.add("ppo.discrete_hidden", &discrete_hidden, "discrete actor hidden width (paper: 64)", 1,
+        1024);
+  c.add("ppo.critic_hidden", &critic_hidden, "value network hidden width", 1, 1024);
+  c.add("ppo.actor_init_scale", &actor_init_scale, "scale of the actor's last-layer init", 1e-6,
+        10.0);
+}
+
+void PpoConfig::validate() const {
+  if (minibatch > horizon)
+    throw UsageError("ppo.minibatch (" + std::to_string(minibatch) +
+                     ") must not exceed ppo.horizon (" + std::to_string(horizon) + ")");
+  if (!(min_log_std <= init_log_std && init_log_std <= max_log_std))
+    throw UsageError("ppo.init_log_std (" + std::to_string(init_log_std) +
+                     ") must lie within [ppo.min_log_std, ppo.max_log_std] = [" +
+                     std::to_string(min_log_std) + ", " + std::to_string(max_log_std) + "]");
+}
+
+// ---------------------------------------------------------------------------------------------
+// the math, free functions so that tests can check them by hand
+
+void compute_gae(float* advantages, float* returns, const float* rewards, const float* values,
+                 const float* next_values, const uint8_t* terminal, const uint8_t* truncated,
+                 int n, double gamma, double lambda) {
+  double next_advantage = 0.0;  // A_{t+1} of the same segment
+  for (int t = n - 1; t >= 0; --t) {
+    const bool ends = terminal[t] || truncated[t] || t == n - 1;
+    const double bootstrap = terminal[t] ? 0.0 : static_cast<double>(next_values[t]);
+    const double delta = rewards[t] + gamma * bootstrap - values[t];
+    const double a = delta + (ends ? 0.0 : gamma * lambda * next_advantage);
+    advantages[t] = static_cast<float>(a);
+    returns[t] = static_cast<float>(a + values[t]);
+    next_advantage = a;
+  }
+}
+
+SurrogateTerm clipped_surrogate(double logp_new, double logp_old, double advantage, double clip) {
+  SurrogateTerm s;
+  s.ratio = std::exp(logp_new - logp_old);
+  const double unclipped = s.ratio * advantage;
+  const double clipped = std::clamp(s.ratio, 1.0 - clip, 1.0 + clip) * advantage;
+  // min(r A, clip(r) A): the clipped term is smaller only when r left the range on the side
+  // that A rewards; there it is constant in r
+  s.clipped = clipped < unclipped;
+  s.loss = -(s.clipped ? clipped : unclipped);
+  // d(-r A)/d logp_new = -A r, since dr/dlogp_new = r
+  s.dloss_dlogp = s.clipped ? 0.0 : -advantage * s.ratio;
+  return s;
+}
+
+ValueTerm value_loss(double value, double old_value, double target, double clip,
+                     bool clip_value) {
+  ValueTerm v;
+  const double e = value - target;
+  if (!clip_value) {
+    v.loss = 0.5 * e * e;
+    v.dloss_dvalue = e;
+    return v;
+  }
+  const double step = value - old_value;
+  const double value_clipped = old_value + std::clamp(step, -clip, clip);
+  const double ec = value_clipped - target;
+  if (ec * ec > e * e) {
+    // the clipped prediction is worse: its loss counts; d v_clip / d v = 1 inside the clip
+    v.loss = 0.5 * ec * ec;
+    v.dloss_dvalue = std::abs(step) < clip ? ec : 0.0;
+  } else {
+    v.loss = 0.5 * e * e;
+    v.dloss_dvalue = e;
+  }
+  return v;
+}
+
+// ---------------------------------------------------------------------------------------------
+// the greedy policy: actor mean (continuous) or argmax of the logits (discrete)
+
+namespace {
+
+class PpoPolicy final : public Policy {
+ public:
+  PpoPolicy(const Mlp& actor, bool discrete)
+      : actor_(actor), discrete_(discrete), out_(actor.nout(), 0.0f) {}
+  int genome_size() const override { return actor_.nparams(); }
+  float* genome() override { return actor_.params(); }
+  const float* genome() const override { return actor_.params(); }
+  void act(const float* obs, int* index, float* values) override {
+    if (discrete_) {
+      actor_.forward(obs, out_.data());
+      *index = argmax(out_.data(), actor_.nout());
+    } else {
+      actor_.forward(obs, values);  // tanh outputs: the mean, already in [-1,1]
+    }
+  }
+  std::unique_ptr<Policy> clone() const override {
+    return std::make_unique<PpoPolicy>(actor_, discrete_);
+  }
+  // the actor: tanh outputs are the greedy action itself (continuous), or the logits (discrete)
+  const Mlp* network() const override { return &actor_; }
+
+ private:
+  Mlp actor_;
+  bool discrete_;
+  std::vector<float> out_;  // (nact) logits scratch
+};
+
+bool same_floats(const float* a, const float* b, int n) {
+  return std::memcmp(a, b, sizeof(float) * n) == 0;
+}
+
+double mean_of(const float* x, int n) {
+  double s = 0.0;
+  for (int i = 0; i < n; ++i) s += x[i];
+  return n > 0 ? s / n : 0.0;
+}
+
+double variance_of(const float* x, int n) {
+  const double m = mean_of(x, n);
+  double s = 0.0;
+  for (int i = 0; i < n; ++i) s += (x[i] - m) * (x[i] - m);
+  return n > 0 ? s / n : 0.0;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// the learner
+
+PpoLearner::PpoLearner(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed)
+    : info_(info), cfg_(cfg), discrete_(info.discrete), nobs_(info.nobs), nact_(info.nact) {
+  cfg_.validate();
+  SUPERL_CHECK(nobs_ > 0 && nact_ > 0, "ppo needs a task with observations and actions");
+  SUPERL_CHECK(!discrete_ || nact_ >= 2, "a categorical policy needs at least two actions");
+  entropy_coef_ = discrete_ ? cfg_.entropy_coef_discrete : cfg_.entropy_coef;
+
+  if (discrete_) {
+    const int h = cfg_.discrete_hidden;
+    actor_ = Mlp({nobs_, h, h, nact_}, {Activation::kRelu, Activation::kRelu, Activation::kLinear});
+  } else {
+    const int h = cfg_.actor_hidden;
+    actor_ = Mlp({nobs_, h, h, nact_}, {Activation::kTanh, Activation::kTanh, Activation::kTanh});
+    log_std_.assign(nact_, static_cast<float>(cfg_.init_log_std));
+  }
+  const int c = cfg_.critic_hidden;
+  critic_ = Mlp({nobs_, c, c, 1}, {Activation::kTanh, Activation::kTanh, Activation::kLinear});
+  Rng actor_init(seed, Stream::kInit, 0), critic_init(seed, Stream::kInit, 1);
+  actor_.init(actor_init, static_cast<float>(cfg_.actor_init_scale));
+  critic_.init(critic_init);
+
+  actor_grad_.assign(actor_.nparams(), 0.0f);
+  log_std_grad_.assign(nact_, 0.0f);
+  critic_grad_.assign(critic_.nparams(), 0.0f);
+  const AdamConfig actor_adam{cfg_.actor_lr, 0.9, 0.999, cfg_.adam_eps};
+  const AdamConfig critic_adam{cfg_.critic_lr, 0.9, 0.999, cfg_.adam_eps};
+  actor_opt_ = Adam(actor_.nparams(), actor_adam);
+  log_std_opt_ = Adam(static_cast<int>(log_std_.size()), actor_adam);
+  critic_opt_ = Adam(critic_.nparams(), critic_adam);
+  shuffle_rng_ = Rng(seed, Stream::kReplay, 0);
+
+  const int H = cfg_.horizon, B = cfg_.minibatch;
+  obs_.assign(static_cast<size_t>(H) * nobs_, 0.0f);
+  next_obs_.assign(static_cast<size_t>(H) * nobs_, 0.0f);
+  raw_actions_.assign(discrete_ ? 0 : static_cast<size_t>(H) * nact_, 0.0f);
+  action_index_.assign(H, 0);
+  log_probs_.assign(H, 0.0f);
+  values_.assign(H, 0.0f);
+  next_values_.assign(H, 0.0f);
+  rewards_.assign(H, 0.0f);
+  terminal_.assign(H, 0);
+  truncated_.assign(H, 0);
+  advantages_.assign(H, 0.0f);
+  returns_.assign(H, 0.0f);
+
+  pending_obs_.assign(nobs_, 0.0f);
+  pending_raw_.assign(nact_, 0.0f);
+  act_out_.assign(nact_, 0.0f);
+  act_logp_.assign(nact_, 0.0f);
+  order_.assign(H, 0);
+  mb_obs_.assign(static_cast<size_t>(B) * nobs_, 0.0f);
+  mb_logp_.assign(static_cast<size_t>(B) * nact_, 0.0f);
+  mb_dout_.assign(static_cast<size_t>(B) * nact_, 0.0f);
+  mb_dvalue_.assign(B, 0.0f);
+  grad_a_.assign(nact_, 0.0f);
+  grad_b_.assign(nact_, 0.0f);
+  actor_ws_.prepare(actor_, B);
+  critic_ws_.prepare(critic_, B);
+}
+
+double PpoLearner::log_prob_of(const float* obs, int index, const float* raw) {
+  actor_.forward(obs, act_out_.data());
+  if (discrete_) {
+    log_softmax(act_out_.data(), nact_, act_logp_.data());
+    return act_logp_[index];
+  }
+  return gaussian_log_prob(raw, act_out_.data(), log_std_.data(), nact_);
+}
+
+void PpoLearner::act(const float* obs, Rng& rng, int* index, float* values) {
+  pending_ = false;
+  if (!all_finite(obs, nobs_)) {
+    // never feed NaN forward: a neutral action, nothing cached, the step is not learned from
+    ++rejected_steps_;
+    if (discrete_) *index = 0;
+    else std::fill(values, values + nact_, 0.0f);
+    return;
+  }
+  float value = 0.0f;
+  critic_.forward(obs, &value);
+  actor_.forward(obs, act_out_.data());  // (nact) mean or logits
+  if (discrete_) {
+    log_softmax(act_out_.data(), nact_, act_logp_.data());
+    pending_index_ = categorical_sample(act_logp_.data(), nact_, rng);
+    pending_log_prob_ = act_logp_[pending_index_];
+    *index = pending_index_;
+  } else {
+    // sample a ~ N(mean, sigma^2); execute clip(a, -1, 1); keep log N(a) of the raw sample
+    gaussian_sample(act_out_.data(), log_std_.data(), nact_, rng, pending_raw_.data());
+    pending_log_prob_ = static_cast<float>(
+        gaussian_log_prob(pending_raw_.data(), act_out_.data(), log_std_.data(), nact_));
+    for (int i = 0; i < nact_; ++i) values[i] = std::clamp(pending_raw_[i], -1.0f, 1.0f);
+  }
+  pending_value_ = value;
+  std::copy(obs, obs + nobs_, pending_obs_.begin());
+  pending_ = true;
+}
+
+void PpoLearner::observe(const Transition& t) {
+  SUPERL_CHECK(t.obs && t.next_obs, "ppo observe() needs obs and next_obs");
+  SUPERL_CHECK(discrete_ || t.values, "ppo observe() on a continuous task needs the action values");
+  SUPERL_CHECK(!discrete_ || (t.action >= 0 && t.action < nact_), "ppo observe(): action index");
+  const bool had_pending = pending_;
+  pending_ = false;
+  if (!all_finite(t.obs, nobs_) || !all_finite(t.next_obs, nobs_) || !std::isfinite(t.reward) ||
+      (!discrete_ && !all_finite(t.values, nact_))) {
+    // dropped; the gap is seen as a discontinuity (truncation) by finish_rollout()
+    ++rejected_steps_;
+    return;
+  }
+
+  // the step act() just computed, unless the caller observed something else
+  bool matches = had_pending && same_floats(t.obs, pending_obs_.data(), nobs_);
+  if (matches && discrete_) matches = t.action == pending_index_;
+  if (matches && !discrete_)
+    for (int i = 0; i < nact_; ++i)
+      matches = matches && t.values[i] == std::clamp(pending_raw_[i], -1.0f, 1.0f);
+
+  const int row = size_;
+  float* raw = discrete_ ? nullptr : raw_actions_.data() + static_cast<size_t>(row) * nact_;
+  if (matches) {
+    if (raw) std::copy(pending_raw_.begin(), pending_raw_.end(), raw);
+    log_probs_[row] = pending_log_prob_;
+    values_[row] = pending_value_;
+  } else {
+    // an action act() did not sample (e.g. a scripted step): its density under the current
+    // actor, with the executed action standing in for the raw sample
+    if (raw) std::copy(t.values, t.values + nact_, raw);
+    log_probs_[row] = static_cast<float>(log_prob_of(t.obs, t.action, raw));
+    critic_.forward(t.obs, &values_[row]);
+  }
+  std::copy(t.obs, t.obs + nobs_, obs_.begin() + static_cast<size_t>(row) * nobs_);
+  std::copy(t.next_obs, t.next_obs + nobs_, next_obs_.begin() + static_cast<size_t>(row) * nobs_);
+  action_index_[row] = t.action;
+  rewards_[row] = static_cast<float>(t.reward);
+  terminal_[row] = t.terminal ? 1 : 0;
+  truncated_[row] = (t.truncated && !t.terminal) ? 1 : 0;
+  ++size_;
+  if (size_ == cfg_.horizon) update();
+}
+
+void PpoLearner::finish_rollout() {
+  const int n = size_;
+  // bootstrap values V(s_{t+1}): the next row's value when the rollout continues there, a
+  // critic forward where it is cut (truncation, a dropped step, the rollout's last row)
+  for (int t = 0; t < n; ++t) {
+    const float* next = next_obs_.data() + static_cast<size_t>(t) * nobs_;
+    if (terminal_[t]) {
+      next_values_[t] = 0.0f;
+      continue;
+    }
+    const bool continues = !truncated_[t] && t + 1 < n &&
+                           same_floats(next, obs_.data() + static_cast<size_t>(t + 1) * nobs_, nobs_);
+    if (continues) {
+      next_values_[t] = values_[t + 1];
+    } else {
+      critic_.forward(next, &next_values_[t]);
+      truncated_[t] = 1;  // a cut segment for GAE, bootstrapped from next_values_[t]
+    }
+  }
+  compute_gae(advantages_.data(), returns_.data(), rewards_.data(), values_.data(),
+              next_values_.data(), terminal_.data(), truncated_.data(), n, cfg_.gamma,
+              cfg_.gae_lambda);
+  // explained variance of the old values on the returns: 1 = perfect critic, <= 0 = useless
+  {
+    double ss = 0.0, var = variance_of(returns_.data(), n);
+    for (int t = 0; t < n; ++t) ss += (returns_[t] - values_[t]) * (returns_[t] - values_[t]);
+    last_explained_variance_ = var > 0.0 ? 1.0 - (ss / n) / var : 0.0;
+  }
+  if (cfg_.normalize_advantages && n > 1) {
+    const double m = mean_of(advantages_.data(), n);
+    const double sd = std::sqrt(variance_of(advantages_.data(), n));
+    for (int t = 0; t < n; ++t) advantages_[t] = static_cast<float>((advantages_[t] - m) / (sd + 1e-8));
+  }
+}
+
+PpoMinibatchStats PpoLearner::minibatch_gradients(const int* idx, int count) {
+  const int B = count;
+  if (static_cast<int>(mb_dvalue_.size()) < B) {
+    // only a caller asking for more than cfg.minibatch (tests) grows the scratch
+    mb_obs_.resize(static_cast<size_t>(B) * nobs_);
+    mb_logp_.resize(static_cast<size_t>(B) * nact_);
+    mb_dout_.resize(static_cast<size_t>(B) * nact_);
+    mb_dvalue_.resize(B);
+  }
+  for (int j = 0; j < B; ++j) {
+    SUPERL_CHECK(idx[j] >= 0 && idx[j] < size_, "minibatch index outside the rollout");
+    std::copy_n(obs_.data() + static_cast<size_t>(idx[j]) * nobs_, nobs_,
+                mb_obs_.data() + static_cast<size_t>(j) * nobs_);
+  }
+  std::fill(actor_grad_.begin(), actor_grad_.end(), 0.0f);
+  std::fill(log_std_grad_.begin(), log_std_grad_.end(), 0.0f);
+  std::fill(critic_grad_.begin(), critic_grad_.end(), 0.0f);
+
+  const Eigen::MatrixXf& out = forward_batch(actor_, mb_obs_.data(), B, actor_ws_);  // (nact, B)
+  const Eigen::MatrixXf& v = forward_batch(critic_, mb_obs_.data(), B, critic_ws_);   // (1, B)
+  const double inv_b = 1.0 / B;
+  double policy_sum = 0.0, value_sum = 0.0, entropy_sum = 0.0, kl_sum = 0.0, clip_count = 0.0;
+  for (int j = 0; j < B; ++j) {
+    const int t = idx[j];
+    const float* o = out.data() + static_cast<size_t>(j) * nact_;  // mean or logits, (nact)
+    float* dout = mb_dout_.data() + static_cast<size_t>(j) * nact_;
+    double logp = 0.0;
+    if (discrete_) {
+      float* lp = mb_logp_.data() + static_cast<size_t>(j) * nact_;
+      log_softmax(o, nact_, lp);
+      logp = lp[action_index_[t]];
+      entropy_sum += categorical_entropy(lp, nact_);
+    } else {
+      logp = gaussian_log_prob(raw_actions_.data() + static_cast<size_t>(t) * nact_, o,
+                               log_std_.data(), nact_);
+    }
+    const SurrogateTerm s = clipped_surrogate(logp, log_probs_[t], advantages_[t], cfg_.clip);
+    policy_sum += s.loss;
+    kl_sum += (s.ratio - 1.0) - (logp - log_probs_[t]);
+    clip_count += std::abs(s.ratio - 1.0) > cfg_.clip ? 1.0 : 0.0;
+
+    // d total / d actor output of sample j, all terms divided by B (means over the minibatch)
+    if (discrete_) {
+      // policy: dL/dlogp * dlogp/dlogits; entropy bonus: -coef * dH/dlogits
+      const float* lp = mb_logp_.data() + static_cast<size_t>(j) * nact_;
+      categorical_log_prob_grad(lp, nact_, action_index_[t], grad_a_.data());
+      categorical_entropy_grad(lp, nact_, grad_b_.data());
+      for (int k = 0; k < nact_; ++k)
+        dout[k] = static_cast<float>((s.dloss_dlogp * grad_a_[k] - entropy_coef_ * grad_b_[k]) * inv_b);
+    } else {
+      gaussian_log_prob_grad(raw_actions_.data() + static_cast<size_t>(t) * nact_, o,
+                             log_std_.data(), nact_, grad_a_.data(), grad_b_.data());
+      for (int i = 0; i < nact_; ++i) {
+        dout[i] = static_cast<float>(s.dloss_dlogp * grad_a_[i] * inv_b);
+        log_std_grad_[i] += static_cast<float>(s.dloss_dlogp * grad_b_[i] * inv_b);
+      }
+    }
+
+    const ValueTerm vt = value_loss(v(0, j), values_[t], returns_[t], cfg_.clip, cfg_.clip_value);
+    value_sum += vt.loss;
+    mb_dvalue_[j] = static_cast<float>(cfg_.value_coef * vt.dloss_dvalue * inv_b);
+  }
+  if (!discrete_) {
+    // the Gaussian entropy does not depend on the state: H = sum_i log_std_i + const, dH/dlog_std = 1
+    entropy_sum = gaussian_entropy(log_std_.data(), nact_) * B;
+    for (int i = 0; i < nact_; ++i) log_std_grad_[i] -= static_cast<float>(entropy_coef_);
+  }
+  backward_batch(actor_, actor_ws_, mb_dout_.data(), actor_grad_.data());
+  backward_batch(critic_, critic_ws_, mb_dvalue_.data(), critic_grad_.data());
+
+  PpoMinibatchStats st;
+  st.policy_loss = policy_sum * inv_b;
+  st.value_loss = value_sum * inv_b;
+  st.entropy = entropy_sum * inv_b;
+  st.approx_kl = kl_sum * inv_b;
+  st.clip_fraction = clip_count * inv_b;
+  st.total_loss = st.policy_loss - entropy_coef_ * st.entropy + cfg_.value_coef * st.value_loss;
+  return st;
+}
+
+void PpoLearner::update() {
+  const int n = size_, B = cfg_.minibatch;
+  finish_rollout();
+  ++rollouts_;
+  if (!all_finite(advantages_.data(), n) || !all_finite(returns_.data(), n)) {
+    ++skipped_updates_;
+    size_ = 0;  // the rollout is consumed either way
+    return;
+  }
+  const int nminibatches = n / B;  // the shuffled remainder (n % B) waits for the next epoch
+  PpoMinibatchStats sum;
+  int counted = 0;
+  for (int epoch = 0; epoch < cfg_.epochs; ++epoch) {
+    // Fisher-Yates from the explicit shuffle stream
+    for (int i = 0; i < n; ++i) order_[i] = i;
+    for (int i = n - 1; i > 0; --i)
+      std::swap(order_[i], order_[shuffle_rng_.below(static_cast<uint64_t>(i) + 1)]);
+    double epoch_kl = 0.0;
+    int epoch_steps = 0;
+    for (int k = 0; k < nminibatches; ++k) {
+      const PpoMinibatchStats s = minibatch_gradients(order_.data() + k * B, B);
+      const bool finite = std::isfinite(s.total_loss) &&
+                          all_finite(actor_grad_.data(), actor_.nparams()) &&
+                          all_finite(log_std_grad_.data(), static_cast<int>(log_std_grad_.size())) &&
+                          all_finite(critic_grad_.data(), critic_.nparams());
+      if (!finite) {
+        ++skipped_updates_;
+        continue;
+      }
+      // the actor and its log-std are one policy: one norm over both
+      if (cfg_.max_grad_norm > 0.0) {
+        double sq = 0.0;
+        for (float g : actor_grad_) sq += static_cast<double>(g) * g;
+        for (float g : log_std_grad_) sq += static_cast<double>(g) * g;
+        const double norm = std::sqrt(sq);
+        if (norm > cfg_.max_grad_norm) {
+          const float scale = static_cast<float>(cfg_.max_grad_norm / (norm + 1e-6));
+          for (float& g : actor_grad_) g *= scale;
+          for (float& g : log_std_grad_) g *= scale;
+        }
+        clip_grad_norm(critic_grad_.data(), critic_.nparams(), static_cast<float>(cfg_.max_grad_norm));
+      }
+      actor_opt_.step(actor_.params(), actor_grad_.data());
+      critic_opt_.step(critic_.params(), critic_grad_.data());
+      if (!discrete_) {
+        log_std_opt_.step(log_std_.data(), log_std_grad_.data());
+        for (float& l : log_std_)
+          l = std::clamp(l, static_cast<float>(cfg_.min_log_std), static_cast<float>(cfg_.max_log_std));
+      }
+      ++updates_;
+      sum.total_loss += s.total_loss;
+      sum.policy_loss += s.policy_loss;
+      sum.value_loss += s.value_loss;
+      sum.entropy += s.entropy;
+      sum.approx_kl += s.approx_kl;
+      sum.clip_fraction += s.clip_fraction;
+      ++counted;
+      epoch_kl += s.approx_kl;
+      ++epoch_steps;
+    }
+    if (cfg_.target_kl > 0.0 && epoch_steps > 0 && epoch_kl / epoch_steps > cfg_.target_kl) break;
+  }
+  size_ = 0;
+  if (counted > 0) {
+    const double c = counted;
+    last_ = {sum.total_loss / c, sum.policy_loss / c, sum.value_loss / c,
+             sum.entropy / c, sum.approx_kl / c, sum.clip_fraction / c};
+    if (discrete_) last_entropy_normalised_ = last_.entropy / std::log(static_cast<double>(nact_));
+  }
+}
+
+std::unique_ptr<Policy> PpoLearner::make_policy() const {
+  return std::make_unique<PpoPolicy>(actor_, discrete_);
+}
+
+void PpoLearner::genetic_update(const float* best, GeneticRule rule, double tau) {
+  SUPERL_CHECK(tau >= 0.0 && tau <= 1.0, "genetic_update: tau outside [0, 1]");
+  if (!all_finite(best, actor_.nparams())) {
+    ++skipped_updates_;  // never let a broken genome into the actor
+    return;
+  }
+  // PPO has no target network: every rule is the soft update of the actor (paper 3.1.2),
+  //   theta = tau * theta + (1 - tau) * theta_best
+  // the critic and the log-std stay. Adam's moments are kept on purpose: the soft step moves
+  // theta by (1-tau)*(best-theta), a small mutation-scale jump, so the running gradient scale
+  // (second moment) stays a valid estimate; a reset would make the next steps full lr*sign(g)
+  // steps on every weight (bias correction at t=1), a jolt the paper's "no Adam issues with
+  // PPO" setup does not have. Steps already in the rollout keep their behaviour log-probs:
+  // the ratio to the updated actor is still the correct importance weight, and the clip bounds it.
+  (void)rule;
+  soft_update(actor_.params(), best, actor_.nparams(), static_cast<float>(tau));
+  ++genetic_updates_;
+}
+
+LearnerStats PpoLearner::stats() const {
+  LearnerStats s;
+  s.values = {{"losses/policy_loss", last_.policy_loss},
+              {"losses/value_loss", last_.value_loss},
+              {"losses/entropy", last_.entropy},
+              {"losses/approx_kl", last_.approx_kl},
+              {"losses/clip_fraction", last_.clip_fraction},
+              {"losses/explained_variance", last_explained_variance_}};
+  if (!discrete_) s.values.push_back({"charts/policy_std", exploration()});
+  else s.values.push_back({"charts/policy_entropy_normalised", last_entropy_normalised_});
+  s.values.push_back({"charts/skipped_updates", static_cast<double>(skipped_updates_)});
+  return s;
+}
+
+double PpoLearner::exploration() const {
+  // continuous: mean policy std; discrete: mean entropy of the last update over log(nact)
+  if (discrete_) return last_entropy_normalised_;
+  double s = 0.0;
+  for (float l : log_std_) s += std::exp(static_cast<double>(l));
+  return s / nact_;
+}
+
+std::unique_ptr<Learner> make_ppo(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed) {
+  return std::make_unique<PpoLearner>(info, cfg, seed);
+}
+
+}  // namespace superl

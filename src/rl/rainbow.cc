@@ -1,0 +1,747 @@
+#include "rl/rainbow.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace superl {
+
+namespace {
+
+// key of the training-time noisy-layer stream: Rng(seed, Stream::kReplay, kNoiseKey) never
+// meets the replay-sampling stream Rng(seed, Stream::kReplay)
+constexpr uint64_t kNoiseKey = 0x6e6f697379ull;  // "noisy"
+
+int argmax(const float* q, int n) {
+  int best = 0;
+  for (int i = 1; i < n; ++i)
+    if (q[i] > q[best]) best = i;
+  return best;
+}
+
+// factorised-noise shaping f(x) = sign(x) sqrt(|x|) (Fortunato et al. 2017, eq. 11)
+float noise_shape(double x) {
+  return static_cast<float>(x < 0.0 ? -std::sqrt(-x) : std::sqrt(x));
+}
+
+// Huber loss and its derivative, threshold delta
+double huber(double x, double delta) {
+  const double a = std::abs(x);
+  return a <= delta ? 0.5 * x * x : delta * (a - 0.5 * delta);
+}
+double huber_grad(double x, double delta) { return std::max(-delta, std::min(delta, x)); }
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+void validate(const RainbowConfig& c) {
+  auto bad = [](const std::string& key, const std::string& why) {
+    throw UsageError("rainbow." + key + ": " + why);
+  };
+  if (c.hidden_layers < 0) bad("hidden_layers", "must be >= 0");
+  if (c.hidden_size < 1) bad("hidden_size", "must be >= 1");
+  if (c.capacity < 1) bad("capacity", "must be >= 1");
+  if (c.batch < 1) bad("batch", "must be >= 1");
+  if (c.batch > c.capacity)
+    bad("batch", fmt(c.batch) + " is larger than rainbow.capacity " + fmt(c.capacity));
+  if (!(c.alpha >= 0.0)) bad("alpha", "must be >= 0");
+  if (!(c.beta_start >= 0.0 && c.beta_start <= 1.0)) bad("beta_start", "must be in [0, 1]");
+  if (!(c.beta_increment >= 0.0)) bad("beta_increment", "must be >= 0");
+  if (!(c.priority_eps > 0.0)) bad("priority_eps", "must be > 0");
+  if (!(c.gamma >= 0.0 && c.gamma <= 1.0)) bad("gamma", "must be in [0, 1]");
+  if (c.n_step < 1 || c.n_step > 255) bad("n_step", "must be in [1, 255]");
+  if (!(c.tau >= 0.0 && c.tau <= 1.0)) bad("tau", "must be in [0, 1]");
+  if (!(c.huber_delta > 0.0)) bad("huber_delta", "must be > 0");
+  if (!(c.grad_clip >= 0.0)) bad("grad_clip", "must be >= 0 (0 = off)");
+  if (c.warmup_steps < 0) bad("warmup_steps", "must be >= 0");
+  if (!(c.updates_per_step >= 0.0 && c.updates_per_step <= 64.0))
+    bad("updates_per_step", "must be in [0, 64]");
+  if (!(c.epsilon_start >= 0.0 && c.epsilon_start <= 1.0)) bad("epsilon_start", "must be in [0, 1]");
+  if (!(c.epsilon_decay > 0.0 && c.epsilon_decay <= 1.0)) bad("epsilon_decay", "must be in (0, 1]");
+  if (!(c.epsilon_min >= 0.0 && c.epsilon_min <= 1.0)) bad("epsilon_min", "must be in [0, 1]");
+  if (c.optimizer != "adam" && c.optimizer != "sgd")
+    bad("optimizer", "'" + c.optimizer + "' is not one of adam, sgd");
+  if (!(c.lr > 0.0)) bad("lr", "must be > 0");
+  if (!(c.adam_eps > 0.0)) bad("adam_eps", "must be > 0");
+  if (!(c.sgd_lr_max > 0.0)) bad("sgd_lr_max", "must be > 0");
+  if (!(c.sgd_lr_min > 0.0)) bad("sgd_lr_min", "must be > 0");
+  if (!(c.sgd_momentum >= 0.0 && c.sgd_momentum < 1.0)) bad("sgd_momentum", "must be in [0, 1)");
+  if (c.c51) {
+    if (c.atoms < 2 || c.atoms > 1001) bad("atoms", "must be in [2, 1001]");
+    if (!(c.vmax > c.vmin)) bad("vmax", "must be larger than rainbow.vmin");
+  }
+  if (!(c.noisy_sigma0 >= 0.0)) bad("noisy_sigma0", "must be >= 0");
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// config
+
+void RainbowConfig::bind(Config& c) {
+  c.add("rainbow.hidden_layers", &hidden_layers, "number of hidden ReLU layers", 0, 8);
+  c.add("rainbow.hidden_size", &hidden_size, "width of each hidden layer", 1, 1024);
+  c.add("rainbow.dueling", &dueling, "dueling head Q = V + A - mean A");
+  c.add("rainbow.double_q", &double_q, "double DQN: online net picks a*, target net values it");
+  c.add("rainbow.capacity", &capacity, "prioritized replay slots", 1, 10000000);
+  c.add("rainbow.batch", &batch, "minibatch size", 1, 4096);
+  c.add("rainbow.alpha", &alpha, "priority exponent: P(i) ~ p_i^alpha", 0.0, 10.0);
+  c.add("rainbow.beta_start", &beta_start, "importance-sampling exponent at the first update",
+        0.0, 1.0);
+  c.add("rainbow.beta_increment", &beta_increment, "beta += this per update, up to 1", 0.0, 1.0);
+  c.add("rainbow.priority_eps", &priority_eps, "priority p = |td| + priority_eps", 1e-12, 1.0);
+  c.add("rainbow.gamma", &gamma, "discount", 0.0, 1.0);
+  c.add("rainbow.n_step", &n_step, "n-step returns; 1 = off", 1, 255);
+  c.add("rainbow.tau", &tau, "soft target update after every gradient update", 0.0, 1.0);
+  c.add("rainbow.huber_delta", &huber_delta, "Huber loss threshold", 1e-6, 1e6);
+  c.add("rainbow.grad_clip", &grad_clip, "max gradient L2 norm; 0 = off", 0.0, 1e9);
+  c.add("rainbow.warmup_steps", &warmup_steps, "env steps stored before the first update", 0,
+        100000000);
+  c.add("rainbow.updates_per_step", &updates_per_step,
+        "gradient updates per env step; fractions accumulate", 0.0, 64.0);
+  c.add("rainbow.epsilon_start", &epsilon_start, "epsilon-greedy: first episode's epsilon", 0.0,
+        1.0);
+  c.add("rainbow.epsilon_decay", &epsilon_decay, "epsilon *= decay after every episode", 1e-6,
+        1.0);
+  c.add("rainbow.epsilon_min", &epsilon_min, "floor of epsilon", 0.0, 1.0);
+  c.add("rainbow.optimizer", &optimizer, "adam (Rainbow, SGRainbow) or sgd (GRainbow-SGD)",
+        {"adam", "sgd"});
+  c.add("rainbow.lr", &lr, "Adam step size; SGD lr when sgd_lr_by_success is off", 1e-9, 10.0);
+  c.add("rainbow.adam_eps", &adam_eps, "Adam denominator guard", 1e-12, 1.0);
+  c.add("rainbow.sgd_lr_by_success", &sgd_lr_by_success,
+        "SGD lr = sgd_lr_max * (sgd_lr_min / sgd_lr_max)^success_rate");
+  c.add("rainbow.sgd_lr_max", &sgd_lr_max, "SGD lr at success rate 0", 1e-9, 10.0);
+  c.add("rainbow.sgd_lr_min", &sgd_lr_min, "SGD lr at success rate 1", 1e-9, 10.0);
+  c.add("rainbow.sgd_momentum", &sgd_momentum, "SGD momentum", 0.0, 0.999);
+  c.add("rainbow.c51", &c51, "distributional C51 head");
+  c.add("rainbow.atoms", &atoms, "C51 support size", 2, 1001);
+  c.add("rainbow.vmin", &vmin, "C51 support lower end", -1e6, 1e6);
+  c.add("rainbow.vmax", &vmax, "C51 support upper end", -1e6, 1e6);
+  c.add("rainbow.noisy", &noisy, "factorised Gaussian noisy layers instead of epsilon-greedy");
+  c.add("rainbow.noisy_sigma0", &noisy_sigma0, "noisy layers: initial sigma = sigma0/sqrt(fan_in)",
+        0.0, 10.0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// the Q head
+
+QHead::QHead(int nact_, bool dueling_, bool c51, int natoms_, double vmin, double vmax)
+    : nact(nact_), natoms(c51 ? natoms_ : 1), dueling(dueling_) {
+  SUPERL_CHECK(nact >= 1 && natoms >= 1, "q head shape");
+  if (c51) {
+    SUPERL_CHECK(natoms >= 2 && vmax > vmin, "c51 support");
+    const double dz = (vmax - vmin) / (natoms - 1);
+    support.resize(natoms);
+    for (int k = 0; k < natoms; ++k) support[k] = static_cast<float>(vmin + k * dz);
+  }
+}
+
+void QHead::combine(const float* head, float* out) const {
+  const int K = natoms;
+  if (!dueling) {
+    std::memcpy(out, head, sizeof(float) * nout());
+    return;
+  }
+  // out[a*K + z] = V_z + A_{a,z} - mean_b A_{b,z}; V_z = head[z], A_{a,z} = head[K*(1+a) + z]
+  const float inv_nact = 1.0f / nact;
+  for (int z = 0; z < K; ++z) {
+    float mean = 0.0f;
+    for (int a = 0; a < nact; ++a) mean += head[K * (1 + a) + z];
+    mean *= inv_nact;
+    for (int a = 0; a < nact; ++a) out[a * K + z] = head[z] + head[K * (1 + a) + z] - mean;
+  }
+}
+
+void QHead::combine_backward(const float* d_out, float* d_head) const {
+  const int K = natoms;
+  if (!dueling) {
+    std::memcpy(d_head, d_out, sizeof(float) * nout());
+    return;
+  }
+  // d V_z = sum_a d out_{a,z};  d A_{b,z} = d out_{b,z} - (1/nact) sum_a d out_{a,z}
+  const float inv_nact = 1.0f / nact;
+  for (int z = 0; z < K; ++z) {
+    float sum = 0.0f;
+    for (int a = 0; a < nact; ++a) sum += d_out[a * K + z];
+    d_head[z] = sum;
+    for (int a = 0; a < nact; ++a) d_head[K * (1 + a) + z] = d_out[a * K + z] - sum * inv_nact;
+  }
+}
+
+void QHead::q_values(const float* out, float* q) const {
+  if (natoms == 1) {
+    std::memcpy(q, out, sizeof(float) * nact);
+    return;
+  }
+  // Q_a = sum_z z_k softmax(L_{a,.})_k, with the max logit subtracted for stability
+  for (int a = 0; a < nact; ++a) {
+    const float* logit = out + a * natoms;
+    float m = logit[0];
+    for (int k = 1; k < natoms; ++k) m = std::max(m, logit[k]);
+    double sum = 0.0, weighted = 0.0;
+    for (int k = 0; k < natoms; ++k) {
+      const double e = std::exp(static_cast<double>(logit[k] - m));
+      sum += e;
+      weighted += e * support[k];
+    }
+    q[a] = static_cast<float>(weighted / sum);
+  }
+}
+
+Mlp fold_dueling(const Mlp& net, const QHead& head) {
+  SUPERL_CHECK(net.nout() == head.nhead(), "fold_dueling: network and head disagree");
+  if (!head.dueling) return net;
+  std::vector<int> sizes = net.sizes();
+  sizes.back() = head.nout();
+  Mlp folded(sizes, net.activations());
+  // hidden layers: the flat layout is identical up to the last layer
+  const int last = net.nlayers() - 1;
+  std::memcpy(folded.params(), net.params(), sizeof(float) * net.weight_offset(last));
+  const int K = head.natoms, nact = head.nact;
+  ConstMatrixMap w = net.weight(last);        // (nhead, H)
+  ConstVectorMap b = net.bias(last);          // (nhead)
+  MatrixMap wf = folded.weight(last, folded.params());  // (nact*K, H)
+  VectorMap bf = folded.bias(last, folded.params());    // (nact*K)
+  // row (a, z) = row V_z + row A_{a,z} - mean_b row A_{b,z}: the same linear map as combine()
+  Eigen::RowVectorXf mean_w(w.cols());
+  for (int z = 0; z < K; ++z) {
+    mean_w.setZero();
+    float mean_b = 0.0f;
+    for (int a = 0; a < nact; ++a) {
+      mean_w += w.row(K * (1 + a) + z);
+      mean_b += b(K * (1 + a) + z);
+    }
+    mean_w /= static_cast<float>(nact);
+    mean_b /= static_cast<float>(nact);
+    for (int a = 0; a < nact; ++a) {
+      wf.row(a * K + z) = w.row(z) + w.row(K * (1 + a) + z) - mean_w;
+      bf(a * K + z) = b(z) + b(K * (1 + a) + z) - mean_b;
+    }
+  }
+  return folded;
+}
+
+void c51_project(const float* probs, int natoms, double vmin, double vmax, float reward,
+                 float discount, float* out) {
+  const double dz = (vmax - vmin) / (natoms - 1);
+  for (int k = 0; k < natoms; ++k) out[k] = 0.0f;
+  for (int j = 0; j < natoms; ++j) {
+    // T z_j = clamp(r + discount z_j, vmin, vmax), at fractional position b on the support
+    const double z = vmin + j * dz;
+    const double tz = std::min(vmax, std::max(vmin, reward + static_cast<double>(discount) * z));
+    const double pos = std::min(static_cast<double>(natoms - 1), (tz - vmin) / dz);
+    const int lo = static_cast<int>(std::floor(pos));
+    const int hi = static_cast<int>(std::ceil(pos));
+    if (lo == hi) {
+      out[lo] += probs[j];  // exactly on an atom: (hi - pos) + (pos - lo) would give it 0
+    } else {
+      // the mass splits linearly between the two neighbouring atoms
+      out[lo] += static_cast<float>(probs[j] * (hi - pos));
+      out[hi] += static_cast<float>(probs[j] * (pos - lo));
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// greedy policy
+
+RainbowPolicy::RainbowPolicy(const Mlp& net, const QHead& head)
+    : net_(net), head_(head), head_out_(head.nhead()), combined_(head.nout()), q_(head.nact) {}
+
+void RainbowPolicy::q_values(const float* obs, float* q) {
+  net_.forward(obs, head_out_.data());
+  head_.combine(head_out_.data(), combined_.data());
+  head_.q_values(combined_.data(), q);
+}
+
+void RainbowPolicy::act(const float* obs, int* index, float* values) {
+  q_values(obs, q_.data());
+  *index = argmax(q_.data(), head_.nact);
+}
+
+std::unique_ptr<Policy> RainbowPolicy::clone() const {
+  return std::make_unique<RainbowPolicy>(net_, head_);
+}
+
+// ---------------------------------------------------------------------------------------------
+// learner
+
+std::unique_ptr<Learner> make_rainbow(const TaskInfo& info, const RainbowConfig& cfg,
+                                      uint64_t seed) {
+  return std::make_unique<RainbowLearner>(info, cfg, seed);
+}
+
+RainbowLearner::RainbowLearner(const TaskInfo& info, const RainbowConfig& cfg, uint64_t seed)
+    : info_(info), cfg_(cfg) {
+  if (!info.discrete)
+    throw UsageError("rainbow needs a discrete-action task ('" + info.name + "' is continuous)");
+  if (info.nobs < 1 || info.nact < 1)
+    throw UsageError("rainbow: task '" + info.name + "' has no observations or no actions");
+  validate(cfg);
+  nobs_ = info.nobs;
+  nact_ = info.nact;
+  head_ = QHead(nact_, cfg.dueling, cfg.c51, cfg.atoms, cfg.vmin, cfg.vmax);
+  natoms_ = head_.natoms;
+  use_adam_ = cfg.optimizer == "adam";
+
+  // nobs - H x hidden_layers - nhead, ReLU hidden, linear head
+  std::vector<int> sizes = {nobs_};
+  std::vector<Activation> acts;
+  for (int l = 0; l < cfg.hidden_layers; ++l) {
+    sizes.push_back(cfg.hidden_size);
+    acts.push_back(Activation::kRelu);
+  }
+  sizes.push_back(head_.nhead());
+  acts.push_back(Activation::kLinear);
+  online_ = Mlp(sizes, acts);
+  Rng init_rng(seed, Stream::kInit);
+  online_.init(init_rng);
+  target_ = online_;
+  const int n = online_.nparams();
+  grad_.assign(n, 0.0f);
+  adam_ = Adam(n, AdamConfig{cfg.lr, 0.9, 0.999, cfg.adam_eps});
+  sgd_lr_ = cfg.sgd_lr_by_success ? cfg.sgd_lr_max : cfg.lr;
+  sgd_ = Sgd(n, sgd_lr_, cfg.sgd_momentum);
+
+  if (cfg.noisy) {
+    // sigma = sigma0 / sqrt(fan_in) for weights and biases of every layer
+    sigma_.assign(n, 0.0f);
+    for (int l = 0; l < online_.nlayers(); ++l) {
+      const float s = static_cast<float>(cfg.noisy_sigma0 / std::sqrt(online_.nin(l)));
+      const int begin = online_.weight_offset(l);
+      const int end = online_.bias_offset(l) + online_.nout(l);
+      std::fill(sigma_.begin() + begin, sigma_.begin() + end, s);
+    }
+    target_sigma_ = sigma_;
+    grad_sigma_.assign(n, 0.0f);
+    adam_sigma_ = Adam(n, AdamConfig{cfg.lr, 0.9, 0.999, cfg.adam_eps});
+    sgd_sigma_ = Sgd(n, sgd_lr_, cfg.sgd_momentum);
+    online_noise_.assign(n, 0.0f);
+    target_noise_.assign(n, 0.0f);
+    act_noise_.assign(n, 0.0f);
+    noise_in_.assign(online_.max_width(), 0.0f);
+    noise_out_.assign(online_.max_width(), 0.0f);
+    online_eff_ = online_;
+    target_eff_ = online_;
+    act_eff_ = online_;
+  }
+
+  replay_ = PrioritizedReplay(cfg.capacity, nobs_, cfg.alpha, cfg.priority_eps);
+  nstep_ = NStepAccumulator(cfg.n_step, cfg.gamma, nobs_);
+  replay_rng_ = Rng(seed, Stream::kReplay);
+  noise_rng_ = Rng(seed, Stream::kReplay, kNoiseKey);
+  discount_of_nsteps_.resize(cfg.n_step + 1);
+  for (int k = 0; k <= cfg.n_step; ++k)
+    discount_of_nsteps_[k] = static_cast<float>(std::pow(cfg.gamma, k));
+
+  act_head_.assign(head_.nhead(), 0.0f);
+  act_combined_.assign(head_.nout(), 0.0f);
+  act_q_.assign(nact_, 0.0f);
+  q_scratch_.assign(nact_, 0.0f);
+  prob_scratch_.assign(natoms_, 0.0f);
+  prepare_batch(cfg.batch);
+
+  epsilon_ = cfg.noisy ? 0.0 : cfg.epsilon_start;
+  beta_ = cfg.beta_start;
+}
+
+void RainbowLearner::prepare_batch(int batch) {
+  if (batch <= prepared_batch_) return;
+  const int b = batch;
+  index_.resize(b);
+  weight_.resize(b);
+  obs_batch_.resize(static_cast<size_t>(b) * nobs_);
+  next_batch_.resize(static_cast<size_t>(b) * nobs_);
+  action_batch_.resize(b);
+  reward_batch_.resize(b);
+  discount_batch_.resize(b);
+  combined_.resize(static_cast<size_t>(b) * head_.nout());
+  combined_next_.resize(static_cast<size_t>(b) * head_.nout());
+  combined_target_.resize(static_cast<size_t>(b) * head_.nout());
+  td_target_.resize(b);
+  target_dist_.resize(static_cast<size_t>(b) * natoms_);
+  d_out_.resize(static_cast<size_t>(b) * head_.nout());
+  d_head_.resize(static_cast<size_t>(b) * head_.nhead());
+  td_abs_.resize(b);
+  q_taken_.resize(b);
+  prepared_batch_ = b;
+  // forward_batch re-sizes a workspace only when the batch size changes; update() always
+  // runs cfg.batch, so after the first update nothing is allocated
+  ws_obs_.prepare(online_, batch);
+  ws_next_.prepare(online_, batch);
+  ws_target_.prepare(online_, batch);
+}
+
+double RainbowLearner::lr() const {
+  if (use_adam_) return cfg_.lr;
+  return sgd_lr_;
+}
+
+void RainbowLearner::sample_noisy(const Mlp& mu, const std::vector<float>& sigma, Rng& rng,
+                                  std::vector<float>& noise, Mlp& eff) {
+  // factorised noise: eps_W = f(eps_out) f(eps_in)^T, eps_b = f(eps_out);
+  // effective theta = mu + sigma * eps
+  for (int l = 0; l < mu.nlayers(); ++l) {
+    const int nin = mu.nin(l), nout = mu.nout(l);
+    for (int i = 0; i < nin; ++i) noise_in_[i] = noise_shape(rng.normal());
+    for (int o = 0; o < nout; ++o) noise_out_[o] = noise_shape(rng.normal());
+    float* w = noise.data() + mu.weight_offset(l);  // (nout, nin) column-major
+    for (int c = 0; c < nin; ++c)
+      for (int r = 0; r < nout; ++r) w[r + c * nout] = noise_out_[r] * noise_in_[c];
+    float* b = noise.data() + mu.bias_offset(l);
+    for (int o = 0; o < nout; ++o) b[o] = noise_out_[o];
+  }
+  const int n = mu.nparams();
+  const float* m = mu.params();
+  float* e = eff.params();
+  for (int i = 0; i < n; ++i) e[i] = m[i] + sigma[i] * noise[i];
+}
+
+void RainbowLearner::act(const float* obs, Rng& rng, int* index, float* values) {
+  // epsilon-greedy (epsilon is 0 with noisy layers): one uniform draw decides, a second picks
+  if (epsilon_ > 0.0 && rng.uniform() < epsilon_) {
+    *index = static_cast<int>(rng.below(nact_));
+    return;
+  }
+  const Mlp* net = &online_;
+  if (cfg_.noisy) {
+    // exploration by a fresh noise sample from the caller's stream
+    sample_noisy(online_, sigma_, rng, act_noise_, act_eff_);
+    net = &act_eff_;
+  }
+  net->forward(obs, act_head_.data());
+  head_.combine(act_head_.data(), act_combined_.data());
+  head_.q_values(act_combined_.data(), act_q_.data());
+  *index = argmax(act_q_.data(), nact_);
+}
+
+void RainbowLearner::observe(const Transition& t) {
+  SUPERL_CHECK(t.action >= 0 && t.action < nact_, "rainbow: action index out of range");
+  ++env_steps_;
+  if (!std::isfinite(t.reward) || !all_finite(t.obs, nobs_) || !all_finite(t.next_obs, nobs_)) {
+    // never store NaN; the pending n-step chain ends at the last good state
+    ++skipped_transitions_;
+    nstep_.flush(false, replay_);
+    return;
+  }
+  nstep_.add(t.obs, t.action, t.reward, t.next_obs, t.terminal, t.truncated, replay_);
+  if (env_steps_ < cfg_.warmup_steps || replay_.size() < cfg_.batch) return;
+  // updates_per_step accumulates: 0.25 updates every 4th step, 2 twice per step
+  update_credit_ += cfg_.updates_per_step;
+  while (update_credit_ >= 1.0) {
+    update();
+    update_credit_ -= 1.0;
+  }
+}
+
+void RainbowLearner::end_episode(bool success, double success_rate) {
+  // an episode that ended without a terminal/truncated flag still ends its n-step chains
+  nstep_.flush(false, replay_);
+  if (!cfg_.noisy) epsilon_ = std::max(cfg_.epsilon_min, epsilon_ * cfg_.epsilon_decay);
+  if (!use_adam_ && cfg_.sgd_lr_by_success) {
+    // GRainbow-SGD: log-linear in the success rate s,
+    // lr = lr_max * (lr_min / lr_max)^s   (0.1 at s = 0, 0.01 at s = 0.5, 0.001 at s = 1)
+    const double s = std::min(1.0, std::max(0.0, std::isfinite(success_rate) ? success_rate : 0.0));
+    sgd_lr_ = cfg_.sgd_lr_max * std::pow(cfg_.sgd_lr_min / cfg_.sgd_lr_max, s);
+  }
+  // the statistics of this episode's updates become the reported ones
+  if (stat_count_ > 0) {
+    last_loss_ = loss_sum_ / stat_count_;
+    last_q_ = q_sum_ / stat_count_;
+  }
+  loss_sum_ = q_sum_ = 0.0;
+  stat_count_ = 0;
+  ++episodes_;
+}
+
+void RainbowLearner::gather() {
+  const int batch = cfg_.batch;
+  for (int j = 0; j < batch; ++j) {
+    const int i = index_[j];
+    std::memcpy(obs_batch_.data() + static_cast<size_t>(j) * nobs_, replay_.obs(i),
+                sizeof(float) * nobs_);
+    std::memcpy(next_batch_.data() + static_cast<size_t>(j) * nobs_, replay_.next_obs(i),
+                sizeof(float) * nobs_);
+    action_batch_[j] = replay_.action(i);
+    reward_batch_[j] = replay_.reward(i);
+    // bootstrap discount gamma^n, or 0 when s_{t+n} is terminal
+    const int k = replay_.nsteps(i);
+    SUPERL_CHECK(k >= 1 && k <= cfg_.n_step, "replay nsteps beyond n_step");
+    discount_batch_[j] = replay_.done(i) ? 0.0f : discount_of_nsteps_[k];
+  }
+}
+
+void RainbowLearner::compute_targets(int batch) {
+  const Mlp& online = cfg_.noisy ? online_eff_ : online_;
+  const Mlp& target = cfg_.noisy ? target_eff_ : target_;
+  const int nhead = head_.nhead(), nout = head_.nout(), K = natoms_;
+  // target net on s_{t+n}: (nhead, batch) -> combined (batch, nout)
+  const Eigen::MatrixXf& head_target = forward_batch(target, next_batch_.data(), batch, ws_target_);
+  for (int j = 0; j < batch; ++j)
+    head_.combine(head_target.data() + static_cast<size_t>(j) * nhead,
+                  combined_target_.data() + static_cast<size_t>(j) * nout);
+  // the net that chooses a*: online (double DQN) or the target itself
+  const float* chooser = combined_target_.data();
+  if (cfg_.double_q) {
+    const Eigen::MatrixXf& head_next = forward_batch(online, next_batch_.data(), batch, ws_next_);
+    for (int j = 0; j < batch; ++j)
+      head_.combine(head_next.data() + static_cast<size_t>(j) * nhead,
+                    combined_next_.data() + static_cast<size_t>(j) * nout);
+    chooser = combined_next_.data();
+  }
+  for (int j = 0; j < batch; ++j) {
+    // a* = argmax_a Q_chooser(s_{t+n}, a)
+    head_.q_values(chooser + static_cast<size_t>(j) * nout, q_scratch_.data());
+    const int best = argmax(q_scratch_.data(), nact_);
+    const float* out_target = combined_target_.data() + static_cast<size_t>(j) * nout;
+    if (K == 1) {
+      // y = R + gamma^n Q_target(s_{t+n}, a*)
+      td_target_[j] = reward_batch_[j] + discount_batch_[j] * out_target[best];
+    } else {
+      // m = Phi(R + gamma^n z, p_target(s_{t+n}, a*))
+      const float* logit = out_target + best * K;
+      float m = logit[0];
+      for (int k = 1; k < K; ++k) m = std::max(m, logit[k]);
+      double sum = 0.0;
+      for (int k = 0; k < K; ++k) sum += std::exp(static_cast<double>(logit[k] - m));
+      for (int k = 0; k < K; ++k)
+        prob_scratch_[k] = static_cast<float>(std::exp(static_cast<double>(logit[k] - m)) / sum);
+      c51_project(prob_scratch_.data(), K, cfg_.vmin, cfg_.vmax, reward_batch_[j],
+                  discount_batch_[j], target_dist_.data() + static_cast<size_t>(j) * K);
+    }
+  }
+}
+
+double RainbowLearner::compute_loss(int batch) {
+  const Mlp& online = cfg_.noisy ? online_eff_ : online_;
+  const int nhead = head_.nhead(), nout = head_.nout(), K = natoms_;
+  const Eigen::MatrixXf& head_obs = forward_batch(online, obs_batch_.data(), batch, ws_obs_);
+  std::fill(d_out_.begin(), d_out_.begin() + static_cast<size_t>(batch) * nout, 0.0f);
+  const double inv_batch = 1.0 / batch;
+  double loss = 0.0;
+  for (int j = 0; j < batch; ++j) {
+    float* out = combined_.data() + static_cast<size_t>(j) * nout;
+    float* d_out = d_out_.data() + static_cast<size_t>(j) * nout;
+    head_.combine(head_obs.data() + static_cast<size_t>(j) * nhead, out);
+    const int a = action_batch_[j];
+    const double w = weight_[j];
+    if (K == 1) {
+      // Huber(Q(s,a) - y), weighted by the importance weight, mean over the batch
+      const double td = static_cast<double>(out[a]) - td_target_[j];
+      loss += w * huber(td, cfg_.huber_delta);
+      d_out[a] = static_cast<float>(w * huber_grad(td, cfg_.huber_delta) * inv_batch);
+      td_abs_[j] = static_cast<float>(std::abs(td));
+      q_taken_[j] = out[a];
+    } else {
+      // cross-entropy -sum_z m_z log p_z of the taken action's distribution; d/dL_z = p_z - m_z.
+      // The reported loss and the priority are the KL divergence (0 when the fit is perfect).
+      const float* logit = out + a * K;
+      const float* m = target_dist_.data() + static_cast<size_t>(j) * K;
+      float mx = logit[0];
+      for (int k = 1; k < K; ++k) mx = std::max(mx, logit[k]);
+      double sum = 0.0;
+      for (int k = 0; k < K; ++k) sum += std::exp(static_cast<double>(logit[k] - mx));
+      const double log_sum = std::log(sum) + mx;
+      double kl = 0.0, q = 0.0;
+      for (int k = 0; k < K; ++k) {
+        const double log_p = logit[k] - log_sum;
+        const double p = std::exp(log_p);
+        if (m[k] > 0.0f) kl += m[k] * (std::log(static_cast<double>(m[k])) - log_p);
+        q += p * head_.support[k];
+        d_out[a * K + k] = static_cast<float>(w * (p - m[k]) * inv_batch);
+      }
+      loss += w * kl;
+      td_abs_[j] = static_cast<float>(kl);
+      q_taken_[j] = static_cast<float>(q);
+    }
+    head_.combine_backward(d_out, d_head_.data() + static_cast<size_t>(j) * nhead);
+  }
+  return loss * inv_batch;
+}
+
+void RainbowLearner::optimizer_step() {
+  const int n = online_.nparams();
+  // clip the joint norm of (d mu, d sigma)
+  if (cfg_.grad_clip > 0.0) {
+    double sq = 0.0;
+    for (int i = 0; i < n; ++i) sq += static_cast<double>(grad_[i]) * grad_[i];
+    if (cfg_.noisy)
+      for (int i = 0; i < n; ++i) sq += static_cast<double>(grad_sigma_[i]) * grad_sigma_[i];
+    const double norm = std::sqrt(sq);
+    if (norm > cfg_.grad_clip) {
+      const float scale = static_cast<float>(cfg_.grad_clip / norm);
+      for (int i = 0; i < n; ++i) grad_[i] *= scale;
+      if (cfg_.noisy)
+        for (int i = 0; i < n; ++i) grad_sigma_[i] *= scale;
+    }
+  }
+  if (use_adam_) {
+    adam_.step(online_.params(), grad_.data());
+    if (cfg_.noisy) adam_sigma_.step(sigma_.data(), grad_sigma_.data());
+  } else {
+    sgd_.set_lr(sgd_lr_);
+    sgd_.step(online_.params(), grad_.data());
+    if (cfg_.noisy) {
+      sgd_sigma_.set_lr(sgd_lr_);
+      sgd_sigma_.step(sigma_.data(), grad_sigma_.data());
+    }
+  }
+}
+
+void RainbowLearner::update() {
+  const int batch = cfg_.batch;
+  const int n = online_.nparams();
+  replay_.sample(batch, beta_, replay_rng_, index_.data(), weight_.data());
+  beta_ = std::min(1.0, beta_ + cfg_.beta_increment);
+  gather();
+  if (cfg_.noisy) {
+    // independent noise for the online and the target net; the online sample serves both
+    // s_t and s_{t+n} (the a* choice)
+    sample_noisy(online_, sigma_, noise_rng_, online_noise_, online_eff_);
+    sample_noisy(target_, target_sigma_, noise_rng_, target_noise_, target_eff_);
+  }
+  compute_targets(batch);
+  const double loss = compute_loss(batch);
+  if (!std::isfinite(loss) ||
+      !all_finite(d_head_.data(), batch * head_.nhead())) {
+    ++skipped_updates_;
+    return;
+  }
+  std::fill(grad_.begin(), grad_.end(), 0.0f);
+  backward_batch(cfg_.noisy ? online_eff_ : online_, ws_obs_, d_head_.data(), grad_.data());
+  if (cfg_.noisy)  // theta_eff = mu + sigma * eps: d/dmu = g, d/dsigma = g * eps
+    for (int i = 0; i < n; ++i) grad_sigma_[i] = grad_[i] * online_noise_[i];
+  if (!all_finite(grad_.data(), n) || (cfg_.noisy && !all_finite(grad_sigma_.data(), n))) {
+    ++skipped_updates_;
+    return;
+  }
+  optimizer_step();
+  for (int j = 0; j < batch; ++j) replay_.update_priority(index_[j], td_abs_[j]);
+  // soft target update: target = (1 - tau) target + tau online
+  const float keep = static_cast<float>(1.0 - cfg_.tau);
+  soft_update(target_.params(), online_.params(), n, keep);
+  if (cfg_.noisy) soft_update(target_sigma_.data(), sigma_.data(), n, keep);
+  ++updates_;
+  double q_mean = 0.0;
+  for (int j = 0; j < batch; ++j) q_mean += q_taken_[j];
+  loss_sum_ += loss;
+  q_sum_ += q_mean / batch;
+  ++stat_count_;
+}
+
+void RainbowLearner::compute_td(const float* obs, const int* action, const float* reward,
+                                const float* next_obs, const float* discount, int batch,
+                                float* q_taken, float* target) {
+  prepare_batch(batch);
+  std::memcpy(obs_batch_.data(), obs, sizeof(float) * batch * nobs_);
+  std::memcpy(next_batch_.data(), next_obs, sizeof(float) * batch * nobs_);
+  for (int j = 0; j < batch; ++j) {
+    SUPERL_CHECK(action[j] >= 0 && action[j] < nact_, "compute_td: action out of range");
+    action_batch_[j] = action[j];
+    reward_batch_[j] = reward[j];
+    discount_batch_[j] = discount[j];
+    weight_[j] = 1.0f;
+  }
+  if (cfg_.noisy) {
+    sample_noisy(online_, sigma_, noise_rng_, online_noise_, online_eff_);
+    sample_noisy(target_, target_sigma_, noise_rng_, target_noise_, target_eff_);
+  }
+  compute_targets(batch);
+  compute_loss(batch);
+  for (int j = 0; j < batch; ++j) {
+    q_taken[j] = q_taken_[j];
+    if (natoms_ == 1) {
+      target[j] = td_target_[j];
+    } else {
+      double e = 0.0;
+      for (int k = 0; k < natoms_; ++k) e += target_dist_[static_cast<size_t>(j) * natoms_ + k] * head_.support[k];
+      target[j] = static_cast<float>(e);
+    }
+  }
+}
+
+std::unique_ptr<Policy> RainbowLearner::make_policy() const {
+  // the mean weights: greedy acting never uses layer noise
+  return std::make_unique<RainbowPolicy>(online_, head_);
+}
+
+void RainbowLearner::genetic_update(const float* best, GeneticRule rule, double tau) {
+  const int n = online_.nparams();
+  SUPERL_CHECK(all_finite(best, n), "genetic_update: best genome is not finite");
+  SUPERL_CHECK(tau >= 0.0 && tau <= 1.0, "genetic_update: tau outside [0, 1]");
+  const float t = static_cast<float>(tau);
+  float* online = online_.params();
+  float* target = target_.params();
+  switch (rule) {
+    case GeneticRule::kSoftBoth:
+      // SGRainbow: theta = tau*theta + (1-tau)*best for the agent and its target. The optimizer
+      // state is kept: a soft step stays near the weights Adam's moments were adapted to (the
+      // best child is a sparse mutation of the agent), so its step scale is still sensible.
+      soft_update(online, best, n, t);
+      soft_update(target, best, n, t);
+      break;
+    case GeneticRule::kCopyAgentSoftTarget:
+      // GRainbow-SGD: agent = best; target = tau*target + (1-tau)*best. The agent jumped:
+      // moments adapted to the old weights would be "balanced for the old drl_a" (paper
+      // 3.1.1), so they are forgotten (Adam restarts its bias correction, SGD its velocity).
+      std::memcpy(online, best, sizeof(float) * n);
+      soft_update(target, best, n, t);
+      adam_.reset();
+      sgd_.reset();
+      if (cfg_.noisy) {
+        adam_sigma_.reset();
+        sgd_sigma_.reset();
+      }
+      break;
+    case GeneticRule::kSoftAgentCopyTarget:
+      // GRainbow-Adam (appendix C): agent = tau*agent + (1-tau)*best; target = best. The agent
+      // moves softly, so Adam's moments are kept (this is the variant designed to keep Adam).
+      soft_update(online, best, n, t);
+      std::memcpy(target, best, sizeof(float) * n);
+      break;
+  }
+}
+
+bool RainbowLearner::add_experience(const std::vector<Transition>& batch) {
+  // the genetic evaluation hands over a random subset of its steps: no contiguous chains, so
+  // they are stored as 1-step transitions (bootstrap gamma^1) with the maximal priority
+  for (const Transition& t : batch) {
+    SUPERL_CHECK(t.action >= 0 && t.action < nact_, "rainbow: action index out of range");
+    if (!std::isfinite(t.reward) || !all_finite(t.obs, nobs_) || !all_finite(t.next_obs, nobs_)) {
+      ++skipped_transitions_;
+      continue;
+    }
+    replay_.push(t.obs, t.action, t.reward, t.next_obs, t.terminal, 1);
+  }
+  return true;
+}
+
+LearnerStats RainbowLearner::stats() const {
+  // loss and Q: means over the updates of the last finished episode (before the first episode
+  // ends: over the updates so far)
+  double loss = last_loss_, q = last_q_;
+  if (episodes_ == 0 && stat_count_ > 0) {
+    loss = loss_sum_ / stat_count_;
+    q = q_sum_ / stat_count_;
+  }
+  LearnerStats s;
+  s.values = {
+      {"losses/td_loss", loss},
+      {"charts/mean_q", q},
+      {"charts/beta", beta_},
+      {"charts/epsilon", epsilon_},
+      {"charts/lr", lr()},
+      {"charts/replay_size", static_cast<double>(replay_.size())},
+      {"charts/updates", static_cast<double>(updates_)},
+      {"charts/skipped_updates", static_cast<double>(skipped_updates_)},
+  };
+  return s;
+}
+
+}  // namespace superl

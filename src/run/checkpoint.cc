@@ -1,0 +1,150 @@
+#include "run/checkpoint.h"
+
+#include <cstring>
+
+#include "core/error.h"
+#include "core/fs.h"
+
+namespace superl {
+
+uint64_t fnv1a64(const void* data, size_t n) {
+  const unsigned char* p = static_cast<const unsigned char*>(data);
+  uint64_t h = 0xcbf29ce484222325ull;
+  for (size_t i = 0; i < n; ++i) {
+    h ^= p[i];
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+namespace {
+
+constexpr uint32_t kMaxString = 256;
+constexpr uint32_t kMaxLayers = 64;
+constexpr uint64_t kMaxPayload = 1ull << 32;
+
+void put_u32(std::string& out, uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); }
+void put_u64(std::string& out, uint64_t v) { out.append(reinterpret_cast<const char*>(&v), 8); }
+void put_str(std::string& out, const std::string& s) {
+  put_u32(out, static_cast<uint32_t>(s.size()));
+  out += s;
+}
+
+// a bounded reader: every read checks that the bytes are there
+class Reader {
+ public:
+  Reader(const std::string& bytes, const std::string& label) : b_(bytes), label_(label) {}
+  void need(size_t n, const char* what) {
+    if (b_.size() - pos_ < n)
+      throw Error("checkpoint " + label_ + ": truncated (" + what + " missing)");
+  }
+  uint32_t u32(const char* what) {
+    need(4, what);
+    uint32_t v;
+    std::memcpy(&v, b_.data() + pos_, 4);
+    pos_ += 4;
+    return v;
+  }
+  uint64_t u64(const char* what) {
+    need(8, what);
+    uint64_t v;
+    std::memcpy(&v, b_.data() + pos_, 8);
+    pos_ += 8;
+    return v;
+  }
+  std::string str(const char* what) {
+    uint32_t n = u32(what);
+    if (n > kMaxString)
+      throw Error("checkpoint " + label_ + ": " + what + " is " + std::to_string(n) +
+                  " bytes long (corrupt header)");
+    need(n, what);
+    std::string s = b_.substr(pos_, n);
+    pos_ += n;
+    return s;
+  }
+  const char* here() const { return b_.data() + pos_; }
+  size_t left() const { return b_.size() - pos_; }
+  void skip(size_t n) { pos_ += n; }
+
+ private:
+  const std::string& b_;
+  const std::string& label_;
+  size_t pos_ = 0;
+};
+
+}  // namespace
+
+std::string encode_checkpoint(const PolicyCheckpoint& c) {
+  std::string out(kCheckpointMagic, 8);
+  put_u32(out, kCheckpointVersion);
+  put_str(out, c.task);
+  put_str(out, c.algo);
+  put_u32(out, static_cast<uint32_t>(c.sizes.size()));
+  for (int s : c.sizes) put_u32(out, static_cast<uint32_t>(s));
+  for (Activation a : c.acts) put_u32(out, static_cast<uint32_t>(a));
+  const uint64_t payload = c.genome.size() * sizeof(float);
+  put_u64(out, payload);
+  put_u64(out, fnv1a64(c.genome.data(), payload));
+  out.append(reinterpret_cast<const char*>(c.genome.data()), payload);
+  return out;
+}
+
+PolicyCheckpoint decode_checkpoint(const std::string& bytes, const std::string& label) {
+  Reader r(bytes, label);
+  r.need(8, "magic");
+  if (std::memcmp(r.here(), kCheckpointMagic, 8) != 0)
+    throw Error("checkpoint " + label + ": not a superl checkpoint (wrong magic)");
+  r.skip(8);
+  const uint32_t version = r.u32("version");
+  if (version > kCheckpointVersion)
+    throw Error("checkpoint " + label + ": format version " + std::to_string(version) +
+                " is newer than this superl reads (" + std::to_string(kCheckpointVersion) + ")");
+  if (version == 0) throw Error("checkpoint " + label + ": format version 0 is invalid");
+  PolicyCheckpoint c;
+  c.task = r.str("task name");
+  c.algo = r.str("algo name");
+  const uint32_t nsizes = r.u32("layer count");
+  if (nsizes < 2 || nsizes > kMaxLayers)
+    throw Error("checkpoint " + label + ": " + std::to_string(nsizes) +
+                " layer sizes (corrupt header)");
+  uint64_t nparams = 0;
+  for (uint32_t i = 0; i < nsizes; ++i) {
+    uint32_t s = r.u32("layer sizes");
+    if (s == 0 || s > 1024)
+      throw Error("checkpoint " + label + ": layer width " + std::to_string(s) + " (corrupt header)");
+    c.sizes.push_back(static_cast<int>(s));
+    if (i > 0) nparams += static_cast<uint64_t>(c.sizes[i - 1]) * s + s;
+  }
+  for (uint32_t i = 0; i + 1 < nsizes; ++i) {
+    uint32_t a = r.u32("activations");
+    if (a > static_cast<uint32_t>(Activation::kTanh))
+      throw Error("checkpoint " + label + ": unknown activation " + std::to_string(a));
+    c.acts.push_back(static_cast<Activation>(a));
+  }
+  const uint64_t payload = r.u64("payload size");
+  const uint64_t checksum = r.u64("checksum");
+  if (payload > kMaxPayload || payload != nparams * sizeof(float))
+    throw Error("checkpoint " + label + ": payload of " + std::to_string(payload) +
+                " bytes does not match the network's " + std::to_string(nparams) + " parameters");
+  if (r.left() < payload)
+    throw Error("checkpoint " + label + ": truncated (" + std::to_string(r.left()) + " of " +
+                std::to_string(payload) + " payload bytes)");
+  if (r.left() > payload)
+    throw Error("checkpoint " + label + ": " + std::to_string(r.left() - payload) +
+                " unexpected bytes after the payload");
+  if (fnv1a64(r.here(), payload) != checksum)
+    throw Error("checkpoint " + label + ": checksum mismatch (the file is corrupt)");
+  c.genome.resize(nparams);
+  std::memcpy(c.genome.data(), r.here(), payload);
+  return c;
+}
+
+void save_checkpoint(const std::string& path, const PolicyCheckpoint& c) {
+  write_file_atomic(path, encode_checkpoint(c));
+}
+
+PolicyCheckpoint load_checkpoint(const std::string& path) {
+  return decode_checkpoint(read_file(path), path);
+}
+
+}  // namespace superl

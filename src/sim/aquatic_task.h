@@ -1,0 +1,131 @@
+// the aquatic task's concrete class, for tests, rendering (the wave height field) and benchmarks;
+// everything else uses it through Task (make_aquatic_task in sim/aquatic.h).
+#pragma once
+#include <memory>
+#include <vector>
+
+#include "sim/scene.h"
+#include "sim/task.h"
+#include "sim/waves.h"
+
+namespace superl {
+
+// every parameter comes from the scene's <custom><numeric name="aquatic_..."> (defaults in
+// brackets are used when the scene does not set one; model/aquatic.xml documents each)
+struct AquaticParams {
+  double thrust_max = 10.0;          // N per thruster at |action| = 1
+  double water_density = 1025.0;     // kg/m^3
+  int hull_samples = 4;              // buoyancy/drag points along each hull
+  double drag_linear[3] = {10, 40, 60};     // N s/m, whole boat, body axes (surge sway heave)
+  double drag_quadratic[3] = {6, 40, 60};   // N s^2/m^2
+  double angular_damping[3] = {0.5, 0.5, 0.5};  // N m s about body x y z
+  double target_distance_min = 1.5;  // m
+  double target_distance_max = 4.0;  // m; also the distance observation's scale
+  double success_radius = 0.5;       // m
+  double control_dt = 0.2;           // s, requested (the task rounds to whole physics steps)
+  int max_steps = 100;               // control steps before a timeout
+  double start[3] = {0, 0, 0};       // x, y (m), yaw (rad) of the start pose
+  WaveRanges waves;                  // the per-episode sea
+  double pitch_scale = 0.785398;     // rad: observation pitch / pitch_scale, clipped to [-1, 1]
+  double max_tilt = 1.2;             // rad: beyond this the boat has capsized (diverged)
+};
+
+// reads and validates the parameters; throws superl::Error naming the scene, the numeric and
+// the reason
+AquaticParams read_aquatic_params(const Scene& scene);
+
+class AquaticTask : public Task {
+ public:
+  explicit AquaticTask(std::shared_ptr<const Scene> scene);
+
+  const TaskInfo& info() const override { return info_; }
+  void restart() override;
+  void reset(Rng& rng) override;
+  void observe(float* obs) const override;
+  StepResult step(const Action& action) override;
+
+  const mjModel* model() const override { return model_; }
+  mjData* data() const override { return data_.get(); }
+  int steps() const override { return steps_; }
+  double target_distance() const override;
+  void target_position(double xy[2]) const override;
+  long physics_steps() const override { return physics_steps_; }
+
+  // the sea of the current episode and its clock (seconds since it began)
+  const WaveField& waves() const { return waves_; }
+  double wave_time() const;
+  // the `waves` hfield and its geom
+  int hfield_id() const { return hfield_id_; }
+  int water_geom_id() const { return water_geom_; }
+  // fills the `waves` hfield elevation (nrow*ncol floats) with the surface now, positioned
+  // where the water geom was at the last kinematics pass; then mjr_uploadHField
+  void fill_hfield(float* out) const;
+
+  // pose of the boat from its free joint: yaw (rad, CCW from world x), pitch (rad, bow up),
+  // tilt (rad, angle of its deck normal from vertical), centre height (m)
+  double yaw() const;
+  double pitch() const;
+  double tilt() const;
+  double height() const;
+  const AquaticParams& params() const { return params_; }
+  // replaces the sea's ranges for the following resets (tests: calm or roughest seas)
+  void set_wave_ranges(const WaveRanges& ranges);
+  // the rest draft of the hulls (m) and the number of buoyancy points
+  double rest_draft() const { return rest_draft_; }
+  int npoints() const { return static_cast<int>(points_.size()); }
+
+ private:
+  // a buoyancy/drag sample point at the bottom of a hull
+  struct HullPoint {
+    double local[3];    // position in the boat's body frame
+    double area;        // waterplane area it stands for, m^2
+    double depth_max;   // submerged depth at which its column is full (the hull height), m
+  };
+
+  void place_at_start();
+  void move_water_under_boat();
+  // water, damping and thrust forces into the free joint's qfrc_applied, from the kinematics
+  // of mj_step1
+  void apply_forces(double thrust_left, double thrust_right);
+  bool absurd_state() const;
+  void boat_rotation(double mat[9]) const;
+
+  std::shared_ptr<const Scene> scene_;
+  const mjModel* model_;
+  SimData data_;
+  AquaticParams params_;
+  TaskInfo info_;
+  int substeps_ = 1;            // physics steps per control step
+
+  // scene elements
+  int boat_body_ = -1;
+  int qpos_adr_ = -1;           // free joint: position (3) then quaternion (4)
+  int dof_adr_ = -1;            // free joint: linear velocity (world, 3) then angular (body, 3)
+  int thruster_site_[2] = {-1, -1};  // left, right
+  int target_mocap_ = -1;
+  int water_mocap_ = -1;
+  int water_geom_ = -1;
+  int hfield_id_ = -1;
+  std::vector<HullPoint> points_;  // made once
+  double rest_draft_ = 0.0;
+  double start_z_ = 0.0;        // body-origin height at rest on calm water
+  double inv_rest_draft_ = 0.0;
+  // per-point drag coefficients, body axes
+  double point_drag_linear_[3] = {0, 0, 0};
+  double point_drag_quadratic_[3] = {0, 0, 0};
+
+  // per physics step scratch: the points in the world, their wave samples
+  double point_offset_[WavePoints::kMaxPoints][3];  // (npoints, 3) rotated body offsets
+  WavePoints wave_points_;
+
+  // episode state
+  WaveField waves_;
+  double wave_t0_ = 0.0;        // d->time when the sea began
+  double target_[2] = {0, 0};
+  double distance_prev_ = 0.0;
+  int steps_ = 0;
+  bool continue_next_ = false;  // the last episode ended in a success: keep the pose
+  long physics_steps_ = 0;
+};
+
+}  // namespace superl

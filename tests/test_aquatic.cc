@@ -1,0 +1,664 @@
+// the aquatic task and its wave field (src/sim/aquatic.cc, src/sim/waves.cc)
+#include <catch2/catch.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include "core/error.h"
+#include "sim/aquatic.h"
+#include "sim/aquatic_task.h"
+#include "sim/registry.h"
+
+using namespace superl;
+
+namespace {
+
+constexpr double kPi = 3.141592653589793;
+
+AquaticTask& as_aquatic(const LoadedTask& loaded) {
+  auto* task = dynamic_cast<AquaticTask*>(loaded.task.get());
+  REQUIRE(task != nullptr);
+  return *task;
+}
+
+std::string aquatic_xml() {
+  const std::string path = model_dir() + "/aquatic.xml";
+  std::ifstream in(path);
+  REQUIRE(in.good());
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// replaces the one occurrence of `from` (which must exist) by `to`
+std::string replace_once(std::string text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  INFO("looking for " << from);
+  REQUIRE(at != std::string::npos);
+  return text.replace(at, from.size(), to);
+}
+
+// sets the data of <numeric name="NAME" data="..."/> in the scene text
+std::string set_numeric(const std::string& xml, const std::string& name, const std::string& data) {
+  const std::string key = "name=\"" + name + "\" data=\"";
+  const size_t at = xml.find(key);
+  INFO("numeric " << name);
+  REQUIRE(at != std::string::npos);
+  const size_t begin = at + key.size();
+  const size_t end = xml.find('"', begin);
+  std::string out = xml;
+  return out.replace(begin, end - begin, data);
+}
+
+// the aquatic task on its scene with episodes long enough to watch the boat for minutes
+struct LongTask {
+  std::unique_ptr<Task> owner;
+  AquaticTask* task;
+};
+LongTask long_episode_task() {
+  const std::string xml = set_numeric(aquatic_xml(), "aquatic_max_steps", "100000");
+  LongTask out;
+  out.owner = make_aquatic_task(Scene::from_string(xml, "aquatic.xml (long episodes)"));
+  out.task = dynamic_cast<AquaticTask*>(out.owner.get());
+  REQUIRE(out.task != nullptr);
+  return out;
+}
+
+// the roughest sea the scene's ranges allow: largest amplitudes, shortest (steepest) waves,
+// fastest, every component
+WaveRanges roughest(const AquaticTask& task) {
+  WaveRanges w = task.params().waves;
+  w.amplitude_min = w.amplitude_max;
+  w.wavelength_max = w.wavelength_min;
+  w.speed_min = w.speed_max;
+  return w;
+}
+
+WaveRanges calm(const AquaticTask& task) {
+  WaveRanges w = task.params().waves;
+  w.amplitude_min = w.amplitude_max = 0.0;
+  return w;
+}
+
+// a simple reactive controller that reaches targets: turn towards the bearing, go forward when
+// it is ahead
+void steer(const float obs[3], float action[2]) {
+  const double bearing = obs[1];  // angle / pi, > 0: target to port (left)
+  const double ahead = std::cos(bearing * kPi);
+  const double forward = ahead > 0 ? ahead * ahead : 0.0;
+  const double turn = 4.0 * bearing;  // port target: more right thrust
+  action[0] = static_cast<float>(std::max(-1.0, std::min(1.0, forward - turn)));
+  action[1] = static_cast<float>(std::max(-1.0, std::min(1.0, forward + turn)));
+}
+
+struct Stats {
+  double sum = 0, sum2 = 0;
+  int n = 0;
+  void add(double x) {
+    sum += x;
+    sum2 += x * x;
+    ++n;
+  }
+  double mean() const { return sum / n; }
+  double stddev() const { return std::sqrt(std::max(0.0, sum2 / n - mean() * mean())); }
+};
+
+}  // namespace
+
+TEST_CASE("aquatic: loads, declares its interface, random actions keep observations in range",
+          "[aquatic]") {
+  LoadedTask loaded = load_task("aquatic");
+  Task& task = *loaded.task;
+  const TaskInfo& info = task.info();
+  CHECK(info.name == "aquatic");
+  REQUIRE(info.nobs == 3);
+  REQUIRE(info.nact == 2);
+  CHECK_FALSE(info.discrete);
+  REQUIRE(info.obs_low.size() == 3);
+  REQUIRE(info.obs_high.size() == 3);
+  CHECK(info.obs_names == std::vector<std::string>{"target_distance", "target_bearing", "pitch"});
+  CHECK(info.action_names == std::vector<std::string>{"thrust_left", "thrust_right"});
+  CHECK(info.max_steps > 0);
+  CHECK(info.control_dt > 0.0);
+
+  Rng actions(1, Stream::kTest);
+  Rng episodes(2, Stream::kEpisode);
+  task.reset(episodes);
+  int terminals = 0;
+  for (int i = 0; i < 1000; ++i) {
+    float a[2] = {static_cast<float>(actions.uniform(-1, 1)),
+                  static_cast<float>(actions.uniform(-1, 1))};
+    StepResult r = task.step(Action::continuous(a));
+    REQUIRE(r.terminal != Terminal::kDiverged);
+    REQUIRE(std::isfinite(r.reward));
+    REQUIRE(std::isfinite(r.dense_reward));
+    float obs[3];
+    task.observe(obs);
+    for (int k = 0; k < 3; ++k) {
+      INFO("step " << i << " obs " << k << " = " << obs[k]);
+      REQUIRE(std::isfinite(obs[k]));
+      REQUIRE(obs[k] >= info.obs_low[k]);
+      REQUIRE(obs[k] <= info.obs_high[k]);
+    }
+    if (r.terminal != Terminal::kNone) {
+      ++terminals;
+      task.reset(episodes);
+    }
+  }
+  // 1000 steps of 100-step episodes: at least 9 ended (timeouts or lucky successes)
+  CHECK(terminals >= 9);
+}
+
+TEST_CASE("aquatic: observation conventions: distance, bearing to port > 0, pitch bow-up > 0",
+          "[aquatic]") {
+  LoadedTask loaded = load_task("aquatic");
+  AquaticTask& task = as_aquatic(loaded);
+  task.set_wave_ranges(calm(task));
+  Rng episodes(16, Stream::kEpisode);
+  task.reset(episodes);
+  double target[2];
+  task.target_position(target);
+  mjData* d = task.data();
+  const double dx = target[0] - d->qpos[0], dy = target[1] - d->qpos[1];
+  // turn the boat so the target is 0.5 rad to port, and raise the bow by 0.1 rad: the pose is
+  // yaw about world z, then a rotation about the body y axis by -pitch (y points to port, so a
+  // positive rotation about it lowers the bow)
+  const double yaw = std::atan2(dy, dx) - 0.5, pitch = 0.1;
+  const mjtNum q_yaw[4] = {std::cos(yaw / 2), 0, 0, std::sin(yaw / 2)};
+  const mjtNum q_pitch[4] = {std::cos(-pitch / 2), 0, std::sin(-pitch / 2), 0};
+  mju_mulQuat(d->qpos + 3, q_yaw, q_pitch);
+  float obs[3];
+  task.observe(obs);
+  const AquaticParams& p = task.params();
+  CHECK(obs[0] == Approx(std::hypot(dx, dy) / p.target_distance_max).margin(1e-6));
+  CHECK(obs[1] == Approx(0.5 / kPi).margin(1e-6));
+  CHECK(obs[2] == Approx(pitch / p.pitch_scale).margin(1e-6));
+  CHECK(task.pitch() == Approx(pitch).margin(1e-12));
+  CHECK(task.yaw() == Approx(std::remainder(yaw, 2 * kPi)).margin(1e-12));
+  // a target to starboard has a negative bearing; the bearing wraps to [-1, 1]
+  const mjtNum q_other[4] = {std::cos((yaw + 1.0) / 2), 0, 0, std::sin((yaw + 1.0) / 2)};
+  mju_copy4(d->qpos + 3, q_other);
+  task.observe(obs);
+  CHECK(obs[1] == Approx(-0.5 / kPi).margin(1e-6));
+  const mjtNum q_behind[4] = {std::cos((yaw + 0.5 + kPi - 0.01) / 2), 0, 0,
+                              std::sin((yaw + 0.5 + kPi - 0.01) / 2)};
+  mju_copy4(d->qpos + 3, q_behind);
+  task.observe(obs);
+  CHECK(std::fabs(obs[1]) == Approx(1.0 - 0.01 / kPi).margin(1e-6));
+}
+
+TEST_CASE("aquatic: with zero thrust the boat floats for 120 s on the roughest sea", "[aquatic]") {
+  LongTask loaded = long_episode_task();
+  AquaticTask& task = *loaded.task;
+  task.set_wave_ranges(roughest(task));
+  Rng episodes(3, Stream::kEpisode);
+  task.reset(episodes);
+  REQUIRE(task.waves().ncomponents() > 0);
+  const double crest = task.waves().max_height();
+  const double hull_height = 0.12;
+  const float zero[2] = {0, 0};
+  const int nsteps = static_cast<int>(std::lround(120.0 / task.info().control_dt));
+  double worst_above = -1e9, worst_below = 1e9, fastest = 0.0, most_tilted = 0.0;
+  Stats keel;
+  for (int i = 0; i < nsteps; ++i) {
+    StepResult r = task.step(Action::continuous(zero));
+    REQUIRE(r.terminal == Terminal::kNone);  // no divergence; a long way to the timeout
+    const mjtNum* q = task.data()->qpos;
+    // the keel (body origin) relative to the local surface: at rest it is one draft below
+    const double relative = q[2] - task.waves().height(q[0], q[1], task.wave_time());
+    keel.add(relative);
+    worst_above = std::max(worst_above, relative);
+    worst_below = std::min(worst_below, relative);
+    fastest = std::max(fastest, mju_norm3(task.data()->qvel));
+    most_tilted = std::max(most_tilted, task.tilt());
+  }
+  INFO("keel relative to surface in [" << worst_below << ", " << worst_above << "] m, mean "
+       << keel.mean() << " m, rest draft " << task.rest_draft() << " m, crest "
+       << crest << " m, speed <= " << fastest << " m/s, tilt <= " << most_tilted << " rad");
+  // not sunk: the keel never goes a full hull height under the surface; not flown: it never
+  // rises more than 5 cm out of it; bounded speed and tilt
+  CHECK(worst_below > -hull_height);
+  CHECK(worst_above < 0.05);
+  CHECK(fastest < 2.0);
+  CHECK(most_tilted < 0.6);
+  // on average it floats at its Archimedes draft (mass / (rho * waterplane area)), 2.9 cm
+  CHECK(keel.mean() == Approx(-task.rest_draft()).margin(0.2 * task.rest_draft()));
+  // and the sea was rough: the crest height is the top of the amplitude range times K
+  CHECK(crest == Approx(task.params().waves.amplitude_max * task.params().waves.ncomponents));
+}
+
+TEST_CASE("aquatic: pitch follows the waves and is still on a calm sea", "[aquatic]") {
+  LongTask loaded = long_episode_task();
+  AquaticTask& task = *loaded.task;
+  const float zero[2] = {0, 0};
+  // the pitch's standard deviation over 35 s (after 5 s of build-up), averaged over four seas:
+  // the sea's direction is random and waves from abeam rock the boat in roll, not pitch
+  auto pitch_std = [&](const WaveRanges& sea, uint64_t seed) {
+    task.set_wave_ranges(sea);
+    double sum = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      task.restart();
+      Rng episodes(seed, Stream::kEpisode, k);
+      task.reset(episodes);
+      Stats pitch;
+      for (int i = 0; i < 200; ++i) {
+        StepResult r = task.step(Action::continuous(zero));
+        REQUIRE(r.terminal == Terminal::kNone);
+        if (i >= 25) pitch.add(task.pitch());
+      }
+      sum += pitch.stddev();
+    }
+    return sum / 4;
+  };
+  const double rough = pitch_std(roughest(task), 4);
+  const double usual = pitch_std(task.params().waves, 5);
+  const double still = pitch_std(calm(task), 6);
+  INFO("pitch std: rough " << rough << ", usual " << usual << ", calm " << still << " rad");
+  CHECK(rough > 0.015);  // ~1 degree
+  CHECK(usual > 0.005);
+  CHECK(still < 1e-6);   // the boat floats level: its centre of mass is over its buoyancy
+}
+
+TEST_CASE("aquatic: equal thrust drives forward, unequal thrust turns", "[aquatic]") {
+  LoadedTask loaded = load_task("aquatic");
+  AquaticTask& task = as_aquatic(loaded);
+  task.set_wave_ranges(calm(task));
+  Rng episodes(7, Stream::kEpisode);
+  // 4 s of a constant action from the start pose; returns (forward, left) displacement in the
+  // start frame and the yaw change
+  auto run = [&](float left, float right, double out[3]) {
+    task.restart();
+    task.reset(episodes);
+    const double x0 = task.data()->qpos[0], y0 = task.data()->qpos[1], yaw0 = task.yaw();
+    const float a[2] = {left, right};
+    for (int i = 0; i < 20; ++i) {
+      StepResult r = task.step(Action::continuous(a));
+      REQUIRE(r.terminal != Terminal::kDiverged);
+    }
+    const double dx = task.data()->qpos[0] - x0, dy = task.data()->qpos[1] - y0;
+    out[0] = dx * std::cos(yaw0) + dy * std::sin(yaw0);
+    out[1] = -dx * std::sin(yaw0) + dy * std::cos(yaw0);
+    out[2] = std::remainder(task.yaw() - yaw0, 2 * kPi);
+  };
+  double ahead[3], astern[3], starboard[3], port[3];
+  run(1, 1, ahead);
+  run(-1, -1, astern);
+  run(1, 0.2f, starboard);
+  run(0.2f, 1, port);
+  INFO("ahead " << ahead[0] << " " << ahead[1] << " " << ahead[2]);
+  CHECK(ahead[0] > 2.5);  // ~1.1 m/s top speed
+  CHECK(std::fabs(ahead[1]) < 0.05);
+  CHECK(std::fabs(ahead[2]) < 0.01);
+  CHECK(astern[0] < -2.5);
+  // the convention: more left thrust turns to starboard (clockwise from above, yaw decreases)
+  INFO("starboard " << starboard[2] << ", port " << port[2]);
+  CHECK(starboard[2] < -0.5);
+  CHECK(port[2] > 0.5);
+  CHECK(starboard[2] == Approx(-port[2]).margin(1e-9));  // mirror symmetric on calm water
+
+  // also on waves: forward motion wins over wave drift
+  task.set_wave_ranges(roughest(task));
+  double rough_ahead[3];
+  run(1, 1, rough_ahead);
+  CHECK(rough_ahead[0] > 2.0);
+}
+
+TEST_CASE("aquatic: rewards, timeouts and continuation after a success", "[aquatic]") {
+  LoadedTask loaded = load_task("aquatic");
+  AquaticTask& task = as_aquatic(loaded);
+  const AquaticParams& p = task.params();
+  Rng episodes(8, Stream::kEpisode);
+
+  // the controller reaches the target: +1, dense reward sums to 10 (d0 - d_end)
+  task.reset(episodes);
+  const double start_x = task.data()->qpos[0], start_y = task.data()->qpos[1];
+  const double d0 = task.target_distance();
+  CHECK(d0 >= p.target_distance_min);
+  CHECK(d0 <= p.target_distance_max);
+  double dense = 0.0;
+  StepResult r;
+  for (int i = 0; i < task.info().max_steps && r.terminal == Terminal::kNone; ++i) {
+    float obs[3], a[2];
+    task.observe(obs);
+    steer(obs, a);
+    r = task.step(Action::continuous(a));
+    dense += r.dense_reward;
+    if (r.terminal == Terminal::kNone) CHECK(r.reward == 0.0);
+  }
+  REQUIRE(r.terminal == Terminal::kSuccess);
+  CHECK(r.reward == 1.0);
+  CHECK(task.target_distance() < p.success_radius);
+  CHECK(dense == Approx(10.0 * (d0 - task.target_distance())).margin(1e-9));
+
+  // after a success the next episode starts where the boat is, with a new target
+  // and the new sea crossfades from the old one: the surface under it does not jump
+  const double x = task.data()->qpos[0], y = task.data()->qpos[1];
+  const double surface = task.waves().height(x, y, task.wave_time());
+  double old_target[2], new_target[2];
+  task.target_position(old_target);
+  task.reset(episodes);
+  task.target_position(new_target);
+  CHECK(task.data()->qpos[0] == x);
+  CHECK(task.data()->qpos[1] == y);
+  CHECK(task.wave_time() == 0.0);
+  CHECK(task.waves().height(x, y, task.wave_time()) == Approx(surface).margin(1e-9));
+  CHECK(task.steps() == 0);
+  CHECK(std::hypot(new_target[0] - old_target[0], new_target[1] - old_target[1]) > 0.1);
+
+  // doing nothing on a calm sea times out: -1 after max_steps, then back to the start pose
+  task.set_wave_ranges(calm(task));
+  task.reset(episodes);
+  const float zero[2] = {0, 0};
+  r = StepResult();
+  int n = 0;
+  while (r.terminal == Terminal::kNone) {
+    r = task.step(Action::continuous(zero));
+    ++n;
+  }
+  CHECK(r.terminal == Terminal::kTimeout);
+  CHECK(r.reward == -1.0);
+  CHECK(n == task.info().max_steps);
+  task.reset(episodes);
+  CHECK(task.data()->qpos[0] == start_x);
+  CHECK(task.data()->qpos[1] == start_y);
+}
+
+TEST_CASE("aquatic: same seed gives a bitwise identical episode, another seed another one",
+          "[aquatic]") {
+  LoadedTask loaded = load_task("aquatic");
+  // a second task on the same scene, as a second thread would have
+  std::unique_ptr<Task> twin = make_aquatic_task(loaded.scene);
+
+  // three episodes under the controller plus exploration noise (successes continue the pose
+  // and crossfade the sea), recorded bit for bit
+  auto record = [](Task& task, uint64_t seed) {
+    std::vector<double> trace;
+    task.restart();
+    Rng noise(seed, Stream::kAction);
+    for (int e = 0; e < 3; ++e) {
+      Rng episode(seed, Stream::kEpisode, e);
+      task.reset(episode);
+      double target[2];
+      task.target_position(target);
+      trace.insert(trace.end(), target, target + 2);
+      for (;;) {
+        float obs[3], a[2];
+        task.observe(obs);
+        steer(obs, a);
+        for (float& v : a) v += static_cast<float>(0.3 * noise.normal());
+        StepResult r = task.step(Action::continuous(a));
+        trace.insert(trace.end(), obs, obs + 3);
+        trace.push_back(r.reward);
+        trace.push_back(r.dense_reward);
+        trace.push_back(static_cast<double>(r.terminal));
+        const mjData* d = task.data();
+        trace.insert(trace.end(), d->qpos, d->qpos + task.model()->nq);
+        trace.insert(trace.end(), d->qvel, d->qvel + task.model()->nv);
+        if (r.terminal != Terminal::kNone) break;
+      }
+    }
+    return trace;
+  };
+  const std::vector<double> a = record(*loaded.task, 11);
+  const std::vector<double> b = record(*twin, 11);
+  const std::vector<double> again = record(*loaded.task, 11);  // restart() forgets everything
+  REQUIRE(a.size() == b.size());
+  REQUIRE(a.size() == again.size());
+  CHECK(std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);
+  CHECK(std::memcmp(a.data(), again.data(), a.size() * sizeof(double)) == 0);
+
+  // another seed: another target and another sea
+  AquaticTask& one = as_aquatic(loaded);
+  AquaticTask& two = dynamic_cast<AquaticTask&>(*twin);
+  one.restart();
+  two.restart();
+  Rng seed1(21, Stream::kEpisode), seed2(22, Stream::kEpisode);
+  one.reset(seed1);
+  two.reset(seed2);
+  double t1[2], t2[2];
+  one.target_position(t1);
+  two.target_position(t2);
+  CHECK(std::hypot(t1[0] - t2[0], t1[1] - t2[1]) > 1e-3);
+  REQUIRE(one.waves().ncomponents() == two.waves().ncomponents());
+  CHECK(one.waves().component(0).amplitude != two.waves().component(0).amplitude);
+  CHECK(one.waves().component(0).phase != two.waves().component(0).phase);
+  CHECK(one.waves().height(0.3, 0.2, 2.0) != two.waves().height(0.3, 0.2, 2.0));
+}
+
+TEST_CASE("aquatic: an edited scene lacking a required element is rejected naming it",
+          "[aquatic]") {
+  const std::string xml = aquatic_xml();
+  // the scene itself loads
+  REQUIRE_NOTHROW(make_aquatic_task(Scene::from_string(xml, "aquatic.xml")));
+
+  struct Case {
+    std::string from, to, message;
+  };
+  const std::vector<Case> cases = {
+      {"name=\"thruster_left\"", "name=\"thruster_port\"",
+       "scene edited.xml lacks site 'thruster_left' (needed by task aquatic)"},
+      {"name=\"thruster_right\"", "name=\"thruster_starboard\"",
+       "lacks site 'thruster_right' (needed by task aquatic)"},
+      {"geom name=\"hull_left\"", "geom name=\"float_left\"",
+       "lacks geom 'hull_left' (needed by task aquatic)"},
+      {"body name=\"target\"", "body name=\"goal\"", "lacks body 'target' (needed by task aquatic)"},
+      {"geom name=\"water\"", "geom name=\"sea\"", "lacks geom 'water' (needed by task aquatic)"},
+  };
+  for (const Case& c : cases) {
+    INFO("renaming " << c.from);
+    const std::string edited = replace_once(xml, c.from, c.to);
+    auto scene = Scene::from_string(edited, "edited.xml");
+    REQUIRE_THROWS_WITH(make_aquatic_task(scene), Catch::Contains(c.message));
+  }
+  // the hfield and the boat body are referenced elsewhere: rename them with their references
+  {
+    std::string edited = replace_once(xml, "hfield name=\"waves\"", "hfield name=\"swell\"");
+    edited = replace_once(edited, "hfield=\"waves\"", "hfield=\"swell\"");
+    REQUIRE_THROWS_WITH(make_aquatic_task(Scene::from_string(edited, "edited.xml")),
+                        Catch::Contains("lacks hfield 'waves' (needed by task aquatic)"));
+  }
+  {
+    std::string edited = replace_once(xml, "body name=\"drone\"", "body name=\"boat\"");
+    edited = replace_once(edited, "target=\"drone\"", "target=\"boat\"");
+    REQUIRE_THROWS_WITH(make_aquatic_task(Scene::from_string(edited, "edited.xml")),
+                        Catch::Contains("lacks body 'drone' (needed by task aquatic)"));
+  }
+  // bad parameters name the numeric and the reason
+  REQUIRE_THROWS_WITH(
+      make_aquatic_task(Scene::from_string(set_numeric(xml, "aquatic_control_dt", "0.015"), "e")),
+      Catch::Contains("'aquatic_control_dt'") && Catch::Contains("multiple of the timestep"));
+  REQUIRE_THROWS_WITH(
+      make_aquatic_task(Scene::from_string(set_numeric(xml, "aquatic_wave_length", "6 2"), "e")),
+      Catch::Contains("'aquatic_wave_length'") && Catch::Contains("min <= max"));
+  REQUIRE_THROWS_WITH(
+      make_aquatic_task(Scene::from_string(set_numeric(xml, "aquatic_hull_samples", "2.5"), "e")),
+      Catch::Contains("'aquatic_hull_samples'") && Catch::Contains("whole number"));
+}
+
+TEST_CASE("aquatic: a boat that flies off ends the episode as diverged, observations finite",
+          "[aquatic]") {
+  // a thrust of 10 kN on a 6 kg boat: tens of m/s within one control step
+  const std::string xml = set_numeric(aquatic_xml(), "aquatic_thrust_max", "10000");
+  std::unique_ptr<Task> task = make_aquatic_task(Scene::from_string(xml, "rocket.xml"));
+  Rng episodes(9, Stream::kEpisode);
+  task->reset(episodes);
+  const float full[2] = {1, 1};
+  StepResult r;
+  for (int i = 0; i < 5 && r.terminal == Terminal::kNone; ++i) r = task->step(Action::continuous(full));
+  CHECK(r.terminal == Terminal::kDiverged);
+  CHECK(r.reward == 0.0);
+  float obs[3];
+  task->observe(obs);
+  for (float v : obs) CHECK(std::isfinite(v));
+  // the next episode starts over from the start pose, at rest
+  task->reset(episodes);
+  CHECK(task->data()->qpos[0] == 0.0);
+  CHECK(mju_norm3(task->data()->qvel) == 0.0);
+  // and a NaN action is no thrust, not a divergence
+  const float nan[2] = {std::nanf(""), std::nanf("")};
+  r = task->step(Action::continuous(nan));
+  CHECK(r.terminal == Terminal::kNone);
+}
+
+TEST_CASE("waves: height, slope and orbital velocity match the formula and its derivatives",
+          "[aquatic]") {
+  WaveRanges ranges;
+  ranges.ncomponents = 3;
+  ranges.ramp = 1.0;
+  WaveField sea;
+  Rng rng(12, Stream::kTest);
+  sea.randomize(ranges, rng);
+  REQUIRE(sea.ncomponents() == 3);
+  // the reference: the sum of cosines with std::cos, the ramp as smoothstep
+  auto reference = [&](double x, double y, double t) {
+    const double u = std::min(1.0, std::max(0.0, t / ranges.ramp));
+    const double s = u * u * (3 - 2 * u);
+    double h = 0;
+    for (int k = 0; k < sea.ncomponents(); ++k) {
+      const WaveComponent& w = sea.component(k);
+      h += w.amplitude * std::cos(w.wavenumber * (w.dir_x * x + w.dir_y * y) - w.omega * t + w.phase);
+    }
+    return s * h;
+  };
+  const double e = 1e-5;
+  Rng where(13, Stream::kTest);
+  for (int i = 0; i < 200; ++i) {
+    const double x = where.uniform(-50, 50), y = where.uniform(-50, 50);
+    const double t = i < 100 ? where.uniform(0, ranges.ramp) : where.uniform(1, 500);
+    const WaveSample s = sea.sample(x, y, t);
+    INFO("x " << x << " y " << y << " t " << t);
+    REQUIRE(s.height == Approx(reference(x, y, t)).margin(1e-10));
+    REQUIRE(sea.height(x, y, t) == Approx(s.height).margin(1e-15));
+    // central differences: slope and d eta/dt (the vertical velocity of the surface)
+    REQUIRE(s.slope[0] == Approx((reference(x + e, y, t) - reference(x - e, y, t)) / (2 * e)).margin(1e-6));
+    REQUIRE(s.slope[1] == Approx((reference(x, y + e, t) - reference(x, y - e, t)) / (2 * e)).margin(1e-6));
+    REQUIRE(s.velocity[2] == Approx((reference(x, y, t + e) - reference(x, y, t - e)) / (2 * e)).margin(1e-6));
+  }
+  // many points at once (the physics path) agree with one at a time
+  WavePoints batch;
+  batch.n = WavePoints::kMaxPoints;
+  for (int i = 0; i < batch.n; ++i) {
+    batch.x[i] = where.uniform(-20, 20);
+    batch.y[i] = where.uniform(-20, 20);
+  }
+  sea.sample(batch, 0.4);
+  for (int i = 0; i < batch.n; ++i) {
+    const WaveSample one = sea.sample(batch.x[i], batch.y[i], 0.4);
+    REQUIRE(batch.height[i] == one.height);
+    REQUIRE(batch.slope_x[i] == one.slope[0]);
+    REQUIRE(batch.slope_y[i] == one.slope[1]);
+    REQUIRE(batch.velocity_x[i] == one.velocity[0]);
+    REQUIRE(batch.velocity_y[i] == one.velocity[1]);
+    REQUIRE(batch.velocity_z[i] == one.velocity[2]);
+  }
+
+  // the horizontal orbital velocity under a crest points along the travel direction
+  const WaveComponent one = {0.1, 2.0, 0.6, 0.8, 4.0, 0.0, 0};
+  WaveField single;
+  single.set(&one, 1, 0.0);
+  const WaveSample crest = single.sample(0.0, 0.0, 0.0);
+  CHECK(crest.height == Approx(0.1));
+  CHECK(crest.velocity[0] == Approx(0.1 * 4.0 * 0.6));
+  CHECK(crest.velocity[1] == Approx(0.1 * 4.0 * 0.8));
+
+  // a crossfade keeps the surface continuous and ends with only the new sea
+  const double t_now = 37.3;
+  const double before = sea.height(1.5, -2.0, t_now);
+  WaveField next = sea;
+  next.crossfade(ranges, rng, t_now);
+  CHECK(next.height(1.5, -2.0, 0.0) == Approx(before).margin(1e-9));
+  CHECK(next.ncomponents() == 6);
+  next.settle(ranges.ramp);
+  CHECK(next.ncomponents() == 3);
+
+  // a calm sea is flat
+  WaveField flat;
+  CHECK(flat.height(1, 2, 3) == 0.0);
+  double n[3];
+  flat.normal(1, 2, 3, n);
+  CHECK(n[2] == 1.0);
+}
+
+TEST_CASE("waves: the hfield shows the wave surface where MuJoCo draws it", "[aquatic]") {
+  LoadedTask loaded = load_task("aquatic");
+  AquaticTask& task = as_aquatic(loaded);
+  task.set_wave_ranges(roughest(task));
+  Rng episodes(14, Stream::kEpisode);
+  task.reset(episodes);
+  const float forward[2] = {1, 0.6f};
+  for (int i = 0; i < 30; ++i) task.step(Action::continuous(forward));  // away from the origin
+
+  // a renderer's own model copy, its hfield refilled; then cast rays down onto it
+  mjModel* copy = mj_copyModel(nullptr, task.model());
+  const int id = task.hfield_id();
+  task.fill_hfield(copy->hfield_data + copy->hfield_adr[id]);
+  mjData* d = mj_makeData(copy);
+  mj_copyData(d, copy, task.data());
+  mj_forward(copy, d);
+  const int nrow = copy->hfield_nrow[id], ncol = copy->hfield_ncol[id];
+  const mjtNum* size = copy->hfield_size + 4 * id;
+  const mjtNum* origin = d->geom_xpos + 3 * task.water_geom_id();
+  // grid nodes off the diagonal (checks rows are y, columns x), metres away from the boat at
+  // the centre; the target's body is excluded from the rays
+  const int nodes[4][2] = {{10, 30}, {55, 20}, {5, 70}, {70, 64}};
+  const int target_body = mj_name2id(copy, mjOBJ_BODY, "target");
+  for (const auto& node : nodes) {
+    const int r = node[0], c = node[1];
+    const double x = origin[0] + (2.0 * c / (ncol - 1) - 1.0) * size[0];
+    const double y = origin[1] + (2.0 * r / (nrow - 1) - 1.0) * size[1];
+    const mjtNum from[3] = {x, y, 5.0}, down[3] = {0, 0, -1};
+    int hit = -1;
+    const double distance = mj_ray(copy, d, from, down, nullptr, 1, target_body, &hit);
+    INFO("node " << r << "," << c);
+    REQUIRE(hit == task.water_geom_id());
+    const double expected = task.waves().height(x, y, task.wave_time());
+    CHECK(5.0 - distance == Approx(expected).margin(1e-4));
+  }
+  mj_deleteData(d);
+  mj_deleteModel(copy);
+}
+
+// a benchmark, not a timed assertion: run with "[.bench]"
+TEST_CASE("aquatic: bench raw mj_step against a control step", "[.bench]") {
+  LoadedTask loaded = load_task("aquatic");
+  AquaticTask& task = as_aquatic(loaded);
+  Rng episodes(15, Stream::kEpisode);
+  task.reset(episodes);
+  const mjModel* m = task.model();
+  using clock = std::chrono::steady_clock;
+  // short alternating blocks, best of each: robust to other load on the machine
+  const int nphysics = 20000;
+  const int ncontrol =
+      nphysics / static_cast<int>(std::lround(task.info().control_dt / m->opt.timestep));
+  double best_raw = 1e9, best_control = 1e9;
+  mjData* d = mj_makeData(m);
+  for (int rep = 0; rep < 30; ++rep) {
+    mj_copyData(d, m, task.data());
+    auto t0 = clock::now();
+    for (int i = 0; i < nphysics; ++i) mj_step(m, d);
+    const double raw = std::chrono::duration<double>(clock::now() - t0).count() / nphysics;
+
+    const float a[2] = {0.8f, 0.5f};
+    const long before = task.physics_steps();
+    float obs[3];
+    t0 = clock::now();
+    for (int i = 0; i < ncontrol; ++i) {
+      StepResult r = task.step(Action::continuous(a));
+      task.observe(obs);
+      if (r.terminal != Terminal::kNone) task.reset(episodes);
+    }
+    const double control = std::chrono::duration<double>(clock::now() - t0).count() /
+                           (task.physics_steps() - before);
+    best_raw = std::min(best_raw, raw);
+    best_control = std::min(best_control, control);
+  }
+  mj_deleteData(d);
+  std::printf("aquatic: raw mj_step %.3f us (%.0f/s); control step per physics step %.3f us; "
+              "ratio %.3f\n",
+              best_raw * 1e6, 1.0 / best_raw, best_control * 1e6, best_control / best_raw);
+}
