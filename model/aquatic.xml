@@ -28,6 +28,10 @@
     <flag contact="disable"/>
   </option>
 
+  <!-- no contacts, no constraints: a few hundred mjtNums of stack suffice (MuJoCo uses ~50);
+       the default would make every mjData ~10 MB and every mj_resetData a 10 MB memset -->
+  <size njmax="10" nconmax="5" nstack="4000"/>
+
   <visual>
     <global offwidth="1280" offheight="720" azimuth="120" elevation="-25"/>
     <quality shadowsize="2048"/>

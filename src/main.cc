@@ -10,6 +10,7 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "io/lcm_sink.h"
 #include "rl/algos.h"
 #include "run/bench.h"
 #include "run/checkpoint.h"
@@ -28,6 +29,9 @@ struct RunFlags {
   int seed = 1, episodes = 0, threads = 0;
   std::vector<std::string> sets;
   bool quiet = false;
+  std::string lcm_url, lcm_prefix;
+  bool no_lcm = false;
+  CLI::Option* lcm_opt = nullptr;
   CLI::Option *task_opt = nullptr, *algo_opt = nullptr, *seed_opt = nullptr,
               *episodes_opt = nullptr, *scene_opt = nullptr;
 };
@@ -45,6 +49,13 @@ void add_run_flags(CLI::App* cmd, RunFlags& f) {
   cmd->add_option("--out", f.out, "parent folder of run folders (default runs)");
   f.scene_opt = cmd->add_option("--scene", f.scene, "MJCF scene file instead of the task's own");
   cmd->add_flag("--quiet", f.quiet, "no progress lines");
+  f.lcm_opt = cmd->add_option("--lcm", f.lcm_url,
+                              "LCM URL for live metrics (default: $LCM_DEFAULT_URL or LCM's "
+                              "udpm://239.255.76.67:7667?ttl=0); watch with tools/lcm-spy");
+  CLI::Option* no_lcm_opt = cmd->add_flag("--no-lcm", f.no_lcm, "do not publish live metrics");
+  f.lcm_opt->excludes(no_lcm_opt);
+  cmd->add_option("--lcm-channel-prefix", f.lcm_prefix,
+                  "prefix of the channels SUPERL_EPISODE, SUPERL_GENETIC, SUPERL_LEARNER");
 }
 
 // defaults < algorithm defaults < --config file < --set < explicit flags
@@ -93,6 +104,16 @@ int cmd_train(const RunFlags& f) {
   opt.out = f.out;
   opt.threads = f.threads;
   opt.quiet = f.quiet;
+  // before train(): a malformed --lcm is a usage error before any run folder exists
+  std::unique_ptr<MetricsSink> lcm_sink;
+  if (!f.no_lcm) {
+    LcmOptions lo;
+    lo.url = f.lcm_url;
+    lo.explicit_url = f.lcm_opt->count() > 0;
+    lo.channel_prefix = f.lcm_prefix;
+    lcm_sink = make_lcm_sink(lo);
+    opt.sinks.push_back(lcm_sink.get());
+  }
   train(opt);
   return 0;
 }

@@ -232,6 +232,42 @@ TEST_CASE("aquatic: with zero thrust the boat floats for 120 s on the roughest s
   CHECK(crest == Approx(task.params().waves.amplitude_max * task.params().waves.ncomponents));
 }
 
+TEST_CASE("aquatic: the hulls settle at their draft, a sloping sea pushes down-slope",
+          "[aquatic]") {
+  LongTask loaded = long_episode_task();
+  AquaticTask& task = *loaded.task;
+  task.set_wave_ranges(calm(task));
+  Rng episodes(17, Stream::kEpisode);
+  task.reset(episodes);
+  const double rest_z = task.height();
+  const float zero[2] = {0, 0};
+  // dropped from 5 cm above its rest height it bobs and settles: heave is damped (~0.3 of
+  // critical), its period ~0.35 s, so after 3 s nothing is left
+  task.data()->qpos[2] += 0.05;
+  double lowest = 1e9;
+  for (int i = 0; i < 15; ++i) {
+    task.step(Action::continuous(zero));
+    lowest = std::min(lowest, task.height());
+  }
+  CHECK(lowest < rest_z);  // it did dip below its rest height on the way
+  CHECK(task.height() == Approx(rest_z).margin(1e-3));
+  CHECK(mju_norm3(task.data()->qvel) < 1e-3);
+
+  // a still (speed 0) long swell falling towards +x under the boat: the pressure gradient pushes
+  // the hulls down-slope, to +x
+  const WaveComponent swell = {0.03, 2 * kPi / 8.0, 1.0, 0.0, 0.0, kPi / 2, 0};
+  WaveField sea;
+  sea.set(&swell, 1, 0.0);
+  task.restart();
+  task.set_sea(sea);
+  REQUIRE(task.waves().sample(0, 0, 0).slope[0] < -0.02);
+  task.step(Action::continuous(zero));
+  CHECK(task.data()->qfrc_applied[0] > 0.0);  // the last physics step's force, world x
+  for (int i = 0; i < 5; ++i) task.step(Action::continuous(zero));
+  CHECK(task.data()->qpos[0] > 0.01);
+  CHECK(std::fabs(task.data()->qpos[1]) < 1e-9);
+}
+
 TEST_CASE("aquatic: pitch follows the waves and is still on a calm sea", "[aquatic]") {
   LongTask loaded = long_episode_task();
   AquaticTask& task = *loaded.task;
@@ -446,7 +482,8 @@ TEST_CASE("aquatic: an edited scene lacking a required element is rejected namin
        "lacks site 'thruster_right' (needed by task aquatic)"},
       {"geom name=\"hull_left\"", "geom name=\"float_left\"",
        "lacks geom 'hull_left' (needed by task aquatic)"},
-      {"body name=\"target\"", "body name=\"goal\"", "lacks body 'target' (needed by task aquatic)"},
+      {"body name=\"target\"", "body name=\"goal\"",
+       "lacks body 'target' (needed by task aquatic)"},
       {"geom name=\"water\"", "geom name=\"sea\"", "lacks geom 'water' (needed by task aquatic)"},
   };
   for (const Case& c : cases) {
@@ -489,7 +526,8 @@ TEST_CASE("aquatic: a boat that flies off ends the episode as diverged, observat
   task->reset(episodes);
   const float full[2] = {1, 1};
   StepResult r;
-  for (int i = 0; i < 5 && r.terminal == Terminal::kNone; ++i) r = task->step(Action::continuous(full));
+  for (int i = 0; i < 5 && r.terminal == Terminal::kNone; ++i)
+    r = task->step(Action::continuous(full));
   CHECK(r.terminal == Terminal::kDiverged);
   CHECK(r.reward == 0.0);
   float obs[3];
@@ -521,7 +559,8 @@ TEST_CASE("waves: height, slope and orbital velocity match the formula and its d
     double h = 0;
     for (int k = 0; k < sea.ncomponents(); ++k) {
       const WaveComponent& w = sea.component(k);
-      h += w.amplitude * std::cos(w.wavenumber * (w.dir_x * x + w.dir_y * y) - w.omega * t + w.phase);
+      const double theta = w.wavenumber * (w.dir_x * x + w.dir_y * y) - w.omega * t + w.phase;
+      h += w.amplitude * std::cos(theta);
     }
     return s * h;
   };
@@ -535,11 +574,15 @@ TEST_CASE("waves: height, slope and orbital velocity match the formula and its d
     REQUIRE(s.height == Approx(reference(x, y, t)).margin(1e-10));
     REQUIRE(sea.height(x, y, t) == Approx(s.height).margin(1e-15));
     // central differences: slope and d eta/dt (the vertical velocity of the surface)
-    REQUIRE(s.slope[0] == Approx((reference(x + e, y, t) - reference(x - e, y, t)) / (2 * e)).margin(1e-6));
-    REQUIRE(s.slope[1] == Approx((reference(x, y + e, t) - reference(x, y - e, t)) / (2 * e)).margin(1e-6));
-    REQUIRE(s.velocity[2] == Approx((reference(x, y, t + e) - reference(x, y, t - e)) / (2 * e)).margin(1e-6));
+    const double dx = (reference(x + e, y, t) - reference(x - e, y, t)) / (2 * e);
+    const double dy = (reference(x, y + e, t) - reference(x, y - e, t)) / (2 * e);
+    const double dt = (reference(x, y, t + e) - reference(x, y, t - e)) / (2 * e);
+    REQUIRE(s.slope[0] == Approx(dx).margin(1e-6));
+    REQUIRE(s.slope[1] == Approx(dy).margin(1e-6));
+    REQUIRE(s.velocity[2] == Approx(dt).margin(1e-6));
   }
-  // many points at once (the physics path) agree with one at a time
+  // many points at once (the physics path) agree with one at a time (up to the last bits: the
+  // vectorized loop body and its scalar remainder may round differently)
   WavePoints batch;
   batch.n = WavePoints::kMaxPoints;
   for (int i = 0; i < batch.n; ++i) {
@@ -549,12 +592,12 @@ TEST_CASE("waves: height, slope and orbital velocity match the formula and its d
   sea.sample(batch, 0.4);
   for (int i = 0; i < batch.n; ++i) {
     const WaveSample one = sea.sample(batch.x[i], batch.y[i], 0.4);
-    REQUIRE(batch.height[i] == one.height);
-    REQUIRE(batch.slope_x[i] == one.slope[0]);
-    REQUIRE(batch.slope_y[i] == one.slope[1]);
-    REQUIRE(batch.velocity_x[i] == one.velocity[0]);
-    REQUIRE(batch.velocity_y[i] == one.velocity[1]);
-    REQUIRE(batch.velocity_z[i] == one.velocity[2]);
+    REQUIRE(batch.height[i] == Approx(one.height).margin(1e-12));
+    REQUIRE(batch.slope_x[i] == Approx(one.slope[0]).margin(1e-12));
+    REQUIRE(batch.slope_y[i] == Approx(one.slope[1]).margin(1e-12));
+    REQUIRE(batch.velocity_x[i] == Approx(one.velocity[0]).margin(1e-12));
+    REQUIRE(batch.velocity_y[i] == Approx(one.velocity[1]).margin(1e-12));
+    REQUIRE(batch.velocity_z[i] == Approx(one.velocity[2]).margin(1e-12));
   }
 
   // the horizontal orbital velocity under a crest points along the travel direction
@@ -629,6 +672,10 @@ TEST_CASE("aquatic: bench raw mj_step against a control step", "[.bench]") {
   AquaticTask& task = as_aquatic(loaded);
   Rng episodes(15, Stream::kEpisode);
   task.reset(episodes);
+  // under way first: MuJoCo's own cost depends on the state (zero velocities and forces skip
+  // work), so the raw steps start from the task's state and keep its last applied force
+  const float cruise[2] = {0.8f, 0.5f};
+  for (int i = 0; i < 20; ++i) task.step(Action::continuous(cruise));
   const mjModel* m = task.model();
   using clock = std::chrono::steady_clock;
   // short alternating blocks, best of each: robust to other load on the machine
@@ -643,7 +690,7 @@ TEST_CASE("aquatic: bench raw mj_step against a control step", "[.bench]") {
     for (int i = 0; i < nphysics; ++i) mj_step(m, d);
     const double raw = std::chrono::duration<double>(clock::now() - t0).count() / nphysics;
 
-    const float a[2] = {0.8f, 0.5f};
+    const float* a = cruise;
     const long before = task.physics_steps();
     float obs[3];
     t0 = clock::now();
@@ -658,7 +705,7 @@ TEST_CASE("aquatic: bench raw mj_step against a control step", "[.bench]") {
     best_control = std::min(best_control, control);
   }
   mj_deleteData(d);
-  std::printf("aquatic: raw mj_step %.3f us (%.0f/s); control step per physics step %.3f us; "
-              "ratio %.3f\n",
+  std::printf("aquatic: raw mj_step %.3f us (%.0f/s, boat under way, force held); control step "
+              "per physics step %.3f us; ratio %.3f\n",
               best_raw * 1e6, 1.0 / best_raw, best_control * 1e6, best_control / best_raw);
 }

@@ -389,7 +389,7 @@ std::unique_ptr<MetricsSink> make_lcm_sink(const LcmOptions& options) {
     if (said.find("multicast route") != std::string::npos)
       hint = "; to stream on this machine only: sudo ip route add 224.0.0.0/4 dev lo";
     warn("LCM cannot start on " + url + (why.empty() ? "" : " (" + why + ")") +
-         "; training goes on without live metrics" + hint);
+         "; training goes on without live metrics (--no-lcm: do not try)" + hint);
     return std::make_unique<LcmSink>(nullptr, nullptr, url, options.channel_prefix);
   }
   // LCM started but had something to say (e.g. an option it ignored): pass it on

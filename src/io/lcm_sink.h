@@ -42,6 +42,8 @@ void validate_lcm_channel_prefix(const std::string& prefix);
 
 // the sink: validates (explicit URL, prefix), then opens LCM; never throws after that.
 // When LCM cannot start it warns once and returns a sink that drops every message.
+// Call it before training starts its threads: it briefly sends fd 2 to a temporary file to fold
+// LCM's own multi-line complaints into that one warning.
 std::unique_ptr<MetricsSink> make_lcm_sink(const LcmOptions& options);
 
 // a sink publishing on an LCM instance the caller owns and keeps alive (tests: memq:// with an

@@ -3,17 +3,39 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include "core/error.h"
+
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 namespace superl {
 
 namespace {
 
+// flushes subnormal floats to zero while it lives (x86: MXCSR flush-to-zero and
+// denormals-are-zero). Adam's second moments of tiny gradients fall into the subnormal range,
+// where each float operation costs ~100 cycles: without this an update runs about 2x slower.
+// The result stays deterministic (the same flags every update); the previous mode is restored.
+class FlushSubnormals {
+ public:
+#if defined(__SSE__)
+  FlushSubnormals() : saved_(_mm_getcsr()) { _mm_setcsr(saved_ | 0x8040u); }  // FTZ | DAZ
+  ~FlushSubnormals() { _mm_setcsr(saved_); }
+
+ private:
+  unsigned saved_;
+#endif
+};
+
 // key of the training-time noisy-layer stream: Rng(seed, Stream::kReplay, kNoiseKey) never
 // meets the replay-sampling stream Rng(seed, Stream::kReplay)
 constexpr uint64_t kNoiseKey = 0x6e6f697379ull;  // "noisy"
+// the largest C51 support (stack scratch in QHead::combine)
+constexpr int kMaxAtoms = 1001;
 
 int argmax(const float* q, int n) {
   int best = 0;
@@ -73,7 +95,7 @@ void validate(const RainbowConfig& c) {
   if (!(c.sgd_lr_min > 0.0)) bad("sgd_lr_min", "must be > 0");
   if (!(c.sgd_momentum >= 0.0 && c.sgd_momentum < 1.0)) bad("sgd_momentum", "must be in [0, 1)");
   if (c.c51) {
-    if (c.atoms < 2 || c.atoms > 1001) bad("atoms", "must be in [2, 1001]");
+    if (c.atoms < 2 || c.atoms > kMaxAtoms) bad("atoms", "must be in [2, " + fmt(kMaxAtoms) + "]");
     if (!(c.vmax > c.vmin)) bad("vmax", "must be larger than rainbow.vmin");
   }
   if (!(c.noisy_sigma0 >= 0.0)) bad("noisy_sigma0", "must be >= 0");
@@ -120,7 +142,7 @@ void RainbowConfig::bind(Config& c) {
   c.add("rainbow.sgd_lr_min", &sgd_lr_min, "SGD lr at success rate 1", 1e-9, 10.0);
   c.add("rainbow.sgd_momentum", &sgd_momentum, "SGD momentum", 0.0, 0.999);
   c.add("rainbow.c51", &c51, "distributional C51 head");
-  c.add("rainbow.atoms", &atoms, "C51 support size", 2, 1001);
+  c.add("rainbow.atoms", &atoms, "C51 support size", 2, kMaxAtoms);
   c.add("rainbow.vmin", &vmin, "C51 support lower end", -1e6, 1e6);
   c.add("rainbow.vmax", &vmax, "C51 support upper end", -1e6, 1e6);
   c.add("rainbow.noisy", &noisy, "factorised Gaussian noisy layers instead of epsilon-greedy");
@@ -135,7 +157,7 @@ QHead::QHead(int nact_, bool dueling_, bool c51, int natoms_, double vmin, doubl
     : nact(nact_), natoms(c51 ? natoms_ : 1), dueling(dueling_) {
   SUPERL_CHECK(nact >= 1 && natoms >= 1, "q head shape");
   if (c51) {
-    SUPERL_CHECK(natoms >= 2 && vmax > vmin, "c51 support");
+    SUPERL_CHECK(natoms >= 2 && natoms <= kMaxAtoms && vmax > vmin, "c51 support");
     const double dz = (vmax - vmin) / (natoms - 1);
     support.resize(natoms);
     for (int k = 0; k < natoms; ++k) support[k] = static_cast<float>(vmin + k * dz);
@@ -149,13 +171,23 @@ void QHead::combine(const float* head, float* out) const {
     return;
   }
   // out[a*K + z] = V_z + A_{a,z} - mean_b A_{b,z}; V_z = head[z], A_{a,z} = head[K*(1+a) + z]
-  const float inv_nact = 1.0f / nact;
-  for (int z = 0; z < K; ++z) {
-    float mean = 0.0f;
-    for (int a = 0; a < nact; ++a) mean += head[K * (1 + a) + z];
-    mean *= inv_nact;
-    for (int a = 0; a < nact; ++a) out[a * K + z] = head[z] + head[K * (1 + a) + z] - mean;
+  if (K == 1) {
+    float mean1 = 0.0f;
+    for (int a = 0; a < nact; ++a) mean1 += head[1 + a];
+    mean1 *= 1.0f / nact;
+    for (int a = 0; a < nact; ++a) out[a] = head[0] + head[1 + a] - mean1;
+    return;
   }
+  // (loops run along contiguous atoms; each mean is summed over a in order, as for K = 1)
+  float mean[kMaxAtoms];
+  const float* adv = head + K;
+  for (int z = 0; z < K; ++z) mean[z] = adv[z];
+  for (int a = 1; a < nact; ++a)
+    for (int z = 0; z < K; ++z) mean[z] += adv[a * K + z];
+  const float inv_nact = 1.0f / nact;
+  for (int z = 0; z < K; ++z) mean[z] *= inv_nact;
+  for (int a = 0; a < nact; ++a)
+    for (int z = 0; z < K; ++z) out[a * K + z] = head[z] + adv[a * K + z] - mean[z];
 }
 
 void QHead::combine_backward(const float* d_out, float* d_head) const {
@@ -165,13 +197,14 @@ void QHead::combine_backward(const float* d_out, float* d_head) const {
     return;
   }
   // d V_z = sum_a d out_{a,z};  d A_{b,z} = d out_{b,z} - (1/nact) sum_a d out_{a,z}
+  float* d_value = d_head;
+  float* d_adv = d_head + K;
+  for (int z = 0; z < K; ++z) d_value[z] = d_out[z];
+  for (int a = 1; a < nact; ++a)
+    for (int z = 0; z < K; ++z) d_value[z] += d_out[a * K + z];
   const float inv_nact = 1.0f / nact;
-  for (int z = 0; z < K; ++z) {
-    float sum = 0.0f;
-    for (int a = 0; a < nact; ++a) sum += d_out[a * K + z];
-    d_head[z] = sum;
-    for (int a = 0; a < nact; ++a) d_head[K * (1 + a) + z] = d_out[a * K + z] - sum * inv_nact;
-  }
+  for (int a = 0; a < nact; ++a)
+    for (int z = 0; z < K; ++z) d_adv[a * K + z] = d_out[a * K + z] - d_value[z] * inv_nact;
 }
 
 void QHead::q_values(const float* out, float* q) const {
@@ -184,13 +217,13 @@ void QHead::q_values(const float* out, float* q) const {
     const float* logit = out + a * natoms;
     float m = logit[0];
     for (int k = 1; k < natoms; ++k) m = std::max(m, logit[k]);
-    double sum = 0.0, weighted = 0.0;
+    float sum = 0.0f, weighted = 0.0f;
     for (int k = 0; k < natoms; ++k) {
-      const double e = std::exp(static_cast<double>(logit[k] - m));
+      const float e = std::exp(logit[k] - m);
       sum += e;
       weighted += e * support[k];
     }
-    q[a] = static_cast<float>(weighted / sum);
+    q[a] = weighted / sum;
   }
 }
 
@@ -383,20 +416,23 @@ double RainbowLearner::lr() const {
   return sgd_lr_;
 }
 
-void RainbowLearner::sample_noisy(const Mlp& mu, const std::vector<float>& sigma, Rng& rng,
-                                  std::vector<float>& noise, Mlp& eff) {
-  // factorised noise: eps_W = f(eps_out) f(eps_in)^T, eps_b = f(eps_out);
-  // effective theta = mu + sigma * eps
-  for (int l = 0; l < mu.nlayers(); ++l) {
-    const int nin = mu.nin(l), nout = mu.nout(l);
+void RainbowLearner::draw_noise(const Mlp& net, Rng& rng, std::vector<float>& noise) {
+  // factorised noise: eps_W = f(eps_out) f(eps_in)^T, eps_b = f(eps_out), per layer
+  for (int l = 0; l < net.nlayers(); ++l) {
+    const int nin = net.nin(l), nout = net.nout(l);
     for (int i = 0; i < nin; ++i) noise_in_[i] = noise_shape(rng.normal());
     for (int o = 0; o < nout; ++o) noise_out_[o] = noise_shape(rng.normal());
-    float* w = noise.data() + mu.weight_offset(l);  // (nout, nin) column-major
+    float* w = noise.data() + net.weight_offset(l);  // (nout, nin) column-major
     for (int c = 0; c < nin; ++c)
       for (int r = 0; r < nout; ++r) w[r + c * nout] = noise_out_[r] * noise_in_[c];
-    float* b = noise.data() + mu.bias_offset(l);
+    float* b = noise.data() + net.bias_offset(l);
     for (int o = 0; o < nout; ++o) b[o] = noise_out_[o];
   }
+}
+
+void RainbowLearner::build_noisy(const Mlp& mu, const std::vector<float>& sigma,
+                                 const std::vector<float>& noise, Mlp& eff) {
+  // effective theta = mu + sigma * eps
   const int n = mu.nparams();
   const float* m = mu.params();
   float* e = eff.params();
@@ -412,7 +448,8 @@ void RainbowLearner::act(const float* obs, Rng& rng, int* index, float* values) 
   const Mlp* net = &online_;
   if (cfg_.noisy) {
     // exploration by a fresh noise sample from the caller's stream
-    sample_noisy(online_, sigma_, rng, act_noise_, act_eff_);
+    draw_noise(online_, rng, act_noise_);
+    build_noisy(online_, sigma_, act_noise_, act_eff_);
     net = &act_eff_;
   }
   net->forward(obs, act_head_.data());
@@ -508,10 +545,13 @@ void RainbowLearner::compute_targets(int batch) {
       const float* logit = out_target + best * K;
       float m = logit[0];
       for (int k = 1; k < K; ++k) m = std::max(m, logit[k]);
-      double sum = 0.0;
-      for (int k = 0; k < K; ++k) sum += std::exp(static_cast<double>(logit[k] - m));
-      for (int k = 0; k < K; ++k)
-        prob_scratch_[k] = static_cast<float>(std::exp(static_cast<double>(logit[k] - m)) / sum);
+      float sum = 0.0f;
+      for (int k = 0; k < K; ++k) {
+        prob_scratch_[k] = std::exp(logit[k] - m);
+        sum += prob_scratch_[k];
+      }
+      const float inv_sum = 1.0f / sum;
+      for (int k = 0; k < K; ++k) prob_scratch_[k] *= inv_sum;
       c51_project(prob_scratch_.data(), K, cfg_.vmin, cfg_.vmax, reward_batch_[j],
                   discount_batch_[j], target_dist_.data() + static_cast<size_t>(j) * K);
     }
@@ -545,16 +585,20 @@ double RainbowLearner::compute_loss(int batch) {
       const float* m = target_dist_.data() + static_cast<size_t>(j) * K;
       float mx = logit[0];
       for (int k = 1; k < K; ++k) mx = std::max(mx, logit[k]);
-      double sum = 0.0;
-      for (int k = 0; k < K; ++k) sum += std::exp(static_cast<double>(logit[k] - mx));
-      const double log_sum = std::log(sum) + mx;
+      float sum = 0.0f;
+      for (int k = 0; k < K; ++k) {
+        prob_scratch_[k] = std::exp(logit[k] - mx);
+        sum += prob_scratch_[k];
+      }
+      const float log_sum = std::log(sum) + mx, inv_sum = 1.0f / sum;
+      const float scale = static_cast<float>(w * inv_batch);
       double kl = 0.0, q = 0.0;
       for (int k = 0; k < K; ++k) {
-        const double log_p = logit[k] - log_sum;
-        const double p = std::exp(log_p);
-        if (m[k] > 0.0f) kl += m[k] * (std::log(static_cast<double>(m[k])) - log_p);
+        const float p = prob_scratch_[k] * inv_sum;
+        // KL(m || p) = sum_z m_z (log m_z - log p_z), log p_z = L_z - log sum exp L
+        if (m[k] > 0.0f) kl += m[k] * (std::log(m[k]) - (logit[k] - log_sum));
         q += p * head_.support[k];
-        d_out[a * K + k] = static_cast<float>(w * (p - m[k]) * inv_batch);
+        d_out[a * K + k] = scale * (p - m[k]);
       }
       loss += w * kl;
       td_abs_[j] = static_cast<float>(kl);
@@ -568,18 +612,10 @@ double RainbowLearner::compute_loss(int batch) {
 void RainbowLearner::optimizer_step() {
   const int n = online_.nparams();
   // clip the joint norm of (d mu, d sigma)
-  if (cfg_.grad_clip > 0.0) {
-    double sq = 0.0;
-    for (int i = 0; i < n; ++i) sq += static_cast<double>(grad_[i]) * grad_[i];
-    if (cfg_.noisy)
-      for (int i = 0; i < n; ++i) sq += static_cast<double>(grad_sigma_[i]) * grad_sigma_[i];
-    const double norm = std::sqrt(sq);
-    if (norm > cfg_.grad_clip) {
-      const float scale = static_cast<float>(cfg_.grad_clip / norm);
-      for (int i = 0; i < n; ++i) grad_[i] *= scale;
-      if (cfg_.noisy)
-        for (int i = 0; i < n; ++i) grad_sigma_[i] *= scale;
-    }
+  if (cfg_.grad_clip > 0.0 && grad_norm_ > cfg_.grad_clip) {
+    const float scale = static_cast<float>(cfg_.grad_clip / grad_norm_);
+    VectorMap(grad_.data(), n) *= scale;
+    if (cfg_.noisy) VectorMap(grad_sigma_.data(), n) *= scale;
   }
   if (use_adam_) {
     adam_.step(online_.params(), grad_.data());
@@ -594,7 +630,32 @@ void RainbowLearner::optimizer_step() {
   }
 }
 
+double RainbowLearner::forward_backward(int batch) {
+  const int n = online_.nparams();
+  if (cfg_.noisy) {
+    build_noisy(online_, sigma_, online_noise_, online_eff_);
+    build_noisy(target_, target_sigma_, target_noise_, target_eff_);
+  }
+  compute_targets(batch);
+  const double loss = compute_loss(batch);
+  if (!std::isfinite(loss) || !all_finite(d_head_.data(), batch * head_.nhead()))
+    return std::numeric_limits<double>::quiet_NaN();
+  std::fill(grad_.begin(), grad_.end(), 0.0f);
+  backward_batch(cfg_.noisy ? online_eff_ : online_, ws_obs_, d_head_.data(), grad_.data());
+  if (cfg_.noisy)  // theta_eff = mu + sigma * eps: d/dmu = g, d/dsigma = g * eps
+    for (int i = 0; i < n; ++i) grad_sigma_[i] = grad_[i] * online_noise_[i];
+  // one vectorised pass gives the norm for clipping and the finiteness check: a NaN or inf
+  // anywhere makes the squared norm non-finite (as does a norm beyond ~1e19, also skipped).
+  // Both buffers are aligned, so the reduction's rounding is the same on every run.
+  double sq = VectorMap(grad_.data(), n).squaredNorm();
+  if (cfg_.noisy) sq += VectorMap(grad_sigma_.data(), n).squaredNorm();
+  if (!std::isfinite(sq)) return std::numeric_limits<double>::quiet_NaN();
+  grad_norm_ = std::sqrt(sq);
+  return loss;
+}
+
 void RainbowLearner::update() {
+  FlushSubnormals flush;
   const int batch = cfg_.batch;
   const int n = online_.nparams();
   replay_.sample(batch, beta_, replay_rng_, index_.data(), weight_.data());
@@ -603,21 +664,11 @@ void RainbowLearner::update() {
   if (cfg_.noisy) {
     // independent noise for the online and the target net; the online sample serves both
     // s_t and s_{t+n} (the a* choice)
-    sample_noisy(online_, sigma_, noise_rng_, online_noise_, online_eff_);
-    sample_noisy(target_, target_sigma_, noise_rng_, target_noise_, target_eff_);
+    draw_noise(online_, noise_rng_, online_noise_);
+    draw_noise(target_, noise_rng_, target_noise_);
   }
-  compute_targets(batch);
-  const double loss = compute_loss(batch);
-  if (!std::isfinite(loss) ||
-      !all_finite(d_head_.data(), batch * head_.nhead())) {
-    ++skipped_updates_;
-    return;
-  }
-  std::fill(grad_.begin(), grad_.end(), 0.0f);
-  backward_batch(cfg_.noisy ? online_eff_ : online_, ws_obs_, d_head_.data(), grad_.data());
-  if (cfg_.noisy)  // theta_eff = mu + sigma * eps: d/dmu = g, d/dsigma = g * eps
-    for (int i = 0; i < n; ++i) grad_sigma_[i] = grad_[i] * online_noise_[i];
-  if (!all_finite(grad_.data(), n) || (cfg_.noisy && !all_finite(grad_sigma_.data(), n))) {
+  const double loss = forward_backward(batch);
+  if (!std::isfinite(loss)) {
     ++skipped_updates_;
     return;
   }
@@ -635,22 +686,42 @@ void RainbowLearner::update() {
   ++stat_count_;
 }
 
-void RainbowLearner::compute_td(const float* obs, const int* action, const float* reward,
-                                const float* next_obs, const float* discount, int batch,
-                                float* q_taken, float* target) {
+void RainbowLearner::load_batch(const float* obs, const int* action, const float* reward,
+                                const float* next_obs, const float* discount,
+                                const float* weight, int batch) {
   prepare_batch(batch);
   std::memcpy(obs_batch_.data(), obs, sizeof(float) * batch * nobs_);
   std::memcpy(next_batch_.data(), next_obs, sizeof(float) * batch * nobs_);
   for (int j = 0; j < batch; ++j) {
-    SUPERL_CHECK(action[j] >= 0 && action[j] < nact_, "compute_td: action out of range");
+    SUPERL_CHECK(action[j] >= 0 && action[j] < nact_, "rainbow: batch action out of range");
     action_batch_[j] = action[j];
     reward_batch_[j] = reward[j];
     discount_batch_[j] = discount[j];
-    weight_[j] = 1.0f;
+    weight_[j] = weight ? weight[j] : 1.0f;
   }
+}
+
+double RainbowLearner::loss_and_gradient(const float* obs, const int* action,
+                                         const float* reward, const float* next_obs,
+                                         const float* discount, const float* weight, int batch,
+                                         bool keep_noise) {
+  load_batch(obs, action, reward, next_obs, discount, weight, batch);
+  if (cfg_.noisy && !keep_noise) {
+    draw_noise(online_, noise_rng_, online_noise_);
+    draw_noise(target_, noise_rng_, target_noise_);
+  }
+  return forward_backward(batch);
+}
+
+void RainbowLearner::compute_td(const float* obs, const int* action, const float* reward,
+                                const float* next_obs, const float* discount, int batch,
+                                float* q_taken, float* target) {
+  load_batch(obs, action, reward, next_obs, discount, nullptr, batch);
   if (cfg_.noisy) {
-    sample_noisy(online_, sigma_, noise_rng_, online_noise_, online_eff_);
-    sample_noisy(target_, target_sigma_, noise_rng_, target_noise_, target_eff_);
+    draw_noise(online_, noise_rng_, online_noise_);
+    draw_noise(target_, noise_rng_, target_noise_);
+    build_noisy(online_, sigma_, online_noise_, online_eff_);
+    build_noisy(target_, target_sigma_, target_noise_, target_eff_);
   }
   compute_targets(batch);
   compute_loss(batch);
@@ -660,7 +731,8 @@ void RainbowLearner::compute_td(const float* obs, const int* action, const float
       target[j] = td_target_[j];
     } else {
       double e = 0.0;
-      for (int k = 0; k < natoms_; ++k) e += target_dist_[static_cast<size_t>(j) * natoms_ + k] * head_.support[k];
+      for (int k = 0; k < natoms_; ++k)
+        e += target_dist_[static_cast<size_t>(j) * natoms_ + k] * head_.support[k];
       target[j] = static_cast<float>(e);
     }
   }
@@ -739,6 +811,7 @@ LearnerStats RainbowLearner::stats() const {
       {"charts/lr", lr()},
       {"charts/replay_size", static_cast<double>(replay_.size())},
       {"charts/updates", static_cast<double>(updates_)},
+      {"losses/grad_norm", grad_norm_},
       {"charts/skipped_updates", static_cast<double>(skipped_updates_)},
   };
   return s;

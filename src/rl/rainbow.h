@@ -17,6 +17,22 @@
 // layers it holds the mean weights mu only; the noise scales sigma (same layout, every layer is
 // noisy) stay in the learner and are neither mutated nor moved by genetic_update. Greedy
 // policies use mu (no noise).
+//
+// one training step (observe):
+//   store (s, a, r, s', done) through the n-step accumulator into the prioritized replay;
+//   after warmup_steps, updates_per_step gradient updates (fractions accumulate). The paper's
+//   generic pseudocode (Algorithm 1) updates once per episode; per-step updates are the usual
+//   Rainbow/DQN schedule and what "1 update per env step" means here.
+// one update:
+//   sample a stratified batch with importance weights w (beta anneals +beta_increment to 1);
+//   y = R + gamma^n Q_target(s', argmax_a Q_online(s', a))   (double DQN; 0 bootstrap if done)
+//   loss = mean_j w_j Huber(Q(s_j, a_j) - y_j); priority |td| + eps.
+//   c51: loss = mean_j w_j KL(Phi m_target || p(s_j, a_j)) (gradient p - m), priority the KL;
+//   clip the gradient norm, one Adam/SGD step, target = (1-tau) target + tau online.
+// episode end: epsilon *= decay (floor epsilon_min); GRainbow-SGD's lr follows the success rate.
+// optimizer state after genetic_update: kept on soft updates, reset on a copy (see the .cc).
+// non-finite transitions are not stored, non-finite losses/gradients skip the update; both
+// are counted (skipped_transitions, skipped_updates).
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -171,6 +187,17 @@ class RainbowLearner : public Learner {
                   const float* next_obs, const float* discount, int batch, float* q_taken,
                   float* target);
 
+  // the weighted loss of a batch and its gradient (gradient(), sigma_gradient()) by the code
+  // update() runs, without a step; weight (batch) may be null (all 1). With noisy layers a
+  // fresh noise sample is drawn unless keep_noise (finite-difference tests reuse one sample).
+  // Returns NaN when the loss or the gradient is not finite.
+  double loss_and_gradient(const float* obs, const int* action, const float* reward,
+                           const float* next_obs, const float* discount, const float* weight,
+                           int batch, bool keep_noise);
+  const float* gradient() const { return grad_.data(); }
+  const float* sigma_gradient() const { return grad_sigma_.data(); }
+  std::vector<float>& sigma() { return sigma_; }  // (nparams) noisy-layer scales
+
   // introspection for tests, checkpoints and diagnostics
   const RainbowConfig& config() const { return cfg_; }
   const QHead& head() const { return head_; }
@@ -188,9 +215,17 @@ class RainbowLearner : public Learner {
  private:
   // copies the replay slots index_ (batch_) into the batch buffers
   void gather();
-  // the effective (mu + sigma * noise) network into eff for a fresh noise sample from rng
-  void sample_noisy(const Mlp& mu, const std::vector<float>& sigma, Rng& rng,
-                    std::vector<float>& noise, Mlp& eff);
+  // a factorised noise sample from rng into noise (Mlp layout of net)
+  void draw_noise(const Mlp& net, Rng& rng, std::vector<float>& noise);
+  // the effective network eff = mu + sigma * noise
+  void build_noisy(const Mlp& mu, const std::vector<float>& sigma,
+                   const std::vector<float>& noise, Mlp& eff);
+  // copies a caller's batch into the batch buffers
+  void load_batch(const float* obs, const int* action, const float* reward,
+                  const float* next_obs, const float* discount, const float* weight, int batch);
+  // targets, loss and gradient of the batch buffers with the current noise sample; NaN when
+  // anything is not finite (then grad_ must not be used)
+  double forward_backward(int batch);
   // TD targets of the batch buffers into target_ (or target_dist_ for c51)
   void compute_targets(int batch);
   // loss, d loss / d head into d_head_ and |td| into td_abs_ for the online net on obs_batch_;
@@ -209,14 +244,18 @@ class RainbowLearner : public Learner {
   // networks
   Mlp online_;                   // online net (mu with noisy layers): the genome
   Mlp target_;                   // target net
-  std::vector<float> grad_;      // (nparams) d loss / d online params
+  // (nparams) d loss / d online params. Aligned to Eigen's packet size on purpose:
+  // backward_batch accumulates the bias gradients through an Eigen reduction whose rounding
+  // depends on the destination's address modulo the packet size; a fixed alignment keeps
+  // reruns (and two learners in one process) bit-identical
+  std::vector<float, Eigen::aligned_allocator<float>> grad_;
   Adam adam_;                    // moments of the online params
   Sgd sgd_;                      // GRainbow-SGD
 
   // noisy layers: sigma in the Mlp layout, the current noise sample, the effective networks
   std::vector<float> sigma_;            // (nparams) online sigma
   std::vector<float> target_sigma_;     // (nparams) target sigma
-  std::vector<float> grad_sigma_;       // (nparams) d loss / d sigma
+  std::vector<float, Eigen::aligned_allocator<float>> grad_sigma_;  // (nparams) d loss / d sigma
   Adam adam_sigma_;
   Sgd sgd_sigma_;
   std::vector<float> online_noise_;     // (nparams) factorised noise of the online net
@@ -260,6 +299,7 @@ class RainbowLearner : public Learner {
   double beta_ = 0.4;
   double sgd_lr_ = 0.1;
   double update_credit_ = 0.0;  // accumulated updates_per_step
+  double grad_norm_ = 0.0;      // L2 norm of the last update's gradient, before clipping
   long updates_ = 0;
   long skipped_updates_ = 0;      // non-finite loss or gradient: no step taken
   long skipped_transitions_ = 0;  // non-finite observation or reward: not stored

@@ -11,8 +11,11 @@
 // draws a target (uniform direction, distance in range, from the boat) and a sea, in that order.
 #include "sim/aquatic.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include "core/error.h"
 #include "sim/aquatic_task.h"
@@ -41,7 +44,8 @@ class ParamReader {
 
   double scalar(const char* name, double fallback, double lo, double hi) const {
     const double v = scene_.param(name, fallback);
-    if (!(v >= lo && v <= hi)) fail(name, "= " + num(v) + " must be in [" + num(lo) + ", " + num(hi) + "]");
+    if (!(v >= lo && v <= hi))
+      fail(name, "= " + num(v) + " must be in [" + num(lo) + ", " + num(hi) + "]");
     return v;
   }
   int integer(const char* name, int fallback, int lo, int hi) const {
@@ -123,8 +127,9 @@ AquaticTask::AquaticTask(std::shared_ptr<const Scene> scene)
 
   // the boat: a body with a free joint as its first joint
   boat_body_ = s.require(mjOBJ_BODY, "drone", kTaskName);
-  if (m->body_jntnum[boat_body_] < 1 || m->jnt_type[m->body_jntadr[boat_body_]] != mjJNT_FREE)
-    throw Error(where + "body 'drone' needs a free joint (needed by task aquatic)");
+  if (m->body_jntnum[boat_body_] != 1 || m->jnt_type[m->body_jntadr[boat_body_]] != mjJNT_FREE)
+    throw Error(where +
+                "body 'drone' needs a free joint as its only joint (needed by task aquatic)");
   const int joint = m->body_jntadr[boat_body_];
   qpos_adr_ = m->jnt_qposadr[joint];
   dof_adr_ = m->jnt_dofadr[joint];
@@ -143,6 +148,7 @@ AquaticTask::AquaticTask(std::shared_ptr<const Scene> scene)
   const char* hull_names[2] = {"hull_left", "hull_right"};
   double waterplane = 0.0;
   double bottom_z = 0.0;
+  double hull_height = 1e9;
   const int n = params_.hull_samples;
   for (const char* name : hull_names) {
     const int g = s.require(mjOBJ_GEOM, name, kTaskName);
@@ -155,30 +161,31 @@ AquaticTask::AquaticTask(std::shared_ptr<const Scene> scene)
     for (int j = 0; j < n; ++j) {
       // in the geom frame: evenly along x, on the bottom face
       const double in_geom[3] = {size[0] * (-1.0 + (2.0 * j + 1.0) / n), 0.0, -size[2]};
-      HullPoint p;
-      mju_rotVecMat(p.local, in_geom, rot);
-      for (int i = 0; i < 3; ++i) p.local[i] += m->geom_pos[3 * g + i];
-      p.area = 4.0 * size[0] * size[1] / n;
-      p.depth_max = 2.0 * size[2];
-      points_.push_back(p);
-      bottom_z += p.local[2];
+      double local[3];
+      mju_rotVecMat(local, in_geom, rot);
+      for (int i = 0; i < 3; ++i) point_local_[i][npoints_] = local[i] + m->geom_pos[3 * g + i];
+      point_area_[npoints_] = 4.0 * size[0] * size[1] / n;
+      point_depth_max_[npoints_] = 2.0 * size[2];
+      bottom_z += point_local_[2][npoints_];
+      ++npoints_;
     }
     waterplane += 4.0 * size[0] * size[1];
+    hull_height = std::min(hull_height, 2.0 * size[2]);
   }
-  bottom_z /= static_cast<double>(points_.size());
+  bottom_z /= npoints_;
   // Archimedes at rest on calm water: mass = rho * waterplane * draft
   const double mass = m->body_subtreemass[boat_body_];
   rest_draft_ = mass / (params_.water_density * waterplane);
-  if (rest_draft_ >= points_[0].depth_max)
+  if (rest_draft_ >= hull_height)
     throw Error(where + "the hulls cannot float body 'drone' (" + std::to_string(mass) +
                 " kg needs a draft of " + std::to_string(rest_draft_) + " m, hull height " +
-                std::to_string(points_[0].depth_max) + " m) (task aquatic)");
+                std::to_string(hull_height) + " m) (task aquatic)");
   inv_rest_draft_ = 1.0 / rest_draft_;
   start_z_ = -rest_draft_ - bottom_z;
   // whole-boat drag shared equally by the points
   for (int i = 0; i < 3; ++i) {
-    point_drag_linear_[i] = params_.drag_linear[i] / points_.size();
-    point_drag_quadratic_[i] = params_.drag_quadratic[i] / points_.size();
+    point_drag_linear_[i] = params_.drag_linear[i] / npoints_;
+    point_drag_quadratic_[i] = params_.drag_quadratic[i] / npoints_;
   }
 
   // the target marker and the water surface
@@ -219,6 +226,11 @@ void AquaticTask::set_wave_ranges(const WaveRanges& ranges) {
   SUPERL_CHECK(ranges.ncomponents >= 0 && ranges.ncomponents <= WaveField::kMaxComponents / 2,
                "wave component count out of range");
   params_.waves = ranges;
+}
+
+void AquaticTask::set_sea(const WaveField& sea) {
+  waves_ = sea;
+  wave_t0_ = data_->time;
 }
 
 void AquaticTask::place_at_start() {
@@ -384,67 +396,95 @@ inline void rotate_back(double out[3], const double* mat, const double v[3]) {
 
 void AquaticTask::apply_forces(double thrust_left, double thrust_right) {
   const mjData* d = data_.get();
-  const mjtNum* rot = d->xmat + 9 * boat_body_;     // body -> world, row-major
-  const mjtNum* origin = d->xpos + 3 * boat_body_;  // the free joint's anchor
-  const mjtNum* linear = d->qvel + dof_adr_;        // world frame, of the body origin
-  const mjtNum* angular_body = d->qvel + dof_adr_ + 3;
-  double angular[3];
+  // local copies: the compiler then knows they do not alias the scratch arrays
+  double rot[9], origin[3], linear[3], angular_body[3], angular[3];
+  mju_copy(rot, d->xmat + 9 * boat_body_, 9);       // body -> world, row-major
+  mju_copy3(origin, d->xpos + 3 * boat_body_);      // the free joint's anchor
+  mju_copy3(linear, d->qvel + dof_adr_);            // world frame, of the body origin
+  mju_copy3(angular_body, d->qvel + dof_adr_ + 3);  // body frame
   rotate(angular, rot, angular_body);
-  const double t = wave_time();
+  const double origin_z = origin[2];
+  const int n = npoints_;
   const double rho_g = params_.water_density * kGravity;
 
-  // the resultant force (world) and its moment about the body origin (world)
-  double force[3] = {0, 0, 0};
-  double moment[3] = {0, 0, 0};
-  // adds force f applied at offset `arm` from the body origin
-  auto add = [&](const double arm[3], const double f[3]) {
-    double m[3];
-    cross(m, arm, f);
-    for (int i = 0; i < 3; ++i) {
-      force[i] += f[i];
-      moment[i] += m[i];
-    }
-  };
-
   // the points in the world, and the sea at each (all at once: the wave loop vectorizes)
-  const int npoints = static_cast<int>(points_.size());
+  double* offset_x = point_offset_[0];
+  double* offset_y = point_offset_[1];
+  double* offset_z = point_offset_[2];
+  const double* local_x = point_local_[0];
+  const double* local_y = point_local_[1];
+  const double* local_z = point_local_[2];
   WavePoints& water = wave_points_;
-  water.n = npoints;
-  for (int j = 0; j < npoints; ++j) {
-    double* offset = point_offset_[j];
-    rotate(offset, rot, points_[j].local);
-    water.x[j] = origin[0] + offset[0];
-    water.y[j] = origin[1] + offset[1];
+  water.n = n;
+  for (int j = 0; j < n; ++j) {
+    offset_x[j] = rot[0] * local_x[j] + rot[1] * local_y[j] + rot[2] * local_z[j];
+    offset_y[j] = rot[3] * local_x[j] + rot[4] * local_y[j] + rot[5] * local_z[j];
+    offset_z[j] = rot[6] * local_x[j] + rot[7] * local_y[j] + rot[8] * local_z[j];
+    water.x[j] = origin[0] + offset_x[j];
+    water.y[j] = origin[1] + offset_y[j];
   }
-  waves_.sample(water, t);
+  waves_.sample(water, wave_time());
 
-  for (int j = 0; j < npoints; ++j) {
-    const double* offset = point_offset_[j];
-    double depth = water.height[j] - (origin[2] + offset[2]);
-    if (depth <= 0.0) continue;  // out of the water: no buoyancy, no drag
-    if (depth > points_[j].depth_max) depth = points_[j].depth_max;
+  // the force on each point, branch-free so that this loop vectorizes too (a dry point has
+  // depth 0: no buoyancy, no drag)
+  double* force_x = point_force_[0];
+  double* force_y = point_force_[1];
+  double* force_z = point_force_[2];
+  double* moment_x = point_moment_[0];
+  double* moment_y = point_moment_[1];
+  double* moment_z = point_moment_[2];
+  const double* c1 = point_drag_linear_;
+  const double* c2 = point_drag_quadratic_;
+  for (int j = 0; j < n; ++j) {
+    // (value selects, not std::min/max, whose references keep the loop from vectorizing)
+    double depth = water.height[j] - (origin_z + offset_z[j]);
+    depth = depth > 0.0 ? depth : 0.0;
+    depth = depth < point_depth_max_[j] ? depth : point_depth_max_[j];
 
     // buoyancy of the point's column, rho g A h up; on a sloping surface the pressure gradient
     // also pushes it down-slope by rho g A h * slope (the Froude-Krylov force of a small body)
-    const double lift = rho_g * points_[j].area * depth;
-    double f[3] = {-water.slope_x[j] * lift, -water.slope_y[j] * lift, lift};
+    const double lift = rho_g * point_area_[j] * depth;
 
     // drag on the velocity relative to the water, per body axis: -(c1 + c2 |v|) v, scaled by
     // how wet the point is (full at the rest draft and deeper)
-    double relative[3], relative_body[3], drag_body[3], drag[3];
-    cross(relative, angular, offset);
-    relative[0] += linear[0] - water.velocity_x[j];
-    relative[1] += linear[1] - water.velocity_y[j];
-    relative[2] += linear[2] - water.velocity_z[j];
-    rotate_back(relative_body, rot, relative);
     const double wet = depth < rest_draft_ ? depth * inv_rest_draft_ : 1.0;
-    for (int i = 0; i < 3; ++i) {
-      const double v = relative_body[i];
-      drag_body[i] = -wet * (point_drag_linear_[i] + point_drag_quadratic_[i] * std::fabs(v)) * v;
-    }
-    rotate(drag, rot, drag_body);
-    for (int i = 0; i < 3; ++i) f[i] += drag[i];
-    add(offset, f);
+    // point velocity v + w x offset, minus the water's
+    const double vx = linear[0] + angular[1] * offset_z[j] - angular[2] * offset_y[j] -
+                      water.velocity_x[j];
+    const double vy = linear[1] + angular[2] * offset_x[j] - angular[0] * offset_z[j] -
+                      water.velocity_y[j];
+    const double vz = linear[2] + angular[0] * offset_y[j] - angular[1] * offset_x[j] -
+                      water.velocity_z[j];
+    // to the body frame (R^T v), drag there, back to the world (R drag)
+    const double bx = rot[0] * vx + rot[3] * vy + rot[6] * vz;
+    const double by = rot[1] * vx + rot[4] * vy + rot[7] * vz;
+    const double bz = rot[2] * vx + rot[5] * vy + rot[8] * vz;
+    const double dx = -wet * (c1[0] + c2[0] * std::fabs(bx)) * bx;
+    const double dy = -wet * (c1[1] + c2[1] * std::fabs(by)) * by;
+    const double dz = -wet * (c1[2] + c2[2] * std::fabs(bz)) * bz;
+    const double fx = rot[0] * dx + rot[1] * dy + rot[2] * dz - water.slope_x[j] * lift;
+    const double fy = rot[3] * dx + rot[4] * dy + rot[5] * dz - water.slope_y[j] * lift;
+    const double fz = rot[6] * dx + rot[7] * dy + rot[8] * dz + lift;
+    force_x[j] = fx;
+    force_y[j] = fy;
+    force_z[j] = fz;
+    // its moment about the body origin, offset x f
+    moment_x[j] = offset_y[j] * fz - offset_z[j] * fy;
+    moment_y[j] = offset_z[j] * fx - offset_x[j] * fz;
+    moment_z[j] = offset_x[j] * fy - offset_y[j] * fx;
+  }
+
+  // the resultant force (world) and its moment about the body origin (world), summed in a fixed
+  // order
+  double force[3] = {0, 0, 0};
+  double moment[3] = {0, 0, 0};
+  for (int j = 0; j < n; ++j) {
+    force[0] += force_x[j];
+    force[1] += force_y[j];
+    force[2] += force_z[j];
+    moment[0] += moment_x[j];
+    moment[1] += moment_y[j];
+    moment[2] += moment_z[j];
   }
 
   // thrust along the hull axis (body x) at each thruster
@@ -454,7 +494,12 @@ void AquaticTask::apply_forces(double thrust_left, double thrust_right) {
     const mjtNum* site = d->site_xpos + 3 * thruster_site_[side];
     const double arm[3] = {site[0] - origin[0], site[1] - origin[1], site[2] - origin[2]};
     const double f[3] = {axis[0] * thrust[side], axis[1] * thrust[side], axis[2] * thrust[side]};
-    add(arm, f);
+    double m[3];
+    cross(m, arm, f);
+    for (int i = 0; i < 3; ++i) {
+      force[i] += f[i];
+      moment[i] += m[i];
+    }
   }
 
   // as generalized forces of the free joint (its dofs: world translation of the origin, then

@@ -2,7 +2,6 @@
 // everything else uses it through Task (make_aquatic_task in sim/aquatic.h).
 #pragma once
 #include <memory>
-#include <vector>
 
 #include "sim/scene.h"
 #include "sim/task.h"
@@ -70,18 +69,13 @@ class AquaticTask : public Task {
   const AquaticParams& params() const { return params_; }
   // replaces the sea's ranges for the following resets (tests: calm or roughest seas)
   void set_wave_ranges(const WaveRanges& ranges);
+  // replaces the current sea, its clock restarting now (tests: a known surface)
+  void set_sea(const WaveField& sea);
   // the rest draft of the hulls (m) and the number of buoyancy points
   double rest_draft() const { return rest_draft_; }
-  int npoints() const { return static_cast<int>(points_.size()); }
+  int npoints() const { return npoints_; }
 
  private:
-  // a buoyancy/drag sample point at the bottom of a hull
-  struct HullPoint {
-    double local[3];    // position in the boat's body frame
-    double area;        // waterplane area it stands for, m^2
-    double depth_max;   // submerged depth at which its column is full (the hull height), m
-  };
-
   void place_at_start();
   void move_water_under_boat();
   // water, damping and thrust forces into the free joint's qfrc_applied, from the kinematics
@@ -106,7 +100,13 @@ class AquaticTask : public Task {
   int water_mocap_ = -1;
   int water_geom_ = -1;
   int hfield_id_ = -1;
-  std::vector<HullPoint> points_;  // made once
+  // the buoyancy/drag sample points at the bottom of the hulls, made once; structure of
+  // arrays (npoints) so the per-step loops over them vectorize
+  static constexpr int kMaxPoints = WavePoints::kMaxPoints;
+  int npoints_ = 0;
+  double point_local_[3][kMaxPoints];  // (3, npoints) position in the body frame
+  double point_area_[kMaxPoints];      // waterplane area each stands for, m^2
+  double point_depth_max_[kMaxPoints];  // depth at which its column is full (hull height), m
   double rest_draft_ = 0.0;
   double start_z_ = 0.0;        // body-origin height at rest on calm water
   double inv_rest_draft_ = 0.0;
@@ -114,9 +114,12 @@ class AquaticTask : public Task {
   double point_drag_linear_[3] = {0, 0, 0};
   double point_drag_quadratic_[3] = {0, 0, 0};
 
-  // per physics step scratch: the points in the world, their wave samples
-  double point_offset_[WavePoints::kMaxPoints][3];  // (npoints, 3) rotated body offsets
+  // per physics step scratch: the points' world offsets from the body origin, the sea there,
+  // and the force on each (world) with its moment about the body origin
+  double point_offset_[3][kMaxPoints];  // (3, npoints)
   WavePoints wave_points_;
+  double point_force_[3][kMaxPoints];   // (3, npoints)
+  double point_moment_[3][kMaxPoints];  // (3, npoints)
 
   // episode state
   WaveField waves_;

@@ -22,7 +22,8 @@ inline double round_nearest(double v) {
 // every 10 ms): Cody-Waite reduction to r in [-pi/4, pi/4] around the nearest multiple n of
 // pi/2, Taylor polynomials to r^11 / r^12 (truncation error < 1e-11), then the quadrant n mod 4
 // by selects, not table lookups or branches, so that a loop over points vectorizes. Pure
-// arithmetic: the same binary gives the same bits everywhere. Error < 1e-11 for |x| < 1e4.
+// arithmetic: the same binary gives the same bits everywhere. Error < 1e-11 measured for
+// |x| < 2e4; phases stay small because each sea's clock restarts at 0.
 inline void fast_sincos(double x, double* sin_out, double* cos_out) {
   const double n = round_nearest(x * 0.6366197723675814);  // x * 2/pi
   // pi/2 split in two so that n * pi/2 is subtracted with ~2x double precision
@@ -31,7 +32,8 @@ inline void fast_sincos(double x, double* sin_out, double* cos_out) {
   const double sin_r =
       r + r * r2 *
               (-1.0 / 6 +
-               r2 * (1.0 / 120 + r2 * (-1.0 / 5040 + r2 * (1.0 / 362880 + r2 * (-1.0 / 39916800)))));
+               r2 * (1.0 / 120 +
+                     r2 * (-1.0 / 5040 + r2 * (1.0 / 362880 + r2 * (-1.0 / 39916800)))));
   const double cos_r =
       1.0 + r2 * (-0.5 + r2 * (1.0 / 24 +
                                r2 * (-1.0 / 720 +
@@ -112,7 +114,10 @@ void WaveField::settle(double t) {
 
 void WaveField::set(const WaveComponent* components, int n, double ramp) {
   SUPERL_CHECK(n >= 0 && n <= kMaxComponents, "wave component count out of range");
-  for (int k = 0; k < n; ++k) components_[k] = components[k];
+  for (int k = 0; k < n; ++k) {
+    SUPERL_CHECK(components[k].fade >= -1 && components[k].fade <= 1, "wave fade is -1, 0 or 1");
+    components_[k] = components[k];
+  }
   ncomponents_ = n;
   ramp_ = ramp;
 }

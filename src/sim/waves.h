@@ -1,15 +1,16 @@
 // a seeded, time-varying wave field: a sum of K directional sinusoids (linear deep-water waves)
 //
-//   eta(x, y, t) = s(t) * sum_k a_k cos(theta_k),  theta_k = kappa_k (d_k . (x, y)) - omega_k t + phi_k
+//   eta(x, y, t) = s(t) sum_k a_k cos(theta_k),
+//   theta_k = kappa_k (d_k . (x, y)) - omega_k t + phi_k
 //
 // with amplitude a_k, wavenumber kappa_k = 2 pi / wavelength_k, unit direction d_k, frequency
 // omega_k = speed_k * sqrt(g kappa_k) (the deep-water dispersion relation, scaled) and phase
 // phi_k. s(t) is a smoothstep ramp from 0 to 1 over `ramp` seconds so that a new sea builds up
 // instead of appearing at once; a sea that replaces another one mid-run (crossfade) fades the
-// old components out with 1 - s(t) while the new ones fade in. The water's orbital velocity at the surface is, per component,
-// a_k omega_k (d_k cos theta_k, sin theta_k): horizontal along the travel direction under a
-// crest, vertical equal to d eta / dt. Everything is plain arithmetic on a few numbers: a
-// WaveField is a value, cheap to copy, with no global state.
+// old components out with 1 - s(t) while the new ones fade in. The water's orbital velocity at
+// the surface is, per component, a_k omega_k (d_k cos theta_k, sin theta_k): horizontal along
+// the travel direction under a crest, vertical equal to d eta / dt. Everything is plain
+// arithmetic on a few numbers: a WaveField is a value, cheap to copy, with no global state.
 #pragma once
 #include <mujoco/mujoco.h>
 
