@@ -14,7 +14,7 @@ CXXSTD   := -std=c++17
 WARN     := -Wall -Wextra -Wno-unused-parameter
 DEFS     := -DEIGEN_DONT_PARALLELIZE -DEIGEN_MPL2_ONLY
 INCS     := -Isrc -isystem /usr/include/eigen3
-CXXFLAGS ?= $(OPT) $(ARCH) -g1
+CXXFLAGS ?= $(OPT) $(ARCH) -g1 -fno-math-errno
 ALLFLAGS  = $(CXXSTD) $(WARN) $(DEFS) $(INCS) -fopenmp $(CXXFLAGS) $(EXTRA)
 LDLIBS   := -lmujoco -lOSMesa -lpthread
 BUILD    ?= build

@@ -15,8 +15,8 @@ Outputs:
                         episodes); one row versus episode, one row versus wall time
                         (--x both, the default), or only one of them (--x episode|wall).
                         Versus episode, seeds of different lengths are cut to the common range;
-                        versus wall time, each seed is interpolated on a common time grid up to
-                        the shortest seed's duration.
+                        versus wall time, each seed is sampled on a common time grid (the value
+                        of the last episode finished by then) up to the shortest seed's duration.
   FILE_genetic.png      (next to --out, only if some run has a genetic.csv with rows)
                         Figure 3: cumulative successful genetic updates versus cumulative
                         genetic evaluations, mean +- std over seeds.
@@ -47,6 +47,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 # one fixed colour per known algorithm, so a figure never swaps them between invocations
 ALGO_COLOURS = {
@@ -180,6 +181,14 @@ def running_mean(x, window):
     return (c[idx] - c[lo]) / (idx - lo)
 
 
+def at_times(grid, wall, curve):
+    """A seed's curve on a common time grid: the value of the last episode finished by each
+    time (a step function, so the time a genetic evaluation takes shows as a flat stretch,
+    not as a slope; before the first episode ends, the first episode's value)."""
+    idx = np.searchsorted(wall, grid, side="right") - 1
+    return curve[np.clip(idx, 0, len(curve) - 1)]
+
+
 def threshold_crossing(run, threshold):
     """(episode, wall_s) of the first full 100-episode window at or above threshold."""
     ep = run["ep"]
@@ -197,11 +206,14 @@ def mean_std(stack):
     return stack.mean(axis=0), stack.std(axis=0)
 
 
-def draw_band(ax, x, curves, colour, style, label):
+def draw_band(ax, x, curves, colour, style, label, clip=None):
     m, s = mean_std(curves)
     ax.plot(x, m, color=colour, linestyle=style, linewidth=1.8, label=label)
     if len(curves) > 1:
-        ax.fill_between(x, m - s, m + s, color=colour, alpha=0.2, linewidth=0)
+        lo, hi = m - s, m + s
+        if clip is not None:  # a rate's band stays in [0, 1]
+            lo, hi = np.clip(lo, *clip), np.clip(hi, *clip)
+        ax.fill_between(x, lo, hi, color=colour, alpha=0.2, linewidth=0)
 
 
 def seeds_label(name, n):
@@ -234,7 +246,9 @@ def plot_curves(runs, args):
     rows = {"both": ["episode", "wall"], "episode": ["episode"], "wall": ["wall"]}[args.x]
     fig, axes = plt.subplots(len(rows), 2, figsize=(13, 4.4 * len(rows)), squeeze=False)
 
-    max_wall = max(float(r["ep"]["wall_s"][-1]) for r in runs)
+    # the longest plotted time: each group is drawn up to its shortest seed's duration
+    max_wall = max(min(float(r["ep"]["wall_s"][-1]) for r in members)
+                   for _, _, _, members in groups)
     wall_minutes = max_wall > 600
     wall_unit = "min" if wall_minutes else "s"
     wall_scale = 60.0 if wall_minutes else 1.0
@@ -254,17 +268,17 @@ def plot_curves(runs, args):
                                  f"{max(len(c) for c in sr)} episodes; curves cut to the "
                                  f"common {n}")
                 x = np.arange(1, n + 1)
-                draw_band(ax_s, x, [c[:n] for c in sr], colour, style, label)
+                draw_band(ax_s, x, [c[:n] for c in sr], colour, style, label, clip=(0, 1))
                 draw_band(ax_r, x, [c[:n] for c in rw], colour, style, label)
             else:
                 walls = [r["ep"]["wall_s"] for r in members]
                 t_end = min(float(w[-1]) for w in walls)
-                grid = np.linspace(0.0, t_end, 400)
+                grid = np.linspace(0.0, t_end, 1000)
                 draw_band(ax_s, grid / wall_scale,
-                          [np.interp(grid, w, c) for w, c in zip(walls, sr)], colour, style,
-                          label)
+                          [at_times(grid, w, c) for w, c in zip(walls, sr)], colour, style,
+                          label, clip=(0, 1))
                 draw_band(ax_r, grid / wall_scale,
-                          [np.interp(grid, w, c) for w, c in zip(walls, rw)], colour, style,
+                          [at_times(grid, w, c) for w, c in zip(walls, rw)], colour, style,
                           label)
         xlabel = "episode" if xkind == "episode" else f"wall time ({wall_unit})"
         against = "episode" if xkind == "episode" else "wall time"
@@ -280,12 +294,15 @@ def plot_curves(runs, args):
         if threshold is not None:
             ax_s.axhline(threshold, color="black", linestyle="--", linewidth=1.0, alpha=0.7,
                          label=f"threshold {threshold:.2f}")
-        ax_s.legend(loc="upper left", fontsize=9, framealpha=0.85)
-        ax_r.legend(loc="upper left", fontsize=9, framealpha=0.85)
 
+    # one legend for the whole figure, below the panels, so it never hides a curve
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=10,
+               frameon=False)
     title = args.title or default_title(tasks, args.window)
     fig.suptitle(title, fontsize=13)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    bottom = 0.09 if len(rows) == 1 else 0.05
+    fig.tight_layout(rect=(0, bottom, 1, 0.97))
     save(fig, args.out)
     for n in dict.fromkeys(notes):
         print(f"note: {n}", file=sys.stderr)
@@ -299,6 +316,7 @@ def plot_genetic(runs, args, out):
     tasks, groups = group_runs(runs)
     fig, ax = plt.subplots(figsize=(7, 5))
     drawn = False
+    top = 0.0
     for key, name, style, members in groups:
         with_g = [r for r in members if r["genetic"] is not None]
         if not with_g:
@@ -308,15 +326,20 @@ def plot_genetic(runs, args, out):
         x = np.arange(0, n + 1)  # start at (0 evaluations, 0 updates)
         curves = [np.concatenate([[0.0], u[:n]]) for u in ups]
         draw_band(ax, x, curves, algo_colour(key[1]), style, seeds_label(name, len(with_g)))
+        m, sd = mean_std(curves)
+        top = max(top, float(np.max(m + sd)))
         drawn = True
     if not drawn:
         plt.close(fig)
         return False
     lim = ax.get_xlim()[1]
+    # slope reference; the y range follows the data, so a steep line leaves at the top
     ax.plot([0, lim], [0, lim], color="grey", linestyle=":", linewidth=1.0,
             label="every evaluation succeeds")
     ax.set_xlim(0, lim)
-    ax.set_ylim(bottom=0)
+    ax.set_ylim(0, max(1.0, top * 1.1))
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("cumulative genetic evaluations")
     ax.set_ylabel("cumulative successful genetic updates")
     ax.set_title(args.title + " — genetic updates" if args.title
@@ -346,7 +369,10 @@ def fmt_median(values, fmt):
         return "-"
     med = float(np.median([v if v is not None else math.inf for v in values]))
     if math.isinf(med):
-        return f"not reached ({len(reached)}/{len(values)})"
+        if not reached:
+            return f"not reached (0/{len(values)})"
+        return f"not reached ({len(reached)}/{len(values)}; fastest " + \
+            fmt.format(min(reached)) + ")"
     tail = "" if len(reached) == len(values) else f" ({len(reached)}/{len(values)})"
     return fmt.format(med) + tail
 
@@ -374,11 +400,11 @@ def print_table(runs, args):
         table.append([name, str(len(members)), length, f"{m:.3f} ± {s:.3f}", thr_col, ep_col,
                       wall_col])
     widths = [max(len(row[i]) for row in table + [header]) for i in range(len(header))]
-    line = "  ".join(h.ljust(w) for h, w in zip(header, widths))
+    line = "  ".join(h.ljust(w) for h, w in zip(header, widths)).rstrip()
     print(line)
     print("-" * len(line))
     for row in table:
-        print("  ".join(c.ljust(w) for c, w in zip(row, widths)))
+        print("  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip())
 
 
 def main(argv):

@@ -17,6 +17,7 @@ enum class Stream : uint64_t {
   kEvaluation = 6, // genetic evaluation episode seeds, transition sampling
   kTest = 7,       // tests and benchmarks
   kBench = 8,
+  kNoise = 9,      // noisy-network weight noise during training
 };
 
 // splitmix64: a bijective mixer, used to turn keys into well-spread states

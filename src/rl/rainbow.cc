@@ -31,9 +31,6 @@ class FlushSubnormals {
 #endif
 };
 
-// key of the training-time noisy-layer stream: Rng(seed, Stream::kReplay, kNoiseKey) never
-// meets the replay-sampling stream Rng(seed, Stream::kReplay)
-constexpr uint64_t kNoiseKey = 0x6e6f697379ull;  // "noisy"
 // the largest C51 support (stack scratch in QHead::combine)
 constexpr int kMaxAtoms = 1001;
 
@@ -368,7 +365,7 @@ RainbowLearner::RainbowLearner(const TaskInfo& info, const RainbowConfig& cfg, u
   replay_ = PrioritizedReplay(cfg.capacity, nobs_, cfg.alpha, cfg.priority_eps);
   nstep_ = NStepAccumulator(cfg.n_step, cfg.gamma, nobs_);
   replay_rng_ = Rng(seed, Stream::kReplay);
-  noise_rng_ = Rng(seed, Stream::kReplay, kNoiseKey);
+  noise_rng_ = Rng(seed, Stream::kNoise);
   discount_of_nsteps_.resize(cfg.n_step + 1);
   for (int k = 0; k <= cfg.n_step; ++k)
     discount_of_nsteps_[k] = static_cast<float>(std::pow(cfg.gamma, k));

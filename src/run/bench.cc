@@ -8,7 +8,9 @@
 #include <vector>
 
 #include "core/timer.h"
+#include "evo/genetic.h"
 #include "nn/mlp.h"
+#include "rl/algos.h"
 #include "sim/registry.h"
 
 namespace superl {
@@ -115,6 +117,47 @@ void bench_mlp(double seconds) {
               flops / (us * 1e-6) / 1e9);
 }
 
+// one genetic evaluation (the agent and N children, the paper's sizes) on 1 and on `threads`
+// threads: wall time and speed-up; the medians of `repeats` runs
+void bench_genetic(const TaskSpec& spec, const std::shared_ptr<const Scene>& scene, int threads,
+                   int repeats) {
+  RunConfig cfg;
+  auto probe = spec.make(scene);
+  const TaskInfo& info = probe->info();
+  const AlgoSpec& algo = algo_spec(info.discrete ? "sgrainbow" : "gppo");
+  cfg.apply_algo_defaults(algo, info);
+  auto learner = make_learner(algo, info, cfg);
+  auto policy = learner->make_policy();
+  const int n = policy->genome_size(), nmembers = cfg.genetic.population + 1;
+  std::vector<float> genomes(static_cast<size_t>(n) * nmembers);
+  for (int c = 0; c < nmembers; ++c) {
+    Rng rng(4, Stream::kBench, c);
+    mutate(policy->genome(), genomes.data() + static_cast<size_t>(c) * n, n, c ? 0.75 : 0.0,
+           cfg.genetic.mut_v, rng);
+  }
+  auto median_wall = [&](int nthreads) {
+    GeneticEvaluator ev(spec, scene, cfg.genetic, 5, nthreads);
+    std::vector<double> walls;
+    long steps = 0;
+    for (int r = 0; r < repeats; ++r) {
+      Timer t;
+      auto res = ev.evaluate(*policy, genomes, nmembers, cfg.genetic.eval_episodes, r, false);
+      walls.push_back(t.seconds());
+      steps = 0;
+      for (const auto& m : res) steps += m.steps;
+    }
+    std::sort(walls.begin(), walls.end());
+    return std::make_pair(walls[walls.size() / 2], steps);
+  };
+  auto [one, steps] = median_wall(1);
+  auto [many, steps_many] = median_wall(threads);
+  (void)steps_many;
+  std::printf("%-8s genetic evaluation (%d members x %d episodes, %ld steps): %.3f s on 1 thread, "
+              "%.3f s on %d, speed-up %.2fx\n",
+              spec.name.c_str(), nmembers, cfg.genetic.eval_episodes, steps, one, many, threads,
+              one / many);
+}
+
 }  // namespace
 
 void run_bench(const BenchOptions& opt) {
@@ -136,6 +179,10 @@ void run_bench(const BenchOptions& opt) {
                 per_control, one, many, threads_label, ratio);
   }
   bench_mlp(opt.seconds);
+  for (const auto& spec : task_specs()) {
+    if (!opt.only_task.empty() && spec.name != opt.only_task) continue;
+    bench_genetic(spec, Scene::load(default_scene_path(spec)), all, 3);
+  }
 }
 
 }  // namespace superl

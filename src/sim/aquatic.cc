@@ -93,6 +93,9 @@ AquaticParams read_aquatic_params(const Scene& scene) {
   ParamReader r(scene);
   AquaticParams p;
   p.thrust_max = r.scalar("aquatic_thrust_max", p.thrust_max, 0.0, 1e4);
+  p.thrust_reverse = r.scalar("aquatic_thrust_reverse", p.thrust_reverse, 0.0, 1.0);
+  p.thrust_time_constant =
+      r.scalar("aquatic_thrust_time_constant", p.thrust_time_constant, 0.0, 100.0);
   p.water_density = r.scalar("aquatic_water_density", p.water_density, 1.0, 1e5);
   p.hull_samples = r.integer("aquatic_hull_samples", p.hull_samples, 1, 16);
   r.vector("aquatic_drag_linear", 3, p.drag_linear, 0.0, 1e5);
@@ -113,7 +116,17 @@ AquaticParams read_aquatic_params(const Scene& scene) {
   w.spread = r.scalar("aquatic_wave_spread", w.spread, 0.0, kPi);
   r.range("aquatic_wave_speed", &w.speed_min, &w.speed_max, 0.0, 100.0);
   w.ramp = r.scalar("aquatic_wave_ramp", w.ramp, 0.0, 1e4);
+  r.range("aquatic_current", &w.current_min, &w.current_max, 0.0, 10.0);
   p.pitch_scale = r.scalar("aquatic_pitch_scale", p.pitch_scale, 1e-6, kPi);
+  double gps[2] = {p.gps_noise, p.gps_correlation_time};
+  r.vector("aquatic_gps_noise", 2, gps, 0.0, 1e4);
+  if (gps[1] <= 0.0) r.fail("aquatic_gps_noise", "must have a positive correlation time");
+  p.gps_noise = gps[0];
+  p.gps_correlation_time = gps[1];
+  double compass[2] = {p.compass_noise, p.compass_bias};
+  r.vector("aquatic_compass_noise", 2, compass, 0.0, kPi);
+  p.compass_noise = compass[0];
+  p.compass_bias = compass[1];
   p.max_tilt = r.scalar("aquatic_max_tilt", p.max_tilt, 0.0, kPi);
   return p;
 }
@@ -219,6 +232,15 @@ AquaticTask::AquaticTask(std::shared_ptr<const Scene> scene)
   info_.max_steps = params_.max_steps;
   info_.control_dt = substeps_ * dt;
 
+  // the motors' first-order lag, exact for a command held over a physics step
+  thrust_blend_ = params_.thrust_time_constant > 0.0
+                      ? 1.0 - std::exp(-dt / params_.thrust_time_constant)
+                      : 1.0;
+  // the GPS error's Gauss-Markov step over one control period: keep^2 + fresh^2 = 1 keeps its
+  // variance at gps_noise^2
+  gps_keep_ = std::exp(-info_.control_dt / params_.gps_correlation_time);
+  gps_fresh_ = std::sqrt(1.0 - gps_keep_ * gps_keep_);
+
   restart();
 }
 
@@ -248,6 +270,7 @@ void AquaticTask::place_at_start() {
   q[6] = std::sin(half);
   waves_.set_calm();
   wave_t0_ = d->time;
+  thrust_now_[0] = thrust_now_[1] = 0.0;
 }
 
 void AquaticTask::restart() {
@@ -259,10 +282,27 @@ void AquaticTask::restart() {
   target_[1] = params_.start[1];
   mjData* d = data_.get();
   for (int i = 0; i < 2; ++i) d->mocap_pos[3 * target_mocap_ + i] = target_[i];
+  // perfect sensors until the first reset draws their errors
+  gps_error_[0] = gps_error_[1] = 0.0;
+  compass_bias_now_ = compass_error_ = 0.0;
   move_water_under_boat();
   clear_warnings(d);
   mj_forward(model_, d);
   distance_prev_ = target_distance();
+}
+
+void AquaticTask::draw_sensor_noise(bool stationary) {
+  Rng& rng = sensor_rng_;
+  if (stationary) {
+    // a fresh start: the errors from their stationary distributions, a new compass bias
+    gps_error_[0] = params_.gps_noise * rng.normal();
+    gps_error_[1] = params_.gps_noise * rng.normal();
+    compass_bias_now_ = rng.uniform(-params_.compass_bias, params_.compass_bias);
+  } else {
+    // one control period of the Gauss-Markov process: e = keep e + fresh sigma N(0, 1)
+    for (double& e : gps_error_) e = gps_keep_ * e + gps_fresh_ * params_.gps_noise * rng.normal();
+  }
+  compass_error_ = compass_bias_now_ + params_.compass_noise * rng.normal();
 }
 
 void AquaticTask::reset(Rng& rng) {
@@ -288,6 +328,11 @@ void AquaticTask::reset(Rng& rng) {
   else
     waves_.randomize(params_.waves, rng);
   wave_t0_ = d->time;
+
+  // the sensors: their own stream, seeded from the episode's; after a success the GPS error
+  // and the compass bias carry on (the same receiver, the same compass)
+  sensor_rng_ = Rng(rng.next_u64(), Stream::kEpisode, 1);
+  draw_sensor_noise(!keep_pose);
 
   move_water_under_boat();
   clear_warnings(d);
@@ -358,12 +403,14 @@ void AquaticTask::target_position(double xy[2]) const {
 
 void AquaticTask::observe(float* obs) const {
   const mjtNum* q = data_->qpos + qpos_adr_;
-  const double dx = target_[0] - q[0];
-  const double dy = target_[1] - q[1];
+  // as the GPS and the compass see it
+  const double dx = target_[0] - (q[0] + gps_error_[0]);
+  const double dy = target_[1] - (q[1] + gps_error_[1]);
+  const double heading = yaw() + compass_error_;
   // (distance / max spawn distance, bearing / pi with bearing > 0 to port, pitch / scale)
   const double values[3] = {
       std::hypot(dx, dy) / params_.target_distance_max,
-      wrap_angle(std::atan2(dy, dx) - yaw()) / kPi,
+      wrap_angle(std::atan2(dy, dx) - heading) / kPi,
       pitch() / params_.pitch_scale,
   };
   for (int i = 0; i < 3; ++i) {
@@ -532,11 +579,12 @@ bool AquaticTask::absurd_state() const {
 StepResult AquaticTask::step(const Action& action) {
   SUPERL_CHECK(action.values != nullptr, "aquatic takes a continuous action");
   mjData* d = data_.get();
-  // action in [-1, 1]^2 -> thrust of each motor
-  double thrust[2];
+  // action in [-1, 1]^2 -> thrust command of each motor; a propeller pushes less astern
+  double command[2];
   for (int side = 0; side < 2; ++side) {
-    const double a = action.values[side];
-    thrust[side] = params_.thrust_max * (std::isfinite(a) ? clamp(a, -1.0, 1.0) : 0.0);
+    const double a = std::isfinite(action.values[side]) ? clamp(action.values[side], -1.0, 1.0)
+                                                         : 0.0;
+    command[side] = params_.thrust_max * (a < 0.0 ? params_.thrust_reverse * a : a);
   }
 
   move_water_under_boat();
@@ -544,13 +592,17 @@ StepResult AquaticTask::step(const Action& action) {
   bool diverged = false;
   for (int i = 0; i < substeps_ && !diverged; ++i) {
     mj_step1(model_, d);
-    apply_forces(thrust[0], thrust[1]);
+    // each motor's thrust follows its command with a first-order lag
+    for (int side = 0; side < 2; ++side)
+      thrust_now_[side] += thrust_blend_ * (command[side] - thrust_now_[side]);
+    apply_forces(thrust_now_[0], thrust_now_[1]);
     mj_step2(model_, d);
     ++physics_steps_;
     diverged = sim_diverged(d);
   }
   ++steps_;
   waves_.settle(wave_time());
+  draw_sensor_noise(false);
 
   if (diverged || absurd_state()) {
     // the episode is over and will restart from the start pose; observe() stays finite

@@ -12,7 +12,9 @@ namespace superl {
 // every parameter comes from the scene's <custom><numeric name="aquatic_..."> (defaults in
 // brackets are used when the scene does not set one; model/aquatic.xml documents each)
 struct AquaticParams {
-  double thrust_max = 10.0;          // N per thruster at |action| = 1
+  double thrust_max = 10.0;          // N per thruster at action +1 (ahead)
+  double thrust_reverse = 1.0;       // astern thrust at action -1, as a fraction of thrust_max
+  double thrust_time_constant = 0.0; // s: first-order lag of each motor's thrust (0: none)
   double water_density = 1025.0;     // kg/m^3
   int hull_samples = 4;              // buoyancy/drag points along each hull
   double drag_linear[3] = {10, 40, 60};     // N s/m, whole boat, body axes (surge sway heave)
@@ -26,6 +28,13 @@ struct AquaticParams {
   double start[3] = {0, 0, 0};       // x, y (m), yaw (rad) of the start pose
   WaveRanges waves;                  // the per-episode sea
   double pitch_scale = 0.785398;     // rad: observation pitch / pitch_scale, clipped to [-1, 1]
+  // sensors: the GPS position error per axis is a first-order Gauss-Markov process (std m,
+  // correlation time s); the compass adds white noise (std rad) to a per-episode bias drawn
+  // uniformly in +-compass_bias (rad)
+  double gps_noise = 0.0;
+  double gps_correlation_time = 1.0;
+  double compass_noise = 0.0;
+  double compass_bias = 0.0;
   double max_tilt = 1.2;             // rad: beyond this the boat has capsized (diverged)
 };
 
@@ -113,6 +122,9 @@ class AquaticTask : public Task {
   // per-point drag coefficients, body axes
   double point_drag_linear_[3] = {0, 0, 0};
   double point_drag_quadratic_[3] = {0, 0, 0};
+  double thrust_blend_ = 1.0;   // per physics step: thrust += blend * (command - thrust)
+  double gps_keep_ = 0.0;       // per control step: error = keep * error + fresh * N(0, 1)
+  double gps_fresh_ = 0.0;
 
   // per physics step scratch: the points' world offsets from the body origin, the sea there,
   // and the force on each (world) with its moment about the body origin
@@ -121,8 +133,16 @@ class AquaticTask : public Task {
   double point_force_[3][kMaxPoints];   // (3, npoints)
   double point_moment_[3][kMaxPoints];  // (3, npoints)
 
+  // the sensors' errors now, drawn at each control step from the episode's sensor stream
+  void draw_sensor_noise(bool stationary);
+
   // episode state
   WaveField waves_;
+  double thrust_now_[2] = {0, 0};  // N, each motor's delivered thrust (lags the command)
+  Rng sensor_rng_;
+  double gps_error_[2] = {0, 0};   // m, world x y
+  double compass_bias_now_ = 0.0;  // rad, this episode's
+  double compass_error_ = 0.0;     // rad, bias plus this step's noise
   double wave_t0_ = 0.0;        // d->time when the sea began
   double target_[2] = {0, 0};
   double distance_prev_ = 0.0;

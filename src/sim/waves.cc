@@ -73,12 +73,23 @@ int draw_components(const WaveRanges& ranges, Rng& rng, int fade, WaveComponent*
   return ranges.ncomponents;
 }
 
+// draws the current (speed, then direction) into out[2]
+void draw_current(const WaveRanges& ranges, Rng& rng, double out[2]) {
+  const double speed = rng.uniform(ranges.current_min, ranges.current_max);
+  const double direction = rng.uniform(0.0, kTwoPi);
+  out[0] = speed * std::cos(direction);
+  out[1] = speed * std::sin(direction);
+}
+
 }  // namespace
 
 void WaveField::randomize(const WaveRanges& ranges, Rng& rng) {
   ramp_ = ranges.ramp;
   // from calm water: with no ramp the sea is there at once
   ncomponents_ = draw_components(ranges, rng, ramp_ > 0.0 ? +1 : 0, components_);
+  // from still water: the current builds up with the waves
+  current_old_[0] = current_old_[1] = 0.0;
+  draw_current(ranges, rng, current_);
 }
 
 void WaveField::crossfade(const WaveRanges& ranges, Rng& rng, double t_now) {
@@ -95,13 +106,18 @@ void WaveField::crossfade(const WaveRanges& ranges, Rng& rng, double t_now) {
     w.fade = -1;
     if (w.amplitude != 0.0) components_[kept++] = w;
   }
+  // the present current fades out from where it is at t_now
+  current(t_now, current_old_);
   ramp_ = ranges.ramp;
   if (ramp_ <= 0.0) kept = 0;  // no ramp: the old sea is gone at once
   ncomponents_ = kept + draw_components(ranges, rng, ramp_ > 0.0 ? +1 : 0, components_ + kept);
+  draw_current(ranges, rng, current_);
+  if (ramp_ <= 0.0) current_old_[0] = current_old_[1] = 0.0;
 }
 
 void WaveField::settle(double t) {
   if (ramp_ > 0.0 && t < ramp_) return;
+  current_old_[0] = current_old_[1] = 0.0;
   int kept = 0;
   for (int k = 0; k < ncomponents_; ++k) {
     WaveComponent w = components_[k];
@@ -120,6 +136,21 @@ void WaveField::set(const WaveComponent* components, int n, double ramp) {
   }
   ncomponents_ = n;
   ramp_ = ramp;
+  current_[0] = current_[1] = current_old_[0] = current_old_[1] = 0.0;
+}
+
+void WaveField::set_current(double x, double y) {
+  current_[0] = x;
+  current_[1] = y;
+  current_old_[0] = current_old_[1] = 0.0;
+}
+
+void WaveField::current(double t, double out[2]) const {
+  double s, ds;
+  ramp_factor(t, &s, &ds);
+  // a steady current (ramp over) has s = 1
+  out[0] = (1.0 - s) * current_old_[0] + s * current_[0];
+  out[1] = (1.0 - s) * current_old_[1] + s * current_[1];
 }
 
 void WaveField::ramp_factor(double t, double* s, double* ds) const {
@@ -154,9 +185,14 @@ void WaveField::sample(WavePoints& points, double t) const {
   double* velocity_z = points.velocity_z;
   const double* x = points.x;
   const double* y = points.y;
+  // the current, the same everywhere: c(t) = (1 - s) c_old + s c_new
+  const double current_x = factor[0] * current_old_[0] + s * current_[0];
+  const double current_y = factor[0] * current_old_[1] + s * current_[1];
   for (int i = 0; i < n; ++i) {
     height[i] = slope_x[i] = slope_y[i] = 0.0;
-    velocity_x[i] = velocity_y[i] = velocity_z[i] = 0.0;
+    velocity_x[i] = current_x;
+    velocity_y[i] = current_y;
+    velocity_z[i] = 0.0;
   }
   for (int k = 0; k < ncomponents_; ++k) {
     const WaveComponent& w = components_[k];

@@ -36,13 +36,15 @@ struct WaveRanges {
   double spread = 0.6;  // rad: component direction = mean direction + spread * U(-1, 1)
   double speed_min = 0.8, speed_max = 1.2;  // factor on the deep-water omega = sqrt(g kappa)
   double ramp = 1.0;    // s: build-up time at the start of an episode (0: none)
+  // surface current: speed uniform in [min, max] (m/s), direction uniform in [0, 2pi)
+  double current_min = 0.0, current_max = 0.0;
 };
 
 // the surface at one point: height, slope, and the water's velocity there
 struct WaveSample {
   double height = 0.0;       // eta, m
   double slope[2] = {0, 0};  // (d eta/dx, d eta/dy)
-  double velocity[3] = {0, 0, 0};  // orbital velocity of the surface water, m/s
+  double velocity[3] = {0, 0, 0};  // velocity of the surface water (orbital + current), m/s
 };
 
 // many points at once, structure of arrays so that the loop over points vectorizes (the physics
@@ -54,6 +56,7 @@ struct WavePoints {
   double height[kMaxPoints];                        // eta, m
   double slope_x[kMaxPoints], slope_y[kMaxPoints];  // d eta/dx, d eta/dy
   double velocity_x[kMaxPoints], velocity_y[kMaxPoints], velocity_z[kMaxPoints];  // m/s
+  // (orbital velocity plus the current)
 };
 
 class WaveField {
@@ -64,17 +67,23 @@ class WaveField {
   // a calm sea
   WaveField() = default;
 
-  // draws a new sea from `rng` that builds up from calm water at t = 0: the mean direction,
-  // then per component amplitude, wavelength, direction, speed and phase, in that order (the
-  // order is part of the episode definition); ranges.ncomponents <= 8
+  // draws a new sea from `rng` that builds up from calm, still water at t = 0: the mean
+  // direction, then per component amplitude, wavelength, direction, speed and phase, then the
+  // current's speed and direction, in that order (the order is part of the episode
+  // definition); ranges.ncomponents <= 8
   void randomize(const WaveRanges& ranges, Rng& rng);
   // the same draw, but the current sea, as it is at its time `t_now`, fades out while the new
   // one builds up, so the surface stays continuous; time restarts at 0 for the pair. Components
   // still fading out at t_now are dropped (a handover inside a ramp is not continuous).
   void crossfade(const WaveRanges& ranges, Rng& rng, double t_now);
-  // sets the components explicitly (tests); n <= kMaxComponents
+  // sets the components explicitly (tests), with no current; n <= kMaxComponents
   void set(const WaveComponent* components, int n, double ramp);
-  void set_calm() { ncomponents_ = 0; }
+  // sets a steady current (m/s, world x and y), keeping the waves (tests)
+  void set_current(double x, double y);
+  void set_calm() {
+    ncomponents_ = 0;
+    current_[0] = current_[1] = current_old_[0] = current_old_[1] = 0.0;
+  }
   // once the ramp is over: drops faded-out components, makes faded-in ones steady
   void settle(double t);
 
@@ -91,6 +100,8 @@ class WaveField {
   double ramp() const { return ramp_; }
   // sum of amplitudes: no height exceeds it
   double max_height() const;
+  // the current at time t (m/s, world x and y)
+  void current(double t, double out[2]) const;
 
  private:
   // smoothstep build-up factor and its time derivative
@@ -99,6 +110,8 @@ class WaveField {
   WaveComponent components_[kMaxComponents];
   int ncomponents_ = 0;
   double ramp_ = 0.0;
+  double current_[2] = {0, 0};      // the current building up with s(t) (steady once built)
+  double current_old_[2] = {0, 0};  // the one fading out with 1 - s(t)
 };
 
 // fills the elevation of height field `hfield_id` of `m` (out: nrow*ncol floats, row-major,

@@ -1,0 +1,130 @@
+// a short `train` run writes every file of a run folder with the documented columns, and the
+// same seed gives the same rows for any thread count
+#include <catch2/catch.hpp>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/fs.h"
+#include "io/csv_sink.h"
+#include "rl/algos.h"
+#include "run/checkpoint.h"
+#include "run/trainer.h"
+
+using namespace superl;
+
+namespace {
+
+std::vector<std::string> lines_of(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> out;
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+// drops the wall-clock columns (the last of episodes.csv and genetic.csv)
+std::vector<std::string> without_wall(const std::vector<std::string>& rows) {
+  std::vector<std::string> out;
+  for (const auto& r : rows) out.push_back(r.substr(0, r.find_last_of(',')));
+  return out;
+}
+
+TrainResult short_run(const std::string& task, const std::string& algo, int threads,
+                      const std::string& out, int episodes, int seed = 7) {
+  TrainOptions opt;
+  const AlgoSpec& a = algo_spec(algo);
+  LoadedTask lt = load_task(task);
+  opt.config.apply_algo_defaults(a, lt.task->info());
+  Config c;
+  opt.config.bind(c);
+  c.set("run.seed=" + std::to_string(seed));
+  c.set("run.episodes=" + std::to_string(episodes));
+  c.set("genetic.every=2");
+  c.set("genetic.population=3");
+  c.set("genetic.eval_episodes=2");
+  c.set("ppo.horizon=64");
+  c.set("ppo.minibatch=32");
+  c.set("rainbow.warmup_steps=50");
+  opt.config_text = c.to_toml();
+  opt.out = out;
+  opt.threads = threads;
+  opt.quiet = true;
+  return train(opt);
+}
+
+// a fresh folder under /tmp, removed when the test ends
+struct TempRoot {
+  std::string path;
+  TempRoot() {
+    char tmpl[] = "/tmp/superl_test_XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~TempRoot() { std::filesystem::remove_all(path); }
+};
+
+}  // namespace
+
+TEST_CASE("a short train run writes every file with the documented columns", "[train]") {
+  TempRoot tmp;
+  const std::string root = tmp.path;
+  TrainResult r = short_run("aquatic", "gppo", 2, root, 6);
+  const std::string f = r.folder;
+  CHECK(path_exists(f + "/config.toml"));
+  CHECK(path_exists(f + "/summary.json"));
+  CHECK(path_exists(f + "/checkpoints/final.ckpt"));
+  auto ep = lines_of(f + "/episodes.csv");
+  REQUIRE(ep.size() == 7);  // header + 6 episodes
+  CHECK(ep[0] == CsvSink::episodes_header());
+  CHECK(ep[0].find("episode,env_steps") == 0);
+  for (const char* col : {"reward", "success", "reason", "success_rate", "wall_s"})
+    CHECK(ep[0].find(col) != std::string::npos);
+  auto ge = lines_of(f + "/genetic.csv");
+  REQUIRE(ge.size() == 4);  // header + evaluations after episodes 2, 4, 6
+  CHECK(ge[0] == CsvSink::genetic_header());
+  for (const char* col : {"mut_p", "agent_fitness", "best_fitness", "winner", "updated",
+                          "cumulative_updates"})
+    CHECK(ge[0].find(col) != std::string::npos);
+  const std::string summary = read_file(f + "/summary.json");
+  for (const char* key : {"final_success_rate", "best_success_rate", "episodes", "env_steps",
+                          "wall_seconds", "env_steps_per_second", "genetic_updates"})
+    CHECK(summary.find(std::string("\"") + key + "\"") != std::string::npos);
+  PolicyCheckpoint ck = load_checkpoint(f + "/checkpoints/final.ckpt");
+  CHECK(ck.task == "aquatic");
+  CHECK(ck.algo == "gppo");
+  CHECK(ck.sizes == std::vector<int>({3, 32, 32, 2}));
+  // the resolved config reads back
+  RunConfig back;
+  Config c;
+  back.bind(c);
+  c.load_file(f + "/config.toml");
+  CHECK(back.run.seed == 7);
+  CHECK(back.genetic.every == 2);
+}
+
+TEST_CASE("same seed, any thread count: identical rows and checkpoint", "[train]") {
+  TempRoot tmp;
+  const std::string root = tmp.path;
+  for (const char* algo : {"gppo", "sgrainbow"}) {
+    DYNAMIC_SECTION(algo) {
+      const std::string task = std::string(algo) == "gppo" ? "aquatic" : "indoor";
+      TrainResult one = short_run(task, algo, 1, root, 4);
+      TrainResult two = short_run(task, algo, 2, root, 4);
+      TrainResult other = short_run(task, algo, 2, root, 4, 8);
+      auto e1 = without_wall(lines_of(one.folder + "/episodes.csv"));
+      auto e2 = without_wall(lines_of(two.folder + "/episodes.csv"));
+      auto e3 = without_wall(lines_of(other.folder + "/episodes.csv"));
+      CHECK(e1 == e2);
+      CHECK(e1 != e3);
+      CHECK(without_wall(lines_of(one.folder + "/genetic.csv")) ==
+            without_wall(lines_of(two.folder + "/genetic.csv")));
+      CHECK(read_file(one.folder + "/checkpoints/final.ckpt") ==
+            read_file(two.folder + "/checkpoints/final.ckpt"));
+      CHECK(read_file(one.folder + "/checkpoints/final.ckpt") !=
+            read_file(other.folder + "/checkpoints/final.ckpt"));
+    }
+  }
+}
