@@ -18,7 +18,6 @@
 #include <thread>
 
 #include "core/error.h"
-#include "core/timer.h"
 #include "nn/mlp.h"
 #include "sim/aquatic_task.h"
 
@@ -34,6 +33,10 @@ constexpr double kDegToRad = kPi / 180.0;
 constexpr double kCameraTau = 0.6;
 // abstract-scene room beyond the model's own geoms: laser rays and their hit marks
 constexpr int kExtraGeoms = 1000;
+// the water's grid lines: this fraction of the way from the water's colour to white
+constexpr double kWaterLineLift = 0.25;
+// the shadow map side (texels) of fast renders
+constexpr int kFastShadowSize = 2048;
 
 std::string errno_text(int e) { return std::strerror(e); }
 
@@ -312,7 +315,13 @@ void SceneRenderer::setup(const Scene& scene, const Task& task, const VideoOptio
   model_ = mj_copyModel(nullptr, source);
   data_ = mj_makeData(model_);
   if (!model_ || !data_) throw Error("cannot allocate the renderer's copy of scene " + scene.path());
-  control_dt_ = task.info().control_dt;
+  high_quality_ = options.high_quality;
+  if (!high_quality_) {
+    // OSMesa renders on the CPU (llvmpipe): multisampling doubles the cost of a frame and a
+    // large shadow map adds half of it again, for little a video viewer would notice
+    model_->vis.quality.offsamples = 0;
+    model_->vis.quality.shadowsize = std::min(model_->vis.quality.shadowsize, kFastShadowSize);
+  }
 
   // where the joints' quaternions are, for interpolation
   quat_start_.assign(model_->nq, 0);
@@ -364,6 +373,7 @@ void SceneRenderer::setup(const Scene& scene, const Task& task, const VideoOptio
     wave_task_ = aquatic;
     hfield_id_ = aquatic->hfield_id();
     water_geom_ = aquatic->water_geom_id();
+    grid_water(water_geom_);
   }
 
   // OpenGL: an OSMesa context current in this thread, then MuJoCo's off-screen buffer
@@ -378,6 +388,8 @@ void SceneRenderer::setup(const Scene& scene, const Task& task, const VideoOptio
   mjv_defaultCamera(&gl_->camera);
   mjv_makeScene(model_, &gl_->scene, model_->ngeom + kExtraGeoms);
   gl_->scene_made = true;
+  // planar reflections draw the scene twice
+  if (!high_quality_) gl_->scene.flags[mjRND_REFLECTION] = 0;
   const int fontscale = height_ >= 600 ? mjFONTSCALE_150 : height_ >= 360 ? mjFONTSCALE_100
                                                                           : mjFONTSCALE_50;
   mjr_makeContext(model_, &gl_->context_mj, fontscale);
@@ -414,8 +426,9 @@ SceneRenderer::~SceneRenderer() { release(); }
 
 void SceneRenderer::release() {
   if (gl_) {
-    // GL objects are freed in their own context
-    if (gl_->context) make_current();
+    // GL objects are freed in their own context (never throws: called by the destructor)
+    if (gl_->context)
+      OSMesaMakeCurrent(gl_->context, gl_->buffer.data(), GL_UNSIGNED_BYTE, width_, height_);
     if (gl_->context_made) mjr_freeContext(&gl_->context_mj);
     if (gl_->scene_made) mjv_freeScene(&gl_->scene);
     if (gl_->context) OSMesaDestroyContext(gl_->context);
@@ -452,6 +465,39 @@ void SceneRenderer::capture(const Task& task, bool new_episode) {
     wave_time_[0] = wave_time_[1];
   }
   task.target_position(target_);
+}
+
+void SceneRenderer::grid_water(int geom) {
+  // the water's 2D texture is fixed to the height field's grid, which the task moves under the
+  // boat one cell at a time: a pattern of any other period (the scene's checker spans two
+  // cells) would jump at every move. It is redrawn as the texture's mean colour with a thin
+  // line along each grid cell, one texture period per cell: the lines stay put in the world
+  // and, bending with the surface, show waves of a few centimetres that shading alone hides.
+  const int mat = model_->geom_matid[geom];
+  if (mat < 0 || model_->mat_texid[mat] < 0) return;
+  const int tex = model_->mat_texid[mat];
+  for (int k = 0; k < model_->nmat; ++k)
+    if (k != mat && model_->mat_texid[k] == tex) return;  // shared: not ours to redraw
+  if (model_->tex_type[tex] != mjTEXTURE_2D) return;
+  const int width = model_->tex_width[tex], height = model_->tex_height[tex];
+  mjtByte* rgb = model_->tex_rgb + model_->tex_adr[tex];
+  const long ntexel = static_cast<long>(width) * height;
+  double mean[3] = {0, 0, 0};
+  for (long i = 0; i < ntexel; ++i)
+    for (int c = 0; c < 3; ++c) mean[c] += rgb[3 * i + c];
+  for (double& m : mean) m /= std::max(1L, ntexel);
+  const int line = std::max(1, width / 64);  // texels: 1/64 of a cell
+  for (int r = 0; r < height; ++r)
+    for (int col = 0; col < width; ++col) {
+      const bool on_line = r < line || col < line;
+      for (int c = 0; c < 3; ++c) {
+        const double v = on_line ? mean[c] + kWaterLineLift * (255.0 - mean[c]) : mean[c];
+        rgb[3 * (static_cast<long>(r) * width + col) + c] = static_cast<mjtByte>(std::lround(v));
+      }
+    }
+  model_->mat_texrepeat[2 * mat + 0] = static_cast<float>(model_->hfield_ncol[hfield_id_] - 1);
+  model_->mat_texrepeat[2 * mat + 1] = static_cast<float>(model_->hfield_nrow[hfield_id_] - 1);
+  model_->mat_texuniform[mat] = 0;
 }
 
 void SceneRenderer::interpolate(double alpha) {
@@ -536,7 +582,8 @@ void SceneRenderer::add_laser() {
   const double c = norm > 0.0 ? r[0] / norm : 1.0, s = norm > 0.0 ? r[3] / norm : 0.0;
   const float hit_rgba[4] = {1.0f, 0.15f, 0.1f, 0.9f};
   const float miss_rgba[4] = {1.0f, 0.55f, 0.5f, 0.35f};
-  const double dot[3] = {0.012, 0.012, 0.012};
+  const double dot[3] = {0.012, 0.012, 0.012};      // m, hit marks
+  const double line_width = std::max(1.0, height_ / 240.0);  // pixels
   for (size_t i = 0; i < ray_angle_.size(); ++i) {
     const double ca = std::cos(ray_angle_[i]), sa = std::sin(ray_angle_[i]);
     const double dir[3] = {c * ca - s * sa, s * ca + c * sa, 0.0};
@@ -546,7 +593,7 @@ void SceneRenderer::add_laser() {
     const double range = within ? hit : laser_range_;
     laser_ranges_[i] = range;
     const double end[3] = {origin[0] + range * dir[0], origin[1] + range * dir[1], origin[2]};
-    add_connector(mjGEOM_CAPSULE, 0.003, origin, end, within ? hit_rgba : miss_rgba);
+    add_connector(mjGEOM_LINE, line_width, origin, end, within ? hit_rgba : miss_rgba);
     if (within) add_geom(mjGEOM_SPHERE, dot, end, nullptr, hit_rgba);
   }
 }
@@ -554,21 +601,13 @@ void SceneRenderer::add_laser() {
 void SceneRenderer::render(double alpha, double frame_dt, const FrameOverlay* overlay,
                            unsigned char* rgb) {
   make_current();  // another renderer of this thread may have taken over
-  Timer PT;
   interpolate(alpha);
-  double t1 = PT.seconds();
   update_camera(frame_dt);
   mjv_updateScene(model_, data_, &gl_->option, nullptr, &gl_->camera, mjCAT_ALL, &gl_->scene);
   if (laser_site_ >= 0) add_laser();
-  if (getenv("NOSHADOW")) gl_->scene.flags[mjRND_SHADOW] = 0;
-  if (getenv("NOREFL")) gl_->scene.flags[mjRND_REFLECTION] = 0;
-  if (getenv("NOSKY")) gl_->scene.flags[mjRND_SKYBOX] = 0;
-  double t2 = PT.seconds();
   const mjrRect viewport = {0, 0, width_, height_};
   mjr_render(viewport, &gl_->scene, &gl_->context_mj);
-  mjr_finish();
-  double t3 = PT.seconds();
-  static int PN = 0; if (getenv("PROF") && PN++ % 5 == 0) fprintf(stderr, "interp %.1f ms scene %.1f ms render %.1f ms\n", 1e3*t1, 1e3*(t2-t1), 1e3*(t3-t2));
+
   if (overlay) {
     char titles[256], values[256];
     std::snprintf(titles, sizeof titles, "algo\nepisode\nstep\nreward\ndistance");

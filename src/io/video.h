@@ -40,6 +40,9 @@ struct VideoOptions {
   std::string camera;    // "" or "follow": a free camera keeping robot and target in view;
                          // otherwise the name of a camera of the scene (e.g. "overview")
   bool overlay = true;   // text: algo, episode, step, reward, outcome
+  bool high_quality = false;  // the scene's own multisampling, shadow map and reflections
+                              // (about 3x slower in software rendering); false: none of those,
+                              // shadow map at most 2048 texels
 };
 
 // throws UsageError naming the option and the limit (size vs. the scene's <visual><global
@@ -128,6 +131,7 @@ class SceneRenderer {
   void setup(const Scene& scene, const Task& task, const VideoOptions& options);
   void release();
   void make_current();
+  void grid_water(int geom);
   void interpolate(double alpha);
   void update_camera(double frame_dt);
   void add_laser();
@@ -137,6 +141,7 @@ class SceneRenderer {
                      const float rgba[4]);
 
   int width_, height_;
+  bool high_quality_ = false;
   mjModel* model_ = nullptr;  // own copy: its hfield data is rewritten every frame
   mjData* data_ = nullptr;    // the interpolated state
   std::unique_ptr<Gl> gl_;
@@ -144,7 +149,6 @@ class SceneRenderer {
   // the "before" and "after" states: (nq), (nmocap, 3), (nmocap, 4)
   std::vector<double> qpos_[2], mocap_pos_[2], mocap_quat_[2];
   std::vector<char> quat_start_;  // (nq) 1 where a free/ball joint's quaternion begins
-  double control_dt_ = 0.0;
 
   // follow camera
   bool follow_ = true;

@@ -1,0 +1,447 @@
+#include "verify/bounds.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace superl {
+
+namespace {
+
+// below this width a tanh interval is a point for the relaxation: the chord slope would be
+// 0/0; the min-slope lines are valid for any width
+constexpr double kTinyWidth = 1e-12;
+
+double dtanh(double z) {
+  const double t = std::tanh(z);
+  return 1.0 - t * t;
+}
+
+// monotone activation of an interval
+void activate_interval(Activation a, const Eigen::VectorXd& zlo, const Eigen::VectorXd& zhi,
+                       Eigen::VectorXd& xlo, Eigen::VectorXd& xhi) {
+  switch (a) {
+    case Activation::kLinear:
+      xlo = zlo;
+      xhi = zhi;
+      break;
+    case Activation::kRelu:
+      xlo = zlo.cwiseMax(0.0);
+      xhi = zhi.cwiseMax(0.0);
+      break;
+    case Activation::kTanh:
+      xlo = zlo.array().tanh().matrix();
+      xhi = zhi.array().tanh().matrix();
+      break;
+  }
+}
+
+}  // namespace
+
+const char* bound_method_name(BoundMethod m) {
+  return m == BoundMethod::kInterval ? "interval" : "symbolic";
+}
+
+Bounder::Bounder(const VerifyNet& net, const Eigen::MatrixXd& objectives)
+    : net_(net), objectives_(objectives) {
+  SUPERL_CHECK(objectives.cols() == net.nout(), "objective matrix width is the network's nout");
+  SUPERL_CHECK(objectives.rows() >= 1, "at least one objective");
+  objectives_abs_ = objectives_.cwiseAbs();
+  const int L = net.nlayers();
+  if (net.acts[L - 1] == Activation::kLinear) {
+    last_objectives_ = objectives_ * net.weight[L - 1];
+    last_objectives_abs_ = last_objectives_.cwiseAbs();
+    last_offsets_ = objectives_ * net.bias[L - 1];
+  }
+  xlo_.resize(L + 1);
+  xhi_.resize(L + 1);
+  zlo_.resize(L);
+  zhi_.resize(L);
+  lower_slope_.resize(L);
+  lower_icpt_.resize(L);
+  upper_slope_.resize(L);
+  upper_icpt_.resize(L);
+  for (int l = 0; l <= L; ++l) {
+    xlo_[l].setZero(net.sizes[l]);
+    xhi_[l].setZero(net.sizes[l]);
+  }
+  for (int l = 0; l < L; ++l) {
+    const int n = net.sizes[l + 1];
+    zlo_[l].setZero(n);
+    zhi_[l].setZero(n);
+    lower_slope_[l].setZero(n);
+    lower_icpt_[l].setZero(n);
+    upper_slope_[l].setZero(n);
+    upper_icpt_[l].setZero(n);
+  }
+  const int width = net.max_width();
+  const int max_rows = 2 * std::max(nobj(), width);
+  a_.setZero(max_rows, width);
+  a_next_.setZero(max_rows, width);
+  a_pos_.setZero(max_rows, width);
+  a_neg_.setZero(max_rows, width);
+  d_.setZero(max_rows);
+  tmp_rows_.setZero(max_rows);
+  sym_lower_.setZero(max_rows);
+  centre_.setZero(width);
+  radius_.setZero(width);
+  input_coeffs_.setZero(2 * nobj(), net.nin());
+}
+
+size_t Bounder::scratch_bytes() const {
+  size_t n = 0;
+  auto add = [&n](const Eigen::MatrixXd& m) { n += sizeof(double) * m.size(); };
+  auto addv = [&n](const std::vector<Eigen::VectorXd>& v) {
+    for (const auto& x : v) n += sizeof(double) * x.size();
+  };
+  add(objectives_); add(objectives_abs_); add(last_objectives_); add(last_objectives_abs_);
+  add(a_); add(a_next_); add(a_pos_); add(a_neg_); add(input_coeffs_);
+  n += sizeof(double) * (d_.size() + tmp_rows_.size() + sym_lower_.size() + centre_.size() +
+                         radius_.size() + last_offsets_.size());
+  addv(xlo_); addv(xhi_); addv(zlo_); addv(zhi_);
+  addv(lower_slope_); addv(lower_icpt_); addv(upper_slope_); addv(upper_icpt_);
+  return n;
+}
+
+void Bounder::interval_layers() {
+  const int L = net_.nlayers();
+  for (int l = 0; l < L; ++l) {
+    // z = W x + b over the box of x: centre W c + b, radius |W| r
+    const int n = net_.sizes[l];
+    centre_.head(n) = 0.5 * (xlo_[l] + xhi_[l]);
+    radius_.head(n) = 0.5 * (xhi_[l] - xlo_[l]);
+    zlo_[l] = net_.bias[l];
+    zlo_[l].noalias() += net_.weight[l] * centre_.head(n);
+    zhi_[l] = zlo_[l];
+    Eigen::VectorXd& r = d_;  // scratch (sizes[l+1] <= max rows)
+    r.head(net_.sizes[l + 1]).noalias() = net_.weight_abs[l] * radius_.head(n);
+    zlo_[l] -= r.head(net_.sizes[l + 1]);
+    zhi_[l] += r.head(net_.sizes[l + 1]);
+    activate_interval(net_.acts[l], zlo_[l], zhi_[l], xlo_[l + 1], xhi_[l + 1]);
+  }
+}
+
+void Bounder::interval_objectives(double* lower, double* upper) const {
+  const int L = net_.nlayers();
+  const int k = nobj();
+  if (net_.acts[L - 1] == Activation::kLinear) {
+    // g = (C W_L) x_{L-1} + C b_L over the box of the last hidden layer
+    const Eigen::VectorXd c = 0.5 * (xlo_[L - 1] + xhi_[L - 1]);
+    const Eigen::VectorXd r = 0.5 * (xhi_[L - 1] - xlo_[L - 1]);
+    const Eigen::VectorXd mid = last_objectives_ * c + last_offsets_;
+    const Eigen::VectorXd rad = last_objectives_abs_ * r;
+    for (int i = 0; i < k; ++i) {
+      lower[i] = mid(i) - rad(i);
+      upper[i] = mid(i) + rad(i);
+    }
+  } else {
+    const Eigen::VectorXd c = 0.5 * (xlo_[L] + xhi_[L]);
+    const Eigen::VectorXd r = 0.5 * (xhi_[L] - xlo_[L]);
+    const Eigen::VectorXd mid = objectives_ * c;
+    const Eigen::VectorXd rad = objectives_abs_ * r;
+    for (int i = 0; i < k; ++i) {
+      lower[i] = mid(i) - rad(i);
+      upper[i] = mid(i) + rad(i);
+    }
+  }
+}
+
+void Bounder::relax(int l) {
+  const Activation act = net_.acts[l];
+  const int n = net_.sizes[l + 1];
+  Eigen::VectorXd& ls = lower_slope_[l];
+  Eigen::VectorXd& li = lower_icpt_[l];
+  Eigen::VectorXd& us = upper_slope_[l];
+  Eigen::VectorXd& ui = upper_icpt_[l];
+  for (int j = 0; j < n; ++j) {
+    const double lo = zlo_[l](j), hi = zhi_[l](j);
+    if (act == Activation::kLinear) {
+      ls(j) = us(j) = 1.0;
+      li(j) = ui(j) = 0.0;
+    } else if (act == Activation::kRelu) {
+      if (hi <= 0.0) {
+        ls(j) = li(j) = us(j) = ui(j) = 0.0;
+      } else if (lo >= 0.0) {
+        ls(j) = us(j) = 1.0;
+        li(j) = ui(j) = 0.0;
+      } else {
+        // upper: the chord from (lo, 0) to (hi, hi); lower: z or 0, whichever is closer (CROWN)
+        const double s = hi / (hi - lo);
+        us(j) = s;
+        ui(j) = -s * lo;
+        ls(j) = hi > -lo ? 1.0 : 0.0;
+        li(j) = 0.0;
+      }
+    } else {  // tanh
+      const double tlo = std::tanh(lo), thi = std::tanh(hi);
+      const double dlo = 1.0 - tlo * tlo, dhi = 1.0 - thi * thi;
+      const double smin = std::min(dlo, dhi);
+      // the always-valid lines of slope smin through each end
+      ls(j) = smin;
+      li(j) = tlo - smin * lo;
+      us(j) = smin;
+      ui(j) = thi - smin * hi;
+      if (hi - lo > kTinyWidth) {
+        const double chord = (thi - tlo) / (hi - lo);
+        const double mid = 0.5 * (lo + hi);
+        const double tmid = std::tanh(mid), dmid = dtanh(mid);
+        if (hi <= 0.0) {
+          // convex: chord above, tangents below
+          us(j) = chord;
+          ui(j) = tlo - chord * lo;
+          ls(j) = dmid;
+          li(j) = tmid - dmid * mid;
+        } else if (lo >= 0.0) {
+          // concave: chord below, tangents above
+          ls(j) = chord;
+          li(j) = tlo - chord * lo;
+          us(j) = dmid;
+          ui(j) = tmid - dmid * mid;
+        } else {
+          // tanh - chord is zero at both ends and has a unimodal derivative: it keeps one sign
+          // on [lo, hi] exactly when the chord leaves the end on the right side of tanh
+          if (chord <= dlo) {
+            ls(j) = chord;
+            li(j) = tlo - chord * lo;
+          }
+          if (chord <= dhi) {
+            us(j) = chord;
+            ui(j) = thi - chord * hi;
+          }
+        }
+      }
+    }
+  }
+}
+
+void Bounder::back_substitute(int k, int rows) {
+  for (int l = k - 1; l >= 0; --l) {
+    const int n = net_.sizes[l + 1];
+    auto a = a_.topLeftCorner(rows, n);
+    auto d = d_.head(rows);
+    if (net_.acts[l] != Activation::kLinear) {
+      // x_{l+1} = act(z_l): a positive coefficient takes the lower line, a negative the upper
+      auto pos = a_pos_.topLeftCorner(rows, n);
+      auto neg = a_neg_.topLeftCorner(rows, n);
+      pos = a.cwiseMax(0.0);
+      neg = a.cwiseMin(0.0);
+      d.noalias() += pos * lower_icpt_[l];
+      d.noalias() += neg * upper_icpt_[l];
+      a = pos * lower_slope_[l].asDiagonal();
+      a.noalias() += neg * upper_slope_[l].asDiagonal();
+    }
+    // z_l = W_l x_l + b_l
+    d.noalias() += a * net_.bias[l];
+    a_next_.topLeftCorner(rows, net_.sizes[l]).noalias() = a * net_.weight[l];
+    a_.swap(a_next_);
+  }
+}
+
+void Bounder::concretise_lower(int rows, double* out) {
+  const int n = net_.nin();
+  const Eigen::VectorXd c = 0.5 * (xlo_[0] + xhi_[0]);
+  const Eigen::VectorXd r = 0.5 * (xhi_[0] - xlo_[0]);
+  auto a = a_.topLeftCorner(rows, n);
+  tmp_rows_.head(rows).noalias() = a * c;
+  for (int i = 0; i < rows; ++i) out[i] = d_(i) + tmp_rows_(i) - a.row(i).cwiseAbs().dot(r);
+}
+
+void Bounder::symbolic_bound(double* lower, double* upper) {
+  const int L = net_.nlayers();
+  const bool nonlinear_out = net_.acts[L - 1] != Activation::kLinear;
+  for (int l = 0; l < L; ++l) {
+    const int nin = net_.sizes[l], n = net_.sizes[l + 1];
+    // interval bounds from the (already intersected) previous layer
+    centre_.head(nin) = 0.5 * (xlo_[l] + xhi_[l]);
+    radius_.head(nin) = 0.5 * (xhi_[l] - xlo_[l]);
+    zlo_[l] = net_.bias[l];
+    zlo_[l].noalias() += net_.weight[l] * centre_.head(nin);
+    zhi_[l] = zlo_[l];
+    sym_lower_.head(n).noalias() = net_.weight_abs[l] * radius_.head(nin);
+    zlo_[l] -= sym_lower_.head(n);
+    zhi_[l] += sym_lower_.head(n);
+    // the first layer's interval bounds are exact; the output layer's pre-activations are
+    // needed only to relax a nonlinear output activation
+    if (l >= 1 && (l < L - 1 || nonlinear_out)) {
+      a_.topLeftCorner(n, nin) = net_.weight[l];
+      a_.block(n, 0, n, nin) = -net_.weight[l];
+      d_.head(n) = net_.bias[l];
+      d_.segment(n, n) = -net_.bias[l];
+      back_substitute(l, 2 * n);
+      concretise_lower(2 * n, sym_lower_.data());
+      for (int j = 0; j < n; ++j) {
+        double lo = std::max(zlo_[l](j), sym_lower_(j));
+        double hi = std::min(zhi_[l](j), -sym_lower_(n + j));
+        // two sound bounds of the same value cannot cross except by rounding
+        if (lo > hi) lo = hi = 0.5 * (lo + hi);
+        zlo_[l](j) = lo;
+        zhi_[l](j) = hi;
+      }
+    }
+    if (net_.acts[l] != Activation::kLinear) relax(l);
+    activate_interval(net_.acts[l], zlo_[l], zhi_[l], xlo_[l + 1], xhi_[l + 1]);
+  }
+  // the interval objective bounds from the intersected layers, then the back-substituted ones
+  interval_objectives(lower, upper);
+  const int k = nobj();
+  a_.topLeftCorner(k, net_.nout()) = objectives_;
+  a_.block(k, 0, k, net_.nout()) = -objectives_;
+  d_.head(2 * k).setZero();
+  back_substitute(L, 2 * k);
+  concretise_lower(2 * k, sym_lower_.data());
+  input_coeffs_ = a_.topLeftCorner(2 * k, net_.nin());
+  for (int i = 0; i < k; ++i) {
+    lower[i] = std::max(lower[i], sym_lower_(i));
+    upper[i] = std::min(upper[i], -sym_lower_(k + i));
+    if (lower[i] > upper[i]) lower[i] = upper[i] = 0.5 * (lower[i] + upper[i]);
+  }
+}
+
+void Bounder::bound(BoundMethod method, const double* lo, const double* hi, double* lower,
+                    double* upper) {
+  method_ = method;
+  const int n = net_.nin();
+  xlo_[0] = Eigen::Map<const Eigen::VectorXd>(lo, n);
+  xhi_[0] = Eigen::Map<const Eigen::VectorXd>(hi, n);
+  if (method == BoundMethod::kInterval) {
+    interval_layers();
+    interval_objectives(lower, upper);
+  } else {
+    symbolic_bound(lower, upper);
+  }
+}
+
+void Bounder::influence(const int* rows, int nrows, double* out) {
+  const int n = net_.nin();
+  const Eigen::VectorXd width = xhi_[0] - xlo_[0];
+  for (int i = 0; i < n; ++i) out[i] = 0.0;
+  if (method_ == BoundMethod::kSymbolic) {
+    // the part of objective r's gap (upper - lower) that input i's width causes
+    const int k = nobj();
+    for (int q = 0; q < nrows; ++q) {
+      const int r = rows[q];
+      for (int i = 0; i < n; ++i)
+        out[i] += (std::abs(input_coeffs_(r, i)) + std::abs(input_coeffs_(k + r, i))) * width(i);
+    }
+  } else {
+    smear(rows, nrows, out);
+  }
+}
+
+void Bounder::smear(const int* rows, int nrows, double* out) {
+  const int L = net_.nlayers();
+  const int n_in = net_.nin();
+  // gradient intervals [glo, ghi] of each objective row, over x_L first
+  Eigen::MatrixXd glo(nrows, net_.nout()), ghi;
+  for (int q = 0; q < nrows; ++q) glo.row(q) = objectives_.row(rows[q]);
+  ghi = glo;
+  for (int l = L - 1; l >= 0; --l) {
+    const int n = net_.sizes[l + 1];
+    if (net_.acts[l] != Activation::kLinear) {
+      // the derivative of the activation lies in [dl, dh] >= 0 over z in [zlo, zhi]
+      for (int j = 0; j < n; ++j) {
+        const double lo = zlo_[l](j), hi = zhi_[l](j);
+        double dl, dh;
+        if (net_.acts[l] == Activation::kRelu) {
+          dl = lo >= 0.0 ? 1.0 : 0.0;
+          dh = hi > 0.0 ? 1.0 : 0.0;
+        } else {
+          dl = std::min(dtanh(lo), dtanh(hi));
+          dh = dtanh(std::min(std::max(0.0, lo), hi));
+        }
+        for (int q = 0; q < nrows; ++q) {
+          const double a = glo(q, j), b = ghi(q, j);
+          glo(q, j) = std::min(a * dl, a * dh);
+          ghi(q, j) = std::max(b * dl, b * dh);
+        }
+      }
+    }
+    // d g / d x_l = (d g / d z_l) W_l, in interval arithmetic
+    const Eigen::MatrixXd c = 0.5 * (glo + ghi), r = 0.5 * (ghi - glo);
+    const Eigen::MatrixXd gc = c * net_.weight[l];
+    const Eigen::MatrixXd gr = r * net_.weight_abs[l];
+    glo = gc - gr;
+    ghi = gc + gr;
+  }
+  for (int q = 0; q < nrows; ++q)
+    for (int i = 0; i < n_in; ++i)
+      out[i] += std::max(std::abs(glo(q, i)), std::abs(ghi(q, i))) * (xhi_[0](i) - xlo_[0](i));
+}
+
+void interval_bounds_reference(const VerifyNet& net, const Eigen::MatrixXd& objectives,
+                               const double* lo, const double* hi,
+                               std::vector<std::vector<double>>& xlo,
+                               std::vector<std::vector<double>>& xhi, double* lower,
+                               double* upper) {
+  const int L = net.nlayers();
+  xlo.assign(L + 1, {});
+  xhi.assign(L + 1, {});
+  xlo[0].assign(lo, lo + net.nin());
+  xhi[0].assign(hi, hi + net.nin());
+  // sum_i w_i [l_i, u_i] term by term: a positive weight takes l for the lower end
+  auto linear = [](const Eigen::MatrixXd& w, const double* b, const std::vector<double>& l,
+                   const std::vector<double>& u, std::vector<double>& out_l,
+                   std::vector<double>& out_u) {
+    out_l.assign(w.rows(), 0.0);
+    out_u.assign(w.rows(), 0.0);
+    for (int j = 0; j < w.rows(); ++j) {
+      double s_lo = b ? b[j] : 0.0, s_hi = s_lo;
+      for (int i = 0; i < w.cols(); ++i) {
+        const double wi = w(j, i);
+        if (wi >= 0.0) {
+          s_lo += wi * l[i];
+          s_hi += wi * u[i];
+        } else {
+          s_lo += wi * u[i];
+          s_hi += wi * l[i];
+        }
+      }
+      out_l[j] = s_lo;
+      out_u[j] = s_hi;
+    }
+  };
+  for (int l = 0; l < L; ++l) {
+    std::vector<double> zl, zu;
+    linear(net.weight[l], net.bias[l].data(), xlo[l], xhi[l], zl, zu);
+    for (size_t j = 0; j < zl.size(); ++j) {
+      switch (net.acts[l]) {
+        case Activation::kLinear: break;
+        case Activation::kRelu:
+          zl[j] = zl[j] > 0.0 ? zl[j] : 0.0;
+          zu[j] = zu[j] > 0.0 ? zu[j] : 0.0;
+          break;
+        case Activation::kTanh:
+          zl[j] = std::tanh(zl[j]);
+          zu[j] = std::tanh(zu[j]);
+          break;
+      }
+    }
+    xlo[l + 1] = zl;
+    xhi[l + 1] = zu;
+  }
+  std::vector<double> gl, gu;
+  if (net.acts[L - 1] == Activation::kLinear) {
+    // (C W_L) by loops, then the same term-by-term sum over the last hidden layer
+    const Eigen::MatrixXd& w = net.weight[L - 1];
+    Eigen::MatrixXd cw(objectives.rows(), w.cols());
+    std::vector<double> cb(objectives.rows(), 0.0);
+    for (int k = 0; k < objectives.rows(); ++k) {
+      for (int i = 0; i < w.cols(); ++i) {
+        double s = 0.0;
+        for (int o = 0; o < w.rows(); ++o) s += objectives(k, o) * w(o, i);
+        cw(k, i) = s;
+      }
+      for (int o = 0; o < w.rows(); ++o) cb[k] += objectives(k, o) * net.bias[L - 1](o);
+    }
+    linear(cw, cb.data(), xlo[L - 1], xhi[L - 1], gl, gu);
+  } else {
+    linear(objectives, nullptr, xlo[L], xhi[L], gl, gu);
+  }
+  for (size_t k = 0; k < gl.size(); ++k) {
+    lower[k] = gl[k];
+    upper[k] = gu[k];
+  }
+}
+
+}  // namespace superl

@@ -1,0 +1,113 @@
+// bounds of linear objectives of a network's outputs over an input box.
+//
+// an objective is g_k(x) = C_k . f(x), a row of C (nobj, nout): a difference Q_a - Q_f of two
+// actions, or a linear inequality over the continuous outputs. Bounding g_k directly is far
+// tighter than bounding each output and subtracting the intervals: the shared terms cancel.
+//
+// two methods, both sound for the network in exact arithmetic (verify/network.h):
+//   interval   interval arithmetic layer by layer (centre/radius form: c' = W c + b,
+//              r' = |W| r; ReLU and tanh are monotone). When the last layer is linear the
+//              objective is bounded as the linear function (C W_L) x_{L-1} + C b_L of the
+//              last hidden layer, so Q_a - Q_f never pays for the shared hidden terms twice.
+//   symbolic   CROWN-style linear relaxation (Zhang et al. 2018; DeepPoly's back-substitution):
+//              every nonlinear neuron gets a lower and an upper line valid on its pre-activation
+//              interval; the bounds of each layer's pre-activations and of the objectives are
+//              linear functions back-substituted to the input box, and concretised there. Each
+//              layer's bounds are intersected with the interval ones computed from the
+//              (already intersected) previous layer, and the objective bounds with the interval
+//              objective bounds, so symbolic is never looser than interval.
+// relaxations, for a neuron with pre-activation z in [l, u]:
+//   relu   u <= 0: 0;  l >= 0: z;  else upper u (z - l) / (u - l), lower z if u > -l else 0
+//   tanh   u <= 0 (convex): upper the chord, lower the tangent at (l + u) / 2
+//          l >= 0 (concave): lower the chord, upper the tangent at (l + u) / 2
+//          l < 0 < u: the chord where it stays on the right side (its slope at most tanh' at
+//          the end it passes), else the line of slope s = min(tanh'(l), tanh'(u)) through that
+//          end: tanh(z) - s z is non-decreasing on [l, u], so the line through (l, tanh l) is
+//          below and the one through (u, tanh u) above
+// smart split: the influence of input i on the undecided objectives, summed over them:
+//   symbolic   |a_i| * width_i, where a is the objective's back-substituted lower-bound
+//              coefficient over the input (the part of the bound's gap that input i causes)
+//   interval   ReluVal's smear: (interval bound of |d g / d x_i|) * width_i, the gradient
+//              interval propagated backwards through the layers' derivative intervals
+#pragma once
+#include <Eigen/Core>
+#include <vector>
+
+#include "verify/network.h"
+
+namespace superl {
+
+enum class BoundMethod { kInterval = 0, kSymbolic = 1 };
+const char* bound_method_name(BoundMethod m);
+
+// one thread's bound computations for one network and one objective matrix; all scratch is
+// made once in the constructor (a bound call allocates only inside Eigen's small products)
+class Bounder {
+ public:
+  // objectives: (nobj, nout)
+  Bounder(const VerifyNet& net, const Eigen::MatrixXd& objectives);
+
+  int nobj() const { return static_cast<int>(objectives_.rows()); }
+  // bounds of every objective over the box [lo, hi] (nin each): lower, upper (nobj)
+  void bound(BoundMethod method, const double* lo, const double* hi, double* lower,
+             double* upper);
+  // after bound(): the influence (nin) of each input on the objectives `rows` (nrows), by the
+  // method bound() used; zero-width inputs get 0
+  void influence(const int* rows, int nrows, double* out);
+
+  // after bound(): the pre-activation bounds of layer l (sizes[l+1]) and the post-activation
+  // bounds of x_l (sizes[l]), l = 0 is the input, for tests
+  const Eigen::VectorXd& pre_lower(int l) const { return zlo_[l]; }
+  const Eigen::VectorXd& pre_upper(int l) const { return zhi_[l]; }
+  const Eigen::VectorXd& post_lower(int l) const { return xlo_[l]; }
+  const Eigen::VectorXd& post_upper(int l) const { return xhi_[l]; }
+
+  // bytes of scratch this bounder holds (the verifier's memory accounting)
+  size_t scratch_bytes() const;
+
+ private:
+  void interval_layers();           // zlo_, zhi_, xlo_, xhi_ from xlo_[0], xhi_[0]
+  void interval_objectives(double* lower, double* upper) const;
+  void relax(int l);                // the lines of layer l's activation on [zlo_[l], zhi_[l]]
+  // in place: rows of a (rows, sizes[k]) over x_k with constants d (rows) become coefficients
+  // over x_0 (rows, nin) with new constants, such that a x_k + d >= a' x_0 + d' on the box
+  // (lower bounds; for upper bounds pass negated rows). Uses the relaxations of layers < k.
+  void back_substitute(int k, int rows);
+  // min over the input box of a x_0 + d for the first `rows` rows of a_ (after back_substitute)
+  void concretise_lower(int rows, double* out);
+  void symbolic_bound(double* lower, double* upper);
+  void smear(const int* rows, int nrows, double* out);
+
+  const VerifyNet& net_;
+  Eigen::MatrixXd objectives_;        // C (nobj, nout)
+  Eigen::MatrixXd objectives_abs_;    // |C|
+  Eigen::MatrixXd last_objectives_;   // C W_L (nobj, sizes[L-1]) when the last layer is linear
+  Eigen::MatrixXd last_objectives_abs_;
+  Eigen::VectorXd last_offsets_;      // C b_L (nobj)
+  BoundMethod method_ = BoundMethod::kInterval;
+
+  // bounds of the current box
+  std::vector<Eigen::VectorXd> xlo_, xhi_;  // (nlayers + 1) post-activation, xlo_[0] = input
+  std::vector<Eigen::VectorXd> zlo_, zhi_;  // (nlayers) pre-activation
+  Eigen::VectorXd centre_, radius_;         // (max width) scratch
+  // relaxation lines per layer: act(z) >= lower_slope z + lower_icpt, <= upper_slope z + upper_icpt
+  std::vector<Eigen::VectorXd> lower_slope_, lower_icpt_, upper_slope_, upper_icpt_;
+  // back-substitution scratch: a_ (rows, width), d_ (rows)
+  Eigen::MatrixXd a_, a_next_, a_pos_, a_neg_;
+  Eigen::VectorXd d_, tmp_rows_;
+  Eigen::VectorXd sym_lower_;               // (2 * max(nobj, width)) back-substituted bounds
+  // the objectives' lower-bound coefficients over the input (nobj, nin), from the last
+  // symbolic bound, for influence()
+  Eigen::MatrixXd input_coeffs_;
+};
+
+// naive reference of interval propagation, scalar loops only (the fast Bounder is compared
+// with it in tests): post-activation bounds of every layer x_0..x_L into xlo, xhi
+// ((nlayers + 1) vectors), and the interval objective bounds (nobj) the same way as Bounder
+void interval_bounds_reference(const VerifyNet& net, const Eigen::MatrixXd& objectives,
+                               const double* lo, const double* hi,
+                               std::vector<std::vector<double>>& xlo,
+                               std::vector<std::vector<double>>& xhi, double* lower,
+                               double* upper);
+
+}  // namespace superl
