@@ -63,7 +63,7 @@ asan:
 	@$(MAKE) --no-print-directory BUILD=build-asan OPT=-O1 \
 	  EXTRA="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
 	  build-asan/superl_tests
-	SUPERL_MODEL_DIR=$(CURDIR)/model ASAN_OPTIONS=detect_leaks=1 ./build-asan/superl_tests $(TEST_ARGS)
+	SUPERL_MODEL_DIR=$(CURDIR)/model ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tools/lsan.supp ./build-asan/superl_tests $(TEST_ARGS)
 
 clean:
 	rm -rf build build-asan superl

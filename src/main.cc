@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "io/lcm_sink.h"
+#include "io/video.h"
 #include "rl/algos.h"
 #include "run/bench.h"
 #include "run/checkpoint.h"
@@ -21,7 +22,7 @@ using namespace superl;
 
 namespace {
 
-const char* kSubcommands[] = {"train", "eval", "list", "bench"};
+const char* kSubcommands[] = {"train", "eval", "render", "list", "bench"};
 
 // the options shared by commands that build a run configuration
 struct RunFlags {
@@ -29,6 +30,7 @@ struct RunFlags {
   int seed = 1, episodes = 0, threads = 0;
   std::vector<std::string> sets;
   bool quiet = false;
+  int video_every = 0;
   std::string lcm_url, lcm_prefix;
   bool no_lcm = false;
   CLI::Option* lcm_opt = nullptr;
@@ -104,6 +106,7 @@ int cmd_train(const RunFlags& f) {
   opt.out = f.out;
   opt.threads = f.threads;
   opt.quiet = f.quiet;
+  opt.video_every = f.video_every;
   // before train(): a malformed --lcm is a usage error before any run folder exists
   std::unique_ptr<MetricsSink> lcm_sink;
   if (!f.no_lcm) {
@@ -137,42 +140,62 @@ struct EvalFlags {
   int episodes = 100, seed = 12345, threads = 0;
 };
 
-int cmd_eval(const EvalFlags& f) {
-  if (f.run.empty() == f.checkpoint.empty())
-    throw UsageError("eval needs exactly one of --run FOLDER or --checkpoint FILE");
-  if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
-  std::string ckpt_path = f.checkpoint;
+// a trained policy from --run FOLDER (its checkpoints/final.ckpt and config.toml) or
+// --checkpoint FILE, on its task's scene (or `scene`); `command` names the subcommand in messages
+struct LoadedPolicy {
+  const AlgoSpec* algo = nullptr;
+  const TaskSpec* spec = nullptr;
+  LoadedTask loaded;
+  std::unique_ptr<Policy> policy;
+};
+
+LoadedPolicy load_policy(const std::string& command, const std::string& run,
+                         const std::string& checkpoint, const std::string& scene_flag) {
+  if (run.empty() == checkpoint.empty())
+    throw UsageError(command + " needs exactly one of --run FOLDER or --checkpoint FILE");
+  std::string ckpt_path = checkpoint;
   RunConfig cfg;
-  if (!f.run.empty()) {
-    if (!is_directory(f.run)) throw UsageError("--run " + f.run + ": not a folder");
-    ckpt_path = f.run + "/checkpoints/final.ckpt";
+  if (!run.empty()) {
+    if (!is_directory(run)) throw UsageError("--run " + run + ": not a folder");
+    ckpt_path = run + "/checkpoints/final.ckpt";
     if (!path_exists(ckpt_path))
-      throw UsageError("--run " + f.run + ": no checkpoints/final.ckpt (not a finished run)");
+      throw UsageError("--run " + run + ": no checkpoints/final.ckpt (not a finished run)");
     Config c;
     cfg.bind(c);
-    c.load_file(f.run + "/config.toml");
+    c.load_file(run + "/config.toml");
   }
   PolicyCheckpoint ck = load_checkpoint(ckpt_path);
-  if (f.run.empty()) {
+  if (run.empty()) {
     cfg.run.task = ck.task;
     cfg.run.algo = ck.algo;
   }
   if (ck.task != cfg.run.task || ck.algo != cfg.run.algo)
     throw Error("checkpoint " + ckpt_path + " is " + ck.task + "/" + ck.algo +
                 " but the run's config says " + cfg.run.task + "/" + cfg.run.algo);
-  const AlgoSpec& algo = algo_spec(ck.algo);
-  const TaskSpec& spec = task_spec(ck.task);
-  std::string scene = f.scene.empty() ? cfg.run.scene : f.scene;
-  LoadedTask loaded = load_task(spec.name, scene);
-  if (f.run.empty()) cfg.apply_algo_defaults(algo, loaded.task->info());
-  auto learner = make_learner(algo, loaded.task->info(), cfg);
-  auto policy = learner->make_policy();
-  const Mlp* net = policy->network();
+  LoadedPolicy out;
+  out.algo = &algo_spec(ck.algo);
+  out.spec = &task_spec(ck.task);
+  const std::string scene = scene_flag.empty() ? cfg.run.scene : scene_flag;
+  out.loaded = load_task(out.spec->name, scene);
+  if (run.empty()) cfg.apply_algo_defaults(*out.algo, out.loaded.task->info());
+  auto learner = make_learner(*out.algo, out.loaded.task->info(), cfg);
+  out.policy = learner->make_policy();
+  const Mlp* net = out.policy->network();
   if (!net || net->sizes() != ck.sizes || net->activations() != ck.acts ||
-      policy->genome_size() != static_cast<int>(ck.genome.size()))
-    throw Error("checkpoint " + ckpt_path + ": network shape does not match task " + spec.name +
-                " with algo " + algo.name);
-  std::copy(ck.genome.begin(), ck.genome.end(), policy->genome());
+      out.policy->genome_size() != static_cast<int>(ck.genome.size()))
+    throw Error("checkpoint " + ckpt_path + ": network shape does not match task " +
+                out.spec->name + " with algo " + out.algo->name);
+  std::copy(ck.genome.begin(), ck.genome.end(), out.policy->genome());
+  return out;
+}
+
+int cmd_eval(const EvalFlags& f) {
+  if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
+  LoadedPolicy lp = load_policy("eval", f.run, f.checkpoint, f.scene);
+  const AlgoSpec& algo = *lp.algo;
+  const TaskSpec& spec = *lp.spec;
+  LoadedTask& loaded = lp.loaded;
+  auto& policy = lp.policy;
   const int threads = f.threads > 0 ? f.threads : omp_get_num_procs();
   EvalResult r = evaluate_policy(spec, loaded.scene, *policy, f.episodes,
                                  static_cast<uint64_t>(f.seed), threads);
@@ -182,6 +205,40 @@ int cmd_eval(const EvalFlags& f) {
               r.episodes, 100.0 * r.success_rate, r.mean_dense_reward, r.mean_steps,
               r.mean_sim_seconds);
   if (r.diverged) std::printf("(%d episodes diverged)\n", r.diverged);
+  return 0;
+}
+
+struct RenderFlags {
+  std::string run, checkpoint, scene, out;
+  int episodes = 1, seed = 12345;
+  VideoOptions video;
+};
+
+// `superl render`: greedy episodes of a trained policy as one MP4 (headless: OSMesa + ffmpeg)
+int cmd_render(const RenderFlags& f) {
+  if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
+  LoadedPolicy lp = load_policy("render", f.run, f.checkpoint, f.scene);
+  validate_video_options(f.video, lp.loaded.scene->model());
+  std::string out = f.out;
+  if (out.empty()) {
+    // default: beside the run's other videos, or in the current folder
+    if (!f.run.empty()) {
+      make_dirs(f.run + "/videos");
+      out = f.run + "/videos/render_seed" + std::to_string(f.seed) + ".mp4";
+    } else {
+      out = "render.mp4";
+    }
+  }
+  const std::vector<RenderedEpisode> episodes =
+      render_episodes(*lp.spec, lp.loaded.scene, *lp.policy, f.episodes,
+                      static_cast<uint64_t>(f.seed), out, f.video, lp.algo->name);
+  int successes = 0, frames = 0;
+  for (const RenderedEpisode& e : episodes) {
+    successes += e.success;
+    frames += e.frames;
+  }
+  std::printf("video: %s (%d episodes, %d successes, %d frames, %dx%d at %d fps)\n", out.c_str(),
+              f.episodes, successes, frames, f.video.width, f.video.height, f.video.fps);
   return 0;
 }
 
@@ -212,6 +269,9 @@ int main(int argc, char** argv) {
   RunFlags train_flags;
   CLI::App* train_cmd = app.add_subcommand("train", "train a policy (the default command)");
   add_run_flags(train_cmd, train_flags);
+  train_cmd->add_option("--video-every", train_flags.video_every,
+                        "every K episodes, an MP4 of the greedy agent in RUN/videos/episode_K.mp4 "
+                        "(default 0: none)");
 
   EvalFlags eval_flags;
   CLI::App* eval_cmd =
@@ -222,6 +282,26 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--seed", eval_flags.seed, "seed of the episode set (default 12345)");
   eval_cmd->add_option("--threads", eval_flags.threads, "threads (default: all cores)");
   eval_cmd->add_option("--scene", eval_flags.scene, "MJCF scene file instead of the run's");
+
+  RenderFlags render_flags;
+  CLI::App* render_cmd =
+      app.add_subcommand("render", "MP4 video of a trained policy's greedy episodes (headless)");
+  render_cmd->add_option("--run", render_flags.run, "run folder (uses checkpoints/final.ckpt)");
+  render_cmd->add_option("--checkpoint", render_flags.checkpoint, "checkpoint file");
+  render_cmd->add_option("--episodes", render_flags.episodes, "episodes, one after the other (default 1)");
+  render_cmd->add_option("--seed", render_flags.seed, "seed of the episode set (default 12345)");
+  render_cmd->add_option("--out", render_flags.out,
+                         "MP4 file (default RUN/videos/render_seedS.mp4, or render.mp4)");
+  render_cmd->add_option("--width", render_flags.video.width, "pixels, even, <= the scene's offwidth (default 640)");
+  render_cmd->add_option("--height", render_flags.video.height, "pixels, even, <= the scene's offheight (default 480)");
+  render_cmd->add_option("--fps", render_flags.video.fps, "frames per second (default 30)");
+  render_cmd->add_option("--speed", render_flags.video.speed,
+                         "simulated seconds per video second (default 1: real time)");
+  render_cmd->add_option("--camera", render_flags.video.camera,
+                         "follow (default: keeps robot and target in view) or a camera of the scene");
+  render_cmd->add_flag("--hq", render_flags.video.high_quality,
+                       "the scene's multisampling, shadows and reflections (about 3x slower)");
+  render_cmd->add_option("--scene", render_flags.scene, "MJCF scene file instead of the run's");
 
   CLI::App* list_cmd = app.add_subcommand("list", "tasks and algorithms");
   BenchOptions bench;
@@ -249,6 +329,7 @@ int main(int argc, char** argv) {
     }
     if (train_cmd->parsed()) return cmd_train(train_flags);
     if (eval_cmd->parsed()) return cmd_eval(eval_flags);
+    if (render_cmd->parsed()) return cmd_render(render_flags);
     if (list_cmd->parsed()) return cmd_list();
     if (bench_cmd->parsed()) {
       if (bench.seconds <= 0) throw UsageError("--seconds must be positive");

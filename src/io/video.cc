@@ -93,8 +93,15 @@ void nlerp_quat(double* out, const double* a, const double* b, double alpha) {
 
 std::string camera_names(const mjModel* m) {
   std::string out = "follow";
-  for (int i = 0; i < m->ncam; ++i) out += std::string(", ") + mj_id2name(m, mjOBJ_CAMERA, i);
+  for (int i = 0; i < m->ncam; ++i)
+    if (const char* name = mj_id2name(m, mjOBJ_CAMERA, i)) out += std::string(", ") + name;
   return out;
+}
+
+std::string format_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
 }
 
 }  // namespace
@@ -115,7 +122,7 @@ void validate_video_options(const VideoOptions& o, const mjModel* m) {
   if (o.fps <= 0 || o.fps > 240)
     throw UsageError("video fps " + std::to_string(o.fps) + ": must be in [1, 240]");
   if (!(o.speed > 0.0 && o.speed <= 100.0))
-    throw UsageError("video speed " + std::to_string(o.speed) + ": must be in (0, 100]");
+    throw UsageError("video speed " + format_number(o.speed) + ": must be in (0, 100]");
   if (!o.camera.empty() && o.camera != "follow" && mj_name2id(m, mjOBJ_CAMERA, o.camera.c_str()) < 0)
     throw UsageError("unknown camera '" + o.camera + "' (valid: " + camera_names(m) + ")");
 }
@@ -205,18 +212,23 @@ VideoWriter::VideoWriter(const std::string& path, int width, int height, int fps
   pid_ = pid;
   stdin_fd_ = in[1];
   stderr_fd_ = err[0];
-  reader_ = std::make_unique<Reader>();
-  reader_->thread = std::thread([this] {
-    char buf[4096];
-    for (;;) {
-      const ssize_t n = read(stderr_fd_, buf, sizeof buf);
-      if (n > 0) {
-        if (stderr_text_.size() < 65536) stderr_text_.append(buf, n);
-      } else if (n == 0 || errno != EINTR) {
-        break;
+  try {
+    reader_ = std::make_unique<Reader>();
+    reader_->thread = std::thread([this] {
+      char buf[4096];
+      for (;;) {
+        const ssize_t n = read(stderr_fd_, buf, sizeof buf);
+        if (n > 0) {
+          if (stderr_text_.size() < 65536) stderr_text_.append(buf, n);
+        } else if (n == 0 || errno != EINTR) {
+          break;
+        }
       }
-    }
-  });
+    });
+  } catch (...) {
+    abort_child();
+    throw;
+  }
 }
 
 VideoWriter::~VideoWriter() {
@@ -279,6 +291,12 @@ void VideoWriter::finish() {
   struct stat st;
   if (stat(temp_path_.c_str(), &st) != 0 || st.st_size == 0)
     fail("it wrote no file " + temp_path_);
+  // on disk before it gets its final name, so a crash never leaves an empty OUT.mp4
+  const int fd = open(temp_path_.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd >= 0) {
+    fsync(fd);
+    close(fd);
+  }
   if (std::rename(temp_path_.c_str(), path_.c_str()) != 0) {
     const int e = errno;
     unlink(temp_path_.c_str());
@@ -541,7 +559,7 @@ void SceneRenderer::update_camera(double frame_dt) {
   const double separation = std::hypot(robot[0] - target_[0], robot[1] - target_[1]);
   const double half = 0.5 * separation + 2.0 * robot_radius_ + 0.1;
   const double fovy = model_->vis.global.fovy * kDegToRad;
-  const double goal_distance = std::max(6.0 * robot_radius_ + 0.5, half / std::tan(0.5 * fovy));
+  const double goal_distance = std::max(8.0 * robot_radius_ + 0.8, half / std::tan(0.5 * fovy));
   // ease towards the goal: first-order lag with time constant kCameraTau
   const double k = (snap_camera_ || frame_dt <= 0.0) ? 1.0 : 1.0 - std::exp(-frame_dt / kCameraTau);
   snap_camera_ = false;
@@ -610,11 +628,16 @@ void SceneRenderer::render(double alpha, double frame_dt, const FrameOverlay* ov
 
   if (overlay) {
     char titles[256], values[256];
-    std::snprintf(titles, sizeof titles, "algo\nepisode\nstep\nreward\ndistance");
-    const double* robot = data_->xpos + 3 * std::max(robot_body_, 0);
-    std::snprintf(values, sizeof values, "%s\n%d/%d\n%d\n%.2f\n%.2f m", overlay->algo.c_str(),
-                  overlay->episode, overlay->episodes, overlay->step, overlay->reward,
-                  std::hypot(robot[0] - target_[0], robot[1] - target_[1]));
+    std::snprintf(titles, sizeof titles, "algo\nepisode\nstep\nreward%s",
+                  robot_body_ >= 0 ? "\ndistance" : "");
+    int n = std::snprintf(values, sizeof values, "%s\n%d/%d\n%d\n%.2f", overlay->algo.c_str(),
+                          overlay->episode, overlay->episodes, overlay->step, overlay->reward);
+    if (robot_body_ >= 0 && n > 0 && n < static_cast<int>(sizeof values)) {
+      // robot to target in the frame shown (interpolated), not at the last control step
+      const double* robot = data_->xpos + 3 * robot_body_;
+      std::snprintf(values + n, sizeof values - n, "\n%.2f m",
+                    std::hypot(robot[0] - target_[0], robot[1] - target_[1]));
+    }
     mjr_overlay(mjFONT_NORMAL, mjGRID_TOPLEFT, viewport, titles, values, &gl_->context_mj);
     if (!overlay->outcome.empty())
       mjr_overlay(mjFONT_BIG, mjGRID_BOTTOMLEFT, viewport, overlay->outcome.c_str(), nullptr,

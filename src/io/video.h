@@ -15,6 +15,12 @@
 // interpolation) and the waves at the frame's exact time. Each episode ends with its last state
 // held for kEndHoldSeconds under an outcome label.
 //
+// what is drawn: the scene's own geoms and lights; the indoor laser as the task computes it
+// (19 level rays from the `laser` site, red to each hit, faint at max range); the aquatic water
+// with its texture redrawn as a one-cell grid (a pattern of another period would jump as the
+// task moves the water under the boat). Fast by default: llvmpipe renders on the CPU, about
+// 60 ms per 640x480 frame without multisampling and reflections (high_quality: ~3x that).
+//
 // OSMesa contexts are per thread: make, use and destroy a SceneRenderer in one thread, one at a
 // time, never inside the parallel training rollouts.
 #pragma once
@@ -67,9 +73,10 @@ class VideoWriter {
   VideoWriter& operator=(const VideoWriter&) = delete;
 
   // one frame: (height, width, 3) rgb, rows bottom-up as mjr_readPixels gives them (ffmpeg's
-  // vflip turns them the right way up); throws "ffmpeg failed: <its stderr>" if it died
+  // vflip turns them the right way up); throws "ffmpeg failed writing OUT: <its stderr>" if
+  // it died
   void write(const unsigned char* rgb);
-  // waits for ffmpeg, then renames the file; throws "ffmpeg failed: <its stderr>"
+  // waits for ffmpeg, then renames the file; throws "ffmpeg failed writing OUT: <its stderr>"
   void finish();
   int frames() const { return frames_; }
   const std::string& path() const { return path_; }
@@ -121,6 +128,8 @@ class SceneRenderer {
 
   int width() const { return width_; }
   int height() const { return height_; }
+  // the renderer's own model copy (tests read its refreshed wave height field)
+  const mjModel* model() const { return model_; }
   // indoor: the laser ranges (m, max range when nothing is hit) drawn in the last frame
   const std::vector<double>& laser_ranges() const { return laser_ranges_; }
   bool draws_laser() const { return laser_site_ >= 0; }

@@ -119,6 +119,13 @@ TrainResult train(const TrainOptions& opt) {
   const TaskInfo& info = task.info();
   const int episodes = rs.episodes > 0 ? rs.episodes : default_episodes(rs.task, rs.algo);
   const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  // videos: bad options and a missing ffmpeg are reported before any run folder exists
+  if (opt.video_every < 0)
+    throw UsageError("--video-every must be >= 0 (got " + std::to_string(opt.video_every) + ")");
+  if (opt.video_every > 0) {
+    validate_video_options(opt.video, loaded.scene->model());
+    find_ffmpeg();
+  }
 
   // the run folder first, so the user knows where to look
   TrainResult result;
@@ -230,6 +237,23 @@ TrainResult train(const TrainOptions& opt) {
     }
     if (episode % 10 == 0 || episode == episodes)
       for (MetricsSink* s : sinks) s->learner(episode, learner->updates(), learner->stats());
+
+    // a video of the agent as it is now: a greedy copy on its own task and episode seed
+    // (io/video.h), so training goes on exactly as without videos
+    if (opt.video_every > 0 && episode % opt.video_every == 0) {
+      const std::string path =
+          result.folder + "/videos/episode_" + std::to_string(episode) + ".mp4";
+      try {
+        make_dirs(result.folder + "/videos");
+        auto policy = learner->make_policy();
+        render_episodes(task_spec(rs.task), loaded.scene, *policy, 1, seed, path, opt.video,
+                        rs.algo);
+      } catch (const UsageError&) {
+        throw;
+      } catch (const Error& e) {
+        warn(std::string("no video ") + path + ": " + e.what());
+      }
+    }
 
     // progress: a live line on a terminal, a plain line every 10 s otherwise
     const double now = wall.seconds();

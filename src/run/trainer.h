@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "io/video.h"
 #include "rl/algos.h"
 #include "run/metrics.h"
 
@@ -16,6 +17,8 @@ struct TrainOptions {
   int threads = 0;              // genetic evaluation threads; 0: all cores
   bool quiet = false;           // no progress lines
   std::vector<MetricsSink*> sinks;  // extra sinks (LCM); CSVs are always written
+  int video_every = 0;          // every K training episodes: videos/episode_K.mp4; 0: none
+  VideoOptions video;           // size, fps, speed, camera of those videos
 };
 
 struct TrainResult {

@@ -12,6 +12,8 @@ namespace {
 // below this width a tanh interval is a point for the relaxation: the chord slope would be
 // 0/0; the min-slope lines are valid for any width
 constexpr double kTinyWidth = 1e-12;
+// back-substitutions of at most this many rows run as matrix-vector products
+constexpr int kGemvRows = 16;
 
 double dtanh(double z) {
   const double t = std::tanh(z);
@@ -77,16 +79,20 @@ Bounder::Bounder(const VerifyNet& net, const Eigen::MatrixXd& objectives)
   }
   const int width = net.max_width();
   const int max_rows = 2 * std::max(nobj(), width);
-  a_.setZero(max_rows, width);
-  a_next_.setZero(max_rows, width);
-  a_pos_.setZero(max_rows, width);
-  a_neg_.setZero(max_rows, width);
+  a_.setZero(width, max_rows);
+  a_next_.setZero(width, max_rows);
+  a_pos_.setZero(width, max_rows);
+  a_neg_.setZero(width, max_rows);
   d_.setZero(max_rows);
   tmp_rows_.setZero(max_rows);
   sym_lower_.setZero(max_rows);
   centre_.setZero(width);
   radius_.setZero(width);
-  input_coeffs_.setZero(2 * nobj(), net.nin());
+  unstable_.assign(width, 0);
+  grad_lo_.setZero(width, nobj());
+  grad_hi_.setZero(width, nobj());
+  grad_c_.setZero(width, nobj());
+  grad_r_.setZero(width, nobj());
 }
 
 size_t Bounder::scratch_bytes() const {
@@ -96,7 +102,7 @@ size_t Bounder::scratch_bytes() const {
     for (const auto& x : v) n += sizeof(double) * x.size();
   };
   add(objectives_); add(objectives_abs_); add(last_objectives_); add(last_objectives_abs_);
-  add(a_); add(a_next_); add(a_pos_); add(a_neg_); add(input_coeffs_);
+  add(a_); add(a_next_); add(a_pos_); add(a_neg_); add(grad_lo_); add(grad_hi_); add(grad_c_); add(grad_r_);
   n += sizeof(double) * (d_.size() + tmp_rows_.size() + sym_lower_.size() + centre_.size() +
                          radius_.size() + last_offsets_.size());
   addv(xlo_); addv(xhi_); addv(zlo_); addv(zhi_);
@@ -154,12 +160,18 @@ void Bounder::relax(int l) {
   Eigen::VectorXd& li = lower_icpt_[l];
   Eigen::VectorXd& us = upper_slope_[l];
   Eigen::VectorXd& ui = upper_icpt_[l];
+  Eigen::VectorXd& xlo = xlo_[l + 1];
+  Eigen::VectorXd& xhi = xhi_[l + 1];
   for (int j = 0; j < n; ++j) {
     const double lo = zlo_[l](j), hi = zhi_[l](j);
     if (act == Activation::kLinear) {
       ls(j) = us(j) = 1.0;
       li(j) = ui(j) = 0.0;
+      xlo(j) = lo;
+      xhi(j) = hi;
     } else if (act == Activation::kRelu) {
+      xlo(j) = std::max(lo, 0.0);
+      xhi(j) = std::max(hi, 0.0);
       if (hi <= 0.0) {
         ls(j) = li(j) = us(j) = ui(j) = 0.0;
       } else if (lo >= 0.0) {
@@ -175,6 +187,8 @@ void Bounder::relax(int l) {
       }
     } else {  // tanh
       const double tlo = std::tanh(lo), thi = std::tanh(hi);
+      xlo(j) = tlo;
+      xhi(j) = thi;
       const double dlo = 1.0 - tlo * tlo, dhi = 1.0 - thi * thi;
       const double smin = std::min(dlo, dhi);
       // the always-valid lines of slope smin through each end
@@ -184,20 +198,22 @@ void Bounder::relax(int l) {
       ui(j) = thi - smin * hi;
       if (hi - lo > kTinyWidth) {
         const double chord = (thi - tlo) / (hi - lo);
-        const double mid = 0.5 * (lo + hi);
-        const double tmid = std::tanh(mid), dmid = dtanh(mid);
-        if (hi <= 0.0) {
-          // convex: chord above, tangents below
-          us(j) = chord;
-          ui(j) = tlo - chord * lo;
-          ls(j) = dmid;
-          li(j) = tmid - dmid * mid;
-        } else if (lo >= 0.0) {
-          // concave: chord below, tangents above
-          ls(j) = chord;
-          li(j) = tlo - chord * lo;
-          us(j) = dmid;
-          ui(j) = tmid - dmid * mid;
+        if (hi <= 0.0 || lo >= 0.0) {
+          const double mid = 0.5 * (lo + hi);
+          const double tmid = std::tanh(mid), dmid = 1.0 - tmid * tmid;
+          if (hi <= 0.0) {
+            // convex: chord above, tangents below
+            us(j) = chord;
+            ui(j) = tlo - chord * lo;
+            ls(j) = dmid;
+            li(j) = tmid - dmid * mid;
+          } else {
+            // concave: chord below, tangents above
+            ls(j) = chord;
+            li(j) = tlo - chord * lo;
+            us(j) = dmid;
+            ui(j) = tmid - dmid * mid;
+          }
         } else {
           // tanh - chord is zero at both ends and has a unimodal derivative: it keeps one sign
           // on [lo, hi] exactly when the chord leaves the end on the right side of tanh
@@ -217,34 +233,45 @@ void Bounder::relax(int l) {
 
 void Bounder::back_substitute(int k, int rows) {
   for (int l = k - 1; l >= 0; --l) {
-    const int n = net_.sizes[l + 1];
-    auto a = a_.topLeftCorner(rows, n);
+    const int n = net_.sizes[l + 1], m = net_.sizes[l];
+    auto a = a_.topLeftCorner(n, rows);  // column r: row r's coefficients over x_{l+1}
     auto d = d_.head(rows);
     if (net_.acts[l] != Activation::kLinear) {
       // x_{l+1} = act(z_l): a positive coefficient takes the lower line, a negative the upper
-      auto pos = a_pos_.topLeftCorner(rows, n);
-      auto neg = a_neg_.topLeftCorner(rows, n);
+      auto pos = a_pos_.topLeftCorner(n, rows);
+      auto neg = a_neg_.topLeftCorner(n, rows);
       pos = a.cwiseMax(0.0);
       neg = a.cwiseMin(0.0);
-      d.noalias() += pos * lower_icpt_[l];
-      d.noalias() += neg * upper_icpt_[l];
-      a = pos * lower_slope_[l].asDiagonal();
-      a.noalias() += neg * upper_slope_[l].asDiagonal();
+      d.noalias() += pos.transpose() * lower_icpt_[l];
+      d.noalias() += neg.transpose() * upper_icpt_[l];
+      a = lower_slope_[l].asDiagonal() * pos;
+      a.noalias() += upper_slope_[l].asDiagonal() * neg;
     }
-    // z_l = W_l x_l + b_l
-    d.noalias() += a * net_.bias[l];
-    a_next_.topLeftCorner(rows, net_.sizes[l]).noalias() = a * net_.weight[l];
+    // z_l = W_l x_l + b_l: coefficients over x_l are W_l^T a
+    d.noalias() += a.transpose() * net_.bias[l];
+    if (rows <= kGemvRows) {
+      // a few rows: one matrix-vector product each (a GEMM would repack W_l every call)
+      for (int r = 0; r < rows; ++r)
+        a_next_.col(r).head(m).noalias() = net_.weight[l].transpose() * a.col(r);
+    } else {
+      a_next_.topLeftCorner(m, rows).noalias() = net_.weight[l].transpose() * a;
+    }
     a_.swap(a_next_);
   }
 }
 
 void Bounder::concretise_lower(int rows, double* out) {
+  // min over the box of a x + d = a c + d - |a| r
   const int n = net_.nin();
-  const Eigen::VectorXd c = 0.5 * (xlo_[0] + xhi_[0]);
-  const Eigen::VectorXd r = 0.5 * (xhi_[0] - xlo_[0]);
-  auto a = a_.topLeftCorner(rows, n);
-  tmp_rows_.head(rows).noalias() = a * c;
-  for (int i = 0; i < rows; ++i) out[i] = d_(i) + tmp_rows_(i) - a.row(i).cwiseAbs().dot(r);
+  centre_.head(n) = 0.5 * (xlo_[0] + xhi_[0]);
+  radius_.head(n) = 0.5 * (xhi_[0] - xlo_[0]);
+  auto a = a_.topLeftCorner(n, rows);
+  auto a_abs = a_pos_.topLeftCorner(n, rows);
+  a_abs = a.cwiseAbs();
+  Eigen::Map<Eigen::VectorXd> o(out, rows);
+  o = d_.head(rows);
+  o.noalias() += a.transpose() * centre_.head(n);
+  o.noalias() -= a_abs.transpose() * radius_.head(n);
 }
 
 void Bounder::symbolic_bound(double* lower, double* upper) {
@@ -252,6 +279,7 @@ void Bounder::symbolic_bound(double* lower, double* upper) {
   const bool nonlinear_out = net_.acts[L - 1] != Activation::kLinear;
   for (int l = 0; l < L; ++l) {
     const int nin = net_.sizes[l], n = net_.sizes[l + 1];
+    const Activation act = net_.acts[l];
     // interval bounds from the (already intersected) previous layer
     centre_.head(nin) = 0.5 * (xlo_[l] + xhi_[l]);
     radius_.head(nin) = 0.5 * (xhi_[l] - xlo_[l]);
@@ -262,35 +290,43 @@ void Bounder::symbolic_bound(double* lower, double* upper) {
     zlo_[l] -= sym_lower_.head(n);
     zhi_[l] += sym_lower_.head(n);
     // the first layer's interval bounds are exact; the output layer's pre-activations are
-    // needed only to relax a nonlinear output activation
+    // needed only to relax a nonlinear output activation. A ReLU the interval bounds already
+    // fix (always on or off) has an exact relaxation: only the unstable ones are refined
     if (l >= 1 && (l < L - 1 || nonlinear_out)) {
-      a_.topLeftCorner(n, nin) = net_.weight[l];
-      a_.block(n, 0, n, nin) = -net_.weight[l];
-      d_.head(n) = net_.bias[l];
-      d_.segment(n, n) = -net_.bias[l];
-      back_substitute(l, 2 * n);
-      concretise_lower(2 * n, sym_lower_.data());
-      for (int j = 0; j < n; ++j) {
-        double lo = std::max(zlo_[l](j), sym_lower_(j));
-        double hi = std::min(zhi_[l](j), -sym_lower_(n + j));
-        // two sound bounds of the same value cannot cross except by rounding
-        if (lo > hi) lo = hi = 0.5 * (lo + hi);
-        zlo_[l](j) = lo;
-        zhi_[l](j) = hi;
+      int nu = 0;
+      for (int j = 0; j < n; ++j)
+        if (act != Activation::kRelu || (zlo_[l](j) < 0.0 && zhi_[l](j) > 0.0)) unstable_[nu++] = j;
+      if (nu > 0) {
+        for (int q = 0; q < nu; ++q) {
+          const int j = unstable_[q];
+          a_.col(q).head(nin) = net_.weight[l].row(j).transpose();
+          a_.col(nu + q).head(nin) = -net_.weight[l].row(j).transpose();
+          d_(q) = net_.bias[l](j);
+          d_(nu + q) = -net_.bias[l](j);
+        }
+        back_substitute(l, 2 * nu);
+        concretise_lower(2 * nu, sym_lower_.data());
+        for (int q = 0; q < nu; ++q) {
+          const int j = unstable_[q];
+          double lo = std::max(zlo_[l](j), sym_lower_(q));
+          double hi = std::min(zhi_[l](j), -sym_lower_(nu + q));
+          // two sound bounds of the same value cannot cross except by rounding
+          if (lo > hi) lo = hi = 0.5 * (lo + hi);
+          zlo_[l](j) = lo;
+          zhi_[l](j) = hi;
+        }
       }
     }
-    if (net_.acts[l] != Activation::kLinear) relax(l);
-    activate_interval(net_.acts[l], zlo_[l], zhi_[l], xlo_[l + 1], xhi_[l + 1]);
+    relax(l);  // the lines, and the post-activation bounds x_{l+1}
   }
   // the interval objective bounds from the intersected layers, then the back-substituted ones
   interval_objectives(lower, upper);
   const int k = nobj();
-  a_.topLeftCorner(k, net_.nout()) = objectives_;
-  a_.block(k, 0, k, net_.nout()) = -objectives_;
+  a_.topLeftCorner(net_.nout(), k) = objectives_.transpose();
+  a_.block(0, k, net_.nout(), k) = -objectives_.transpose();
   d_.head(2 * k).setZero();
   back_substitute(L, 2 * k);
   concretise_lower(2 * k, sym_lower_.data());
-  input_coeffs_ = a_.topLeftCorner(2 * k, net_.nin());
   for (int i = 0; i < k; ++i) {
     lower[i] = std::max(lower[i], sym_lower_(i));
     upper[i] = std::min(upper[i], -sym_lower_(k + i));
@@ -300,7 +336,6 @@ void Bounder::symbolic_bound(double* lower, double* upper) {
 
 void Bounder::bound(BoundMethod method, const double* lo, const double* hi, double* lower,
                     double* upper) {
-  method_ = method;
   const int n = net_.nin();
   xlo_[0] = Eigen::Map<const Eigen::VectorXd>(lo, n);
   xhi_[0] = Eigen::Map<const Eigen::VectorXd>(hi, n);
@@ -313,31 +348,21 @@ void Bounder::bound(BoundMethod method, const double* lo, const double* hi, doub
 }
 
 void Bounder::influence(const int* rows, int nrows, double* out) {
-  const int n = net_.nin();
-  const Eigen::VectorXd width = xhi_[0] - xlo_[0];
-  for (int i = 0; i < n; ++i) out[i] = 0.0;
-  if (method_ == BoundMethod::kSymbolic) {
-    // the part of objective r's gap (upper - lower) that input i's width causes
-    const int k = nobj();
-    for (int q = 0; q < nrows; ++q) {
-      const int r = rows[q];
-      for (int i = 0; i < n; ++i)
-        out[i] += (std::abs(input_coeffs_(r, i)) + std::abs(input_coeffs_(k + r, i))) * width(i);
-    }
-  } else {
-    smear(rows, nrows, out);
-  }
+  for (int i = 0; i < net_.nin(); ++i) out[i] = 0.0;
+  smear(rows, nrows, out);
 }
 
 void Bounder::smear(const int* rows, int nrows, double* out) {
   const int L = net_.nlayers();
   const int n_in = net_.nin();
-  // gradient intervals [glo, ghi] of each objective row, over x_L first
-  Eigen::MatrixXd glo(nrows, net_.nout()), ghi;
-  for (int q = 0; q < nrows; ++q) glo.row(q) = objectives_.row(rows[q]);
-  ghi = glo;
+  // gradient intervals [glo, ghi] of each objective row (one column each), over x_L first:
+  // exactly the row itself
+  int n = net_.nout();
+  for (int q = 0; q < nrows; ++q) grad_lo_.col(q).head(n) = objectives_.row(rows[q]).transpose();
+  grad_hi_.topLeftCorner(n, nrows) = grad_lo_.topLeftCorner(n, nrows);
   for (int l = L - 1; l >= 0; --l) {
-    const int n = net_.sizes[l + 1];
+    n = net_.sizes[l + 1];
+    const int m = net_.sizes[l];
     if (net_.acts[l] != Activation::kLinear) {
       // the derivative of the activation lies in [dl, dh] >= 0 over z in [zlo, zhi]
       for (int j = 0; j < n; ++j) {
@@ -347,26 +372,33 @@ void Bounder::smear(const int* rows, int nrows, double* out) {
           dl = lo >= 0.0 ? 1.0 : 0.0;
           dh = hi > 0.0 ? 1.0 : 0.0;
         } else {
-          dl = std::min(dtanh(lo), dtanh(hi));
+          // tanh' is largest at the point of [lo, hi] nearest 0, smallest at an end
+          const double tlo = xlo_[l + 1](j), thi = xhi_[l + 1](j);
+          dl = std::min(1.0 - tlo * tlo, 1.0 - thi * thi);
           dh = dtanh(std::min(std::max(0.0, lo), hi));
         }
         for (int q = 0; q < nrows; ++q) {
-          const double a = glo(q, j), b = ghi(q, j);
-          glo(q, j) = std::min(a * dl, a * dh);
-          ghi(q, j) = std::max(b * dl, b * dh);
+          const double a = grad_lo_(j, q), b = grad_hi_(j, q);
+          grad_lo_(j, q) = std::min(a * dl, a * dh);
+          grad_hi_(j, q) = std::max(b * dl, b * dh);
         }
       }
     }
-    // d g / d x_l = (d g / d z_l) W_l, in interval arithmetic
-    const Eigen::MatrixXd c = 0.5 * (glo + ghi), r = 0.5 * (ghi - glo);
-    const Eigen::MatrixXd gc = c * net_.weight[l];
-    const Eigen::MatrixXd gr = r * net_.weight_abs[l];
-    glo = gc - gr;
-    ghi = gc + gr;
+    // d g / d x_l = W_l^T (d g / d z_l), in interval arithmetic: centre W^T c, radius |W|^T r
+    for (int q = 0; q < nrows; ++q) {
+      grad_c_.col(q).head(n) = 0.5 * (grad_lo_.col(q).head(n) + grad_hi_.col(q).head(n));
+      grad_r_.col(q).head(n) = 0.5 * (grad_hi_.col(q).head(n) - grad_lo_.col(q).head(n));
+      grad_lo_.col(q).head(m).noalias() = net_.weight[l].transpose() * grad_c_.col(q).head(n);
+      grad_hi_.col(q).head(m) = grad_lo_.col(q).head(m);
+      grad_c_.col(q).head(m).noalias() = net_.weight_abs[l].transpose() * grad_r_.col(q).head(n);
+      grad_lo_.col(q).head(m) -= grad_c_.col(q).head(m);
+      grad_hi_.col(q).head(m) += grad_c_.col(q).head(m);
+    }
   }
   for (int q = 0; q < nrows; ++q)
     for (int i = 0; i < n_in; ++i)
-      out[i] += std::max(std::abs(glo(q, i)), std::abs(ghi(q, i))) * (xhi_[0](i) - xlo_[0](i));
+      out[i] += std::max(std::abs(grad_lo_(i, q)), std::abs(grad_hi_(i, q))) *
+                (xhi_[0](i) - xlo_[0](i));
 }
 
 void interval_bounds_reference(const VerifyNet& net, const Eigen::MatrixXd& objectives,

@@ -24,11 +24,13 @@
 //          the end it passes), else the line of slope s = min(tanh'(l), tanh'(u)) through that
 //          end: tanh(z) - s z is non-decreasing on [l, u], so the line through (l, tanh l) is
 //          below and the one through (u, tanh u) above
-// smart split: the influence of input i on the undecided objectives, summed over them:
-//   symbolic   |a_i| * width_i, where a is the objective's back-substituted lower-bound
-//              coefficient over the input (the part of the bound's gap that input i causes)
-//   interval   ReluVal's smear: (interval bound of |d g / d x_i|) * width_i, the gradient
-//              interval propagated backwards through the layers' derivative intervals
+// smart split: ReluVal's smear, the influence of input i on the undecided objectives summed
+// over them: (interval bound of |d g / d x_i| over the box) * width_i, the gradient interval
+// propagated backwards through the layers' derivative intervals (an unstable ReLU's is [0, 1]).
+// It uses the layer bounds of the method that bounded the box, so symbolic bounds sharpen it.
+// (The back-substituted input coefficients |a_i| * width_i were tried first: they miss the
+// slack of unstable neurons, and an input whose every neuron straddles zero got no influence
+// and was never split.)
 #pragma once
 #include <Eigen/Core>
 #include <vector>
@@ -51,8 +53,8 @@ class Bounder {
   // bounds of every objective over the box [lo, hi] (nin each): lower, upper (nobj)
   void bound(BoundMethod method, const double* lo, const double* hi, double* lower,
              double* upper);
-  // after bound(): the influence (nin) of each input on the objectives `rows` (nrows), by the
-  // method bound() used; zero-width inputs get 0
+  // after bound(): the smear (nin) of each input on the objectives `rows` (nrows), from the
+  // layer bounds of the last bound() call; zero-width inputs get 0
   void influence(const int* rows, int nrows, double* out);
 
   // after bound(): the pre-activation bounds of layer l (sizes[l+1]) and the post-activation
@@ -68,9 +70,10 @@ class Bounder {
  private:
   void interval_layers();           // zlo_, zhi_, xlo_, xhi_ from xlo_[0], xhi_[0]
   void interval_objectives(double* lower, double* upper) const;
-  void relax(int l);                // the lines of layer l's activation on [zlo_[l], zhi_[l]]
-  // in place: rows of a (rows, sizes[k]) over x_k with constants d (rows) become coefficients
-  // over x_0 (rows, nin) with new constants, such that a x_k + d >= a' x_0 + d' on the box
+  // the lines of layer l's activation on [zlo_[l], zhi_[l]], and the bounds of x_{l+1}
+  void relax(int l);
+  // in place: rows of a over x_k (stored as columns: a_ is (sizes[k], rows)) with constants d
+  // (rows) become coefficients over x_0 (nin, rows) with new constants, such that a x_k + d >= a' x_0 + d' on the box
   // (lower bounds; for upper bounds pass negated rows). Uses the relaxations of layers < k.
   void back_substitute(int k, int rows);
   // min over the input box of a x_0 + d for the first `rows` rows of a_ (after back_substitute)
@@ -84,21 +87,19 @@ class Bounder {
   Eigen::MatrixXd last_objectives_;   // C W_L (nobj, sizes[L-1]) when the last layer is linear
   Eigen::MatrixXd last_objectives_abs_;
   Eigen::VectorXd last_offsets_;      // C b_L (nobj)
-  BoundMethod method_ = BoundMethod::kInterval;
 
   // bounds of the current box
   std::vector<Eigen::VectorXd> xlo_, xhi_;  // (nlayers + 1) post-activation, xlo_[0] = input
   std::vector<Eigen::VectorXd> zlo_, zhi_;  // (nlayers) pre-activation
   Eigen::VectorXd centre_, radius_;         // (max width) scratch
+  std::vector<int> unstable_;               // (max width) neurons a layer refines
   // relaxation lines per layer: act(z) >= lower_slope z + lower_icpt, <= upper_slope z + upper_icpt
   std::vector<Eigen::VectorXd> lower_slope_, lower_icpt_, upper_slope_, upper_icpt_;
-  // back-substitution scratch: a_ (rows, width), d_ (rows)
+  // back-substitution scratch: a_ (width, rows), one column per bounded row; d_ (rows)
   Eigen::MatrixXd a_, a_next_, a_pos_, a_neg_;
   Eigen::VectorXd d_, tmp_rows_;
+  Eigen::MatrixXd grad_lo_, grad_hi_, grad_c_, grad_r_;  // (width, nobj) smear scratch
   Eigen::VectorXd sym_lower_;               // (2 * max(nobj, width)) back-substituted bounds
-  // the objectives' lower-bound coefficients over the input (nobj, nin), from the last
-  // symbolic bound, for influence()
-  Eigen::MatrixXd input_coeffs_;
 };
 
 // naive reference of interval propagation, scalar loops only (the fast Bounder is compared

@@ -10,18 +10,35 @@ namespace superl {
 int VerifyNet::max_width() const { return *std::max_element(sizes.begin(), sizes.end()); }
 
 void VerifyNet::forward(const double* x, double* y) const {
-  Eigen::VectorXd h = Eigen::Map<const Eigen::VectorXd>(x, nin());
+  // two ping-pong activations on the stack (policy networks are narrow)
+  constexpr int kMaxStackWidth = 256;
+  double buf[2][kMaxStackWidth];
+  std::vector<double> heap;
+  double* h = buf[0];
+  double* z = buf[1];
+  if (max_width() > kMaxStackWidth) {
+    heap.resize(2 * max_width());
+    h = heap.data();
+    z = heap.data() + max_width();
+  }
+  std::copy(x, x + nin(), h);
   for (int l = 0; l < nlayers(); ++l) {
-    Eigen::VectorXd z = bias[l];
-    z.noalias() += weight[l] * h;
+    const int n = sizes[l + 1];
+    Eigen::Map<Eigen::VectorXd> zv(z, n);
+    zv = bias[l];
+    zv.noalias() += weight[l] * Eigen::Map<const Eigen::VectorXd>(h, sizes[l]);
     switch (acts[l]) {
       case Activation::kLinear: break;
-      case Activation::kRelu: z = z.cwiseMax(0.0); break;
-      case Activation::kTanh: z = z.array().tanh().matrix(); break;
+      case Activation::kRelu:
+        for (int j = 0; j < n; ++j) z[j] = z[j] > 0.0 ? z[j] : 0.0;
+        break;
+      case Activation::kTanh:
+        for (int j = 0; j < n; ++j) z[j] = std::tanh(z[j]);
+        break;
     }
-    h.swap(z);
+    std::swap(h, z);
   }
-  std::copy(h.data(), h.data() + nout(), y);
+  std::copy(h, h + nout(), y);
 }
 
 VerifyNet verify_net_from_mlp(const Mlp& net) {
@@ -58,7 +75,8 @@ VerifyNet verify_net_from_dueling(const Mlp& net, int nact) {
   v.weight_abs[last] = wq.cwiseAbs();
   v.bias[last] = bq;
   v.sizes.back() = nact;
-  v.description += " (dueling folded)";
+  Mlp shape(v.sizes, v.acts);
+  v.description = shape.describe() + " (dueling head folded)";
   return v;
 }
 

@@ -1,0 +1,126 @@
+// verification of one property by bisection of its input box (ProVe-style, Corsi et al. 2020).
+//
+// the story of verify_property():
+//   compile    the property becomes objectives over the outputs (rows of C, bounded together):
+//              discrete, Q_a - Q_f for every allowed a and forbidden f, plus convex
+//              combinations (mean over pairs and over all of the allowed actions, minus Q_f;
+//              Q_a minus the mean over pairs and all of the forbidden ones), because
+//              max_a Q_a >= any mean of the Q_a: a combination can prove what no single action
+//              does over the box (one action greedy in one part of it, another elsewhere);
+//              continuous, one row per requirement
+//   loop       take up to `batch` boxes off the top of the frontier (a stack), bound them in
+//              parallel (one Bounder per thread, results in indexed slots), then, in slot
+//              order: count each decided box, split each undecided one in two along the
+//              chosen input and push both halves, or count it undecided at the depth limit.
+//              The batch size is fixed, so which boxes are bounded together - and everything
+//              reported - is independent of the thread count.
+//   decide     discrete: safe when, for every forbidden f, some row "mean of allowed - Q_f"
+//              has lower bound > 0 (f is never greedy); violated when, for every allowed a,
+//              some row "Q_a - mean of forbidden" has upper bound < 0 (a is never greedy).
+//              continuous: safe when every requirement's lower bound exceeds its margin;
+//              violated when some requirement's upper bound is at most its margin.
+//   split      widest: the widest input (ties: the lowest index). smart: the input of largest
+//              smear on the undecided objectives (verify/bounds.h), widest if all are 0.
+//   report     a box at depth d holds 2^-d of the input volume (each split halves it); volumes
+//              are sums of exact counts per depth, so the percentages are exact and
+//              deterministic. violated + safe + undecided = 100%.
+// counterexamples: the centre of each of the largest violated boxes (it violates: the whole box
+// does), checked concretely; and, when no box is proved violated, the centres of undecided boxes
+// at the depth limit where the property fails concretely.
+// sampling: with opt.samples > 0, that many inputs drawn uniformly from the box (chunks of a
+// fixed size, chunk c from Rng(c, Stream::kEvaluation, hash of the property name)) are checked
+// concretely. Not a proof: a rate with a confidence interval, for boxes the bisection cannot
+// decide at any affordable depth (the 21-input indoor properties).
+// memory: our own accounting of the peak bytes the verifier holds: the frontier's boxes at its
+// largest, the batch slots and every thread's Bounder scratch (getrusage's ru_maxrss is a
+// process-wide high-water mark, reported beside it as a delta).
+#pragma once
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "verify/bounds.h"
+#include "verify/network.h"
+#include "verify/property.h"
+
+namespace superl {
+
+enum class SplitRule { kWidest = 0, kSmart = 1 };
+const char* split_rule_name(SplitRule s);
+
+enum class BoxStatus : uint8_t { kSafe = 0, kViolated = 1, kUnknown = 2 };
+
+// a property as objectives over the network's outputs
+struct CompiledProperty {
+  bool discrete = true;
+  std::vector<int> allowed, forbidden;  // discrete: action indices
+  Eigen::MatrixXd objectives;           // (nobj, nout): the rows bounded for every box
+  // discrete: safe_groups[j] lists rows g with g > 0 => forbidden[j] is not greedy;
+  // violation_groups[i] lists rows g with g < 0 => allowed[i] is not greedy
+  std::vector<std::vector<int>> safe_groups, violation_groups;
+  std::vector<double> margins;          // continuous: row k must exceed margins[k]
+};
+CompiledProperty compile_property(const Property& p, int nout);
+
+// the status of a box from its objective bounds (nobj each)
+BoxStatus decide(const CompiledProperty& c, const double* lower, const double* upper);
+// whether the property holds for the outputs y (nout); discrete: *greedy = argmax (ties: the
+// lowest index, as the policies act)
+bool holds_at(const CompiledProperty& c, const double* y, int* greedy = nullptr);
+// the objective rows of an undecided box that the smart split should shrink: discrete, for each
+// forbidden action not yet proved never greedy, its row closest to proving it; continuous,
+// every requirement not yet proved. Returns their number, rows filled (at most nobj).
+int undecided_rows(const CompiledProperty& c, const double* lower, const double* upper, int* rows);
+
+struct VerifierOptions {
+  BoundMethod bounds = BoundMethod::kSymbolic;  // how boxes are bounded
+  SplitRule split = SplitRule::kSmart;          // which input a box is split along
+  int depth = 20;              // most bisections along any path; undecided boxes there stay so
+  int threads = 1;             // OpenMP threads bounding a batch
+  long max_boxes = 0;          // 0: no limit; else stop bounding after this many boxes and count
+                               // the rest of the frontier undecided
+  int batch = 1024;            // boxes bounded per parallel step (fixed, for determinism)
+  int max_counterexamples = 5; // counterexamples kept (largest violated boxes first)
+  bool record_leaves = false;  // keep every decided box and undecided leaf (tests)
+  long samples = 0;            // uniform random inputs for the sampled violation rate; 0: none
+};
+
+struct Counterexample {
+  std::vector<double> input;   // (nin) a point where the property fails
+  std::vector<double> output;  // (nout) the network's outputs there, in double
+  int greedy = -1;             // discrete: the greedy action
+  int depth = 0;               // depth of the box it is the centre of
+  bool from_violated_box = true;  // false: found at the centre of an undecided box
+};
+
+struct VerifyLeaf {
+  std::vector<double> lo, hi;  // (nin)
+  BoxStatus status = BoxStatus::kUnknown;
+  int depth = 0;
+};
+
+struct VerifyResult {
+  double violated_pct = 0.0, safe_pct = 0.0, undecided_pct = 0.0;  // of the input box volume
+  long boxes = 0;              // boxes bounded (the root included)
+  long violated_boxes = 0, safe_boxes = 0, undecided_boxes = 0;
+  long undecided_violating = 0;  // undecided leaves whose centre violates concretely
+  int deepest = 0;             // deepest box bounded
+  bool hit_box_limit = false;  // max_boxes stopped the search
+  double seconds = 0.0;        // wall time
+  double cpu_seconds = 0.0;    // CPU time of the process over the same span, all threads
+  size_t peak_frontier = 0;    // most boxes waiting in the frontier at once
+  double memory_mb = 0.0;      // peak bytes held by the verifier (see above), MB = 1e6 bytes
+  double rss_delta_mb = 0.0;   // growth of the process's ru_maxrss during the call, MB
+  // a statistical estimate beside the formal answer: the fraction of `samples` uniform random
+  // inputs where the property fails, with its 95% Wilson interval (all in %; -1 without samples)
+  long samples = 0;
+  double sampled_pct = -1.0, sampled_low_pct = -1.0, sampled_high_pct = -1.0;
+  std::vector<Counterexample> counterexamples;
+  std::vector<VerifyLeaf> leaves;  // with record_leaves
+};
+
+// verifies p on net over p's input box; p must have been parsed for net's input size
+VerifyResult verify_property(const VerifyNet& net, const Property& p, const VerifierOptions& opt);
+
+}  // namespace superl

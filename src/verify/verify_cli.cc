@@ -1,0 +1,293 @@
+#include "verify/verify_cli.h"
+
+#include <omp.h>
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "core/config.h"
+#include "core/error.h"
+#include "core/fs.h"
+#include "rl/algos.h"
+#include "rl/rainbow.h"
+#include "sim/registry.h"
+#include "verify/property.h"
+
+namespace superl {
+
+namespace {
+
+std::string parent(const std::string& path) {
+  const size_t s = path.find_last_of('/');
+  return s == std::string::npos ? "." : (s == 0 ? "/" : path.substr(0, s));
+}
+
+std::string json_string(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\', o += c;
+    else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+      o += buf;
+    } else o += c;
+  }
+  return o + "\"";
+}
+
+std::string num(double v, int precision = 17) {
+  if (!std::isfinite(v)) return "null";
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%.*g", precision, v);
+  return buf;
+}
+
+template <class T>
+std::string json_array(const std::vector<T>& v, int precision = 17) {
+  std::string s = "[";
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + num(v[i], precision);
+  return s + "]";
+}
+
+std::string vec_text(const std::vector<double>& v, int precision = 4) {
+  std::string s = "[";
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? " " : "") + num(v[i], precision);
+  return s + "]";
+}
+
+}  // namespace
+
+void VerifyTarget::float_outputs(const double* x, float* y) const {
+  std::vector<float> xf(mlp.nin());
+  for (int i = 0; i < mlp.nin(); ++i) xf[i] = static_cast<float>(x[i]);
+  if (dueling) {
+    // the greedy policy's own Q computation (rl/rainbow.h)
+    RainbowPolicy policy(mlp, QHead(mlp.nout() - 1, true, false, 1, 0.0, 0.0));
+    policy.q_values(xf.data(), y);
+  } else {
+    mlp.forward(xf.data(), y);
+  }
+}
+
+VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg,
+                                const TaskInfo& info, const std::string& label) {
+  const std::string where = "checkpoint " + label + ": ";
+  const AlgoSpec& algo = algo_spec(ck.algo);
+  if (ck.task != info.name)
+    throw Error(where + "it is for task " + ck.task + ", not " + info.name);
+  if (ck.sizes.size() < 2 || ck.acts.size() + 1 != ck.sizes.size())
+    throw Error(where + "malformed network shape");
+  if (ck.sizes.front() != info.nobs)
+    throw Error(where + "the network takes " + std::to_string(ck.sizes.front()) +
+                " inputs but task " + info.name + " has " + std::to_string(info.nobs) +
+                " observations");
+  VerifyTarget t;
+  t.mlp = Mlp(ck.sizes, ck.acts);
+  if (static_cast<int>(ck.genome.size()) != t.mlp.nparams())
+    throw Error(where + "genome has " + std::to_string(ck.genome.size()) + " floats, network " +
+                t.mlp.describe() + " needs " + std::to_string(t.mlp.nparams()));
+  std::copy(ck.genome.begin(), ck.genome.end(), t.mlp.params());
+  if (algo.base == "rainbow") {
+    const RainbowConfig rc = cfg ? cfg->rainbow : RainbowConfig();
+    if (rc.c51)
+      throw Error(where + "a C51 head: its Q values are expectations of softmaxes, not a "
+                  "piecewise-linear function of the network; verification supports the plain "
+                  "and dueling heads only");
+    t.dueling = rc.dueling;
+    const int want = rc.dueling ? 1 + info.nact : info.nact;
+    if (t.mlp.nout() != want)
+      throw Error(where + "the network has " + std::to_string(t.mlp.nout()) + " outputs; a " +
+                  (rc.dueling ? "dueling" : "plain") + " head on task " + info.name + " has " +
+                  std::to_string(want) + " (is rainbow.dueling right in the run's config?)");
+    t.net = rc.dueling ? verify_net_from_dueling(t.mlp, info.nact) : verify_net_from_mlp(t.mlp);
+    t.outputs = "Q values";
+  } else if (algo.base == "ppo") {
+    if (t.mlp.nout() != info.nact)
+      throw Error(where + "the actor has " + std::to_string(t.mlp.nout()) + " outputs, task " +
+                  info.name + " has " + std::to_string(info.nact) + " actions");
+    t.net = verify_net_from_mlp(t.mlp);
+    t.outputs = info.discrete ? "logits" : "mean actions";
+  } else {
+    throw Error(where + "algorithm " + ck.algo + " (base " + algo.base +
+                ") is not supported by the verifier");
+  }
+  return t;
+}
+
+int run_verify(const VerifyOptions& opt) {
+  // options
+  if (opt.run.empty() == opt.checkpoint.empty())
+    throw UsageError("verify needs exactly one of --run FOLDER or --checkpoint FILE");
+  if (opt.depth < 0 || opt.depth > 200)
+    throw UsageError("--depth must be in [0, 200] (got " + std::to_string(opt.depth) + ")");
+  if (opt.threads < 0) throw UsageError("--threads must be positive (got " + std::to_string(opt.threads) + ")");
+  if (opt.max_boxes < 0) throw UsageError("--max-boxes must be positive or 0 (no limit)");
+  VerifierOptions vo;
+  if (opt.bounds == "interval") vo.bounds = BoundMethod::kInterval;
+  else if (opt.bounds == "symbolic") vo.bounds = BoundMethod::kSymbolic;
+  else throw UsageError("--bounds " + opt.bounds + ": expected interval or symbolic");
+  if (opt.split == "widest") vo.split = SplitRule::kWidest;
+  else if (opt.split == "smart") vo.split = SplitRule::kSmart;
+  else throw UsageError("--split " + opt.split + ": expected widest or smart");
+  vo.depth = opt.depth;
+  vo.threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  vo.max_boxes = opt.max_boxes;
+  if (opt.samples < 0) throw UsageError("--samples must be positive or 0 (none)");
+  vo.samples = opt.samples;
+
+  // the checkpoint and its run
+  std::string folder = opt.run, ckpt = opt.checkpoint;
+  if (!opt.run.empty()) {
+    if (!is_directory(opt.run)) throw UsageError("--run " + opt.run + ": not a folder");
+    ckpt = opt.run + "/checkpoints/final.ckpt";
+    if (!path_exists(ckpt))
+      throw UsageError("--run " + opt.run + ": no checkpoints/final.ckpt (not a finished run)");
+  } else {
+    if (!path_exists(ckpt)) throw UsageError("--checkpoint " + ckpt + ": no such file");
+    // <run>/checkpoints/<name>.ckpt: use the run's config when it is there
+    const std::string guess = parent(parent(ckpt));
+    folder = path_exists(guess + "/config.toml") ? guess : "";
+  }
+  const PolicyCheckpoint ck = load_checkpoint(ckpt);
+  RunConfig cfg;
+  const bool have_config = !folder.empty() && path_exists(folder + "/config.toml");
+  if (have_config) {
+    Config c;
+    cfg.bind(c);
+    c.load_file(folder + "/config.toml");
+    if (cfg.run.task != ck.task || cfg.run.algo != ck.algo)
+      throw Error("checkpoint " + ckpt + " is " + ck.task + "/" + ck.algo + " but " + folder +
+                  "/config.toml says " + cfg.run.task + "/" + cfg.run.algo);
+  } else {
+    std::fprintf(stderr, "verify: no config.toml for %s: assuming the %s defaults\n",
+                 ckpt.c_str(), ck.algo.c_str());
+  }
+  const std::string scene = !opt.scene.empty() ? opt.scene : (have_config ? cfg.run.scene : "");
+  LoadedTask loaded = load_task(ck.task, scene);
+  const TaskInfo& info = loaded.task->info();
+  const VerifyTarget target = make_verify_target(ck, have_config ? &cfg : nullptr, info, ckpt);
+
+  // the properties
+  const std::string dir = opt.properties_dir.empty() ? properties_dir() : opt.properties_dir;
+  const std::vector<Property> props = select_properties(opt.properties, dir, info);
+
+  std::fprintf(stderr, "verify: %s/%s %s -> %s; bounds %s, split %s, depth %d, threads %d\n",
+               ck.task.c_str(), ck.algo.c_str(), target.net.description.c_str(),
+               target.outputs.c_str(), opt.bounds.c_str(), opt.split.c_str(), vo.depth,
+               vo.threads);
+
+  // verify, one table row each
+  std::vector<VerifyResult> results;
+  std::printf("%-12s %11s %9s %12s %10s %9s %12s %10s\n", "property", "violated %", "safe %",
+              "undecided %", "boxes", "time (s)", "memory (MB)", "sampled %");
+  for (const Property& p : props) {
+    VerifyResult r = verify_property(target.net, p, vo);
+    std::printf("%-12s %11.3f %9.3f %12.3f %10ld %9.2f %12.3f", p.name.c_str(), r.violated_pct,
+                r.safe_pct, r.undecided_pct, r.boxes, r.seconds, r.memory_mb);
+    if (r.samples > 0) std::printf(" %10.3f", r.sampled_pct);
+    else std::printf(" %10s", "-");
+    std::printf("\n");
+    std::fflush(stdout);
+    results.push_back(std::move(r));
+  }
+
+  if (vo.samples > 0)
+    std::printf("(sampled %%: violations among %ld uniform random inputs of the box, a statistical "
+                "estimate, not part of the proof)\n", vo.samples);
+
+  // counterexamples
+  auto action_text = [&](int a) { return a >= 0 && a < info.nact ? info.action_names[a] : std::string("?"); };
+  bool any = false;
+  for (size_t k = 0; k < props.size(); ++k) {
+    const VerifyResult& r = results[k];
+    if (r.counterexamples.empty()) continue;
+    if (!any) std::printf("\ncounterexamples (first per property; all in verify.json):\n");
+    any = true;
+    const Counterexample& c = r.counterexamples.front();
+    std::printf("  %s: input %s\n    -> %s %s", props[k].name.c_str(), vec_text(c.input).c_str(),
+                target.outputs.c_str(), vec_text(c.output).c_str());
+    if (props[k].discrete) std::printf(", greedy %s", action_text(c.greedy).c_str());
+    std::printf(" (%s at depth %d)\n",
+                c.from_violated_box ? "centre of a violated box" : "centre of an undecided box",
+                c.depth);
+  }
+
+  // verify.json
+  std::ostringstream js;
+  js << "{\n";
+  js << "  \"checkpoint\": " << json_string(ckpt) << ",\n";
+  js << "  \"task\": " << json_string(ck.task) << ",\n";
+  js << "  \"algo\": " << json_string(ck.algo) << ",\n";
+  js << "  \"network\": " << json_string(target.net.description) << ",\n";
+  js << "  \"outputs\": " << json_string(target.outputs) << ",\n";
+  js << "  \"bounds\": " << json_string(opt.bounds) << ",\n";
+  js << "  \"split\": " << json_string(opt.split) << ",\n";
+  js << "  \"depth\": " << vo.depth << ",\n";
+  js << "  \"threads\": " << vo.threads << ",\n";
+  js << "  \"max_boxes\": " << vo.max_boxes << ",\n";
+  js << "  \"memory_basis\": \"peak bytes held by the verifier: frontier boxes at their most, "
+        "batch slots, per-thread bound scratch; rss_delta_mb is the growth of the process's "
+        "ru_maxrss\",\n";
+  js << "  \"properties\": [";
+  for (size_t k = 0; k < props.size(); ++k) {
+    const Property& p = props[k];
+    const VerifyResult& r = results[k];
+    js << (k ? "," : "") << "\n    {\n";
+    js << "      \"name\": " << json_string(p.name) << ",\n";
+    js << "      \"file\": " << json_string(p.file) << ",\n";
+    js << "      \"description\": " << json_string(p.description) << ",\n";
+    js << "      \"input_lo\": " << json_array(p.lo) << ",\n";
+    js << "      \"input_hi\": " << json_array(p.hi) << ",\n";
+    js << "      \"output\": " << json_string(p.output_text) << ",\n";
+    js << "      \"violated_pct\": " << num(r.violated_pct, 10) << ",\n";
+    js << "      \"safe_pct\": " << num(r.safe_pct, 10) << ",\n";
+    js << "      \"undecided_pct\": " << num(r.undecided_pct, 10) << ",\n";
+    js << "      \"boxes\": " << r.boxes << ",\n";
+    js << "      \"violated_boxes\": " << r.violated_boxes << ",\n";
+    js << "      \"safe_boxes\": " << r.safe_boxes << ",\n";
+    js << "      \"undecided_boxes\": " << r.undecided_boxes << ",\n";
+    js << "      \"undecided_violating\": " << r.undecided_violating << ",\n";
+    js << "      \"deepest\": " << r.deepest << ",\n";
+    js << "      \"hit_box_limit\": " << (r.hit_box_limit ? "true" : "false") << ",\n";
+    js << "      \"seconds\": " << num(r.seconds, 6) << ",\n";
+    js << "      \"cpu_seconds\": " << num(r.cpu_seconds, 6) << ",\n";
+    js << "      \"peak_frontier_boxes\": " << r.peak_frontier << ",\n";
+    js << "      \"memory_mb\": " << num(r.memory_mb, 6) << ",\n";
+    js << "      \"rss_delta_mb\": " << num(r.rss_delta_mb, 6) << ",\n";
+    js << "      \"samples\": " << r.samples << ",\n";
+    js << "      \"sampled_violation_pct\": " << (r.samples ? num(r.sampled_pct, 8) : "null") << ",\n";
+    js << "      \"sampled_violation_95ci_pct\": "
+       << (r.samples ? "[" + num(r.sampled_low_pct, 8) + ", " + num(r.sampled_high_pct, 8) + "]" : "null")
+       << ",\n";
+    js << "      \"counterexamples\": [";
+    for (size_t e = 0; e < r.counterexamples.size(); ++e) {
+      const Counterexample& c = r.counterexamples[e];
+      std::vector<float> yf(target.net.nout());
+      target.float_outputs(c.input.data(), yf.data());
+      std::vector<double> yfd(yf.begin(), yf.end());
+      js << (e ? "," : "") << "\n        {\"input\": " << json_array(c.input)
+         << ", \"outputs\": " << json_array(c.output)
+         << ", \"outputs_float\": " << json_array(yfd, 9);
+      if (p.discrete) {
+        int gf = 0;
+        for (int a = 1; a < static_cast<int>(yf.size()); ++a)
+          if (yf[a] > yf[gf]) gf = a;
+        js << ", \"greedy\": " << json_string(action_text(c.greedy))
+           << ", \"greedy_float\": " << json_string(action_text(gf));
+      }
+      js << ", \"depth\": " << c.depth << ", \"in\": "
+         << json_string(c.from_violated_box ? "violated box" : "undecided box") << "}";
+    }
+    js << (r.counterexamples.empty() ? "]\n" : "\n      ]\n");
+    js << "    }";
+  }
+  js << "\n  ]\n}\n";
+  const std::string json_path =
+      !opt.json.empty() ? opt.json : (!folder.empty() ? folder : parent(ckpt)) + "/verify.json";
+  write_file_atomic(json_path, js.str());
+  std::fprintf(stderr, "verify: wrote %s\n", json_path.c_str());
+  return 0;
+}
+
+}  // namespace superl

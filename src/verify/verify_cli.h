@@ -1,0 +1,59 @@
+// `superl verify`: a trained policy against its task's safety properties (the paper's Table 2).
+//
+//   superl verify --run runs/indoor__rainbow__1__... [--property Theta_I0 ...] [--depth 20]
+//                 [--bounds symbolic|interval] [--split smart|widest] [--threads N]
+//
+// loads the checkpoint (and the run's config.toml, for the Rainbow head's layout), makes the
+// acting network (the dueling head folded into Q exactly), reads the properties from
+// data/properties, verifies each by bisection, prints a table like the paper's Table 2 on
+// stdout (one row per property: violated %, safe %, undecided %, boxes, time, memory) followed
+// by counterexamples, and writes verify.json (crash-safe) in the run folder.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "nn/mlp.h"
+#include "run/checkpoint.h"
+#include "sim/task.h"
+#include "verify/network.h"
+#include "verify/verifier.h"
+
+namespace superl {
+
+struct RunConfig;
+
+struct VerifyOptions {
+  std::string run;                      // run folder (checkpoints/final.ckpt, config.toml)
+  std::string checkpoint;               // or a checkpoint file (its run folder is used if found)
+  std::vector<std::string> properties;  // names, file stems or .toml paths; empty: all of the task
+  std::string properties_dir;           // empty: properties_dir() (data/properties)
+  int depth = 20;                       // most bisections along any path
+  std::string bounds = "symbolic";      // "interval" or "symbolic"
+  std::string split = "smart";          // "widest" or "smart"
+  int threads = 0;                      // 0: all cores
+  long max_boxes = 0;                   // 0: no limit per property
+  long samples = 100000;                // random inputs for the sampled rate; 0: none
+  std::string json;                     // empty: <run folder>/verify.json (or beside the checkpoint)
+  std::string scene;                    // MJCF scene instead of the run's (for the task's info)
+};
+
+// does everything `superl verify` does; returns the exit code (0). Throws UsageError for bad
+// options, Error for unreadable or mismatched files (main prints them).
+int run_verify(const VerifyOptions& opt);
+
+// the acting network of a checkpoint, as the verifier sees it
+struct VerifyTarget {
+  VerifyNet net;           // outputs: Q (rainbow family), logits (discrete ppo), tanh means (ppo)
+  Mlp mlp;                 // the checkpoint's network in float, as the policy runs it
+  bool dueling = false;    // mlp's last layer is [V, A...]: float outputs are folded by QHead
+  std::string outputs;     // "Q values", "logits", "mean actions (tanh)"
+  // the policy's own float outputs (nout) at x (nin), for counterexample reports
+  void float_outputs(const double* x, float* y) const;
+};
+// cfg: the run's resolved config (null: the algorithm's defaults). Throws Error naming the
+// checkpoint for a network that does not fit the task, a C51 head (its Q is not a piecewise-
+// linear function of the network) or an unknown algorithm.
+VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg,
+                                const TaskInfo& info, const std::string& label);
+
+}  // namespace superl
