@@ -11,6 +11,11 @@
 
 #include "core/error.h"
 #include "io/lcm_sink.h"
+#include "rl/algos.h"
+#include "run/trainer.h"
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 // lcm-gen 1.3.1's decode() reads its fingerprint through an out-parameter that gcc -O3 takes
 // for maybe-uninitialized (it is set whenever decode goes on)
 #pragma GCC diagnostic push
@@ -551,4 +556,65 @@ TEST_CASE("lcm sink on an unusable url warns once and goes on", "[lcm]") {
     CHECK(count(said, "superl: warning:") == 1);
     CHECK(count(said, "\n") == 1);
   }
+}
+
+namespace {
+std::vector<std::vector<std::string>> csv_rows(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::vector<std::string>> rows;
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::vector<std::string> cols;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
+    rows.push_back(cols);
+  }
+  return rows;
+}
+}  // namespace
+
+TEST_CASE("a training run over memq publishes one episode message per episodes.csv row",
+          "[lcm][train]") {
+  char tmpl[] = "/tmp/superl_lcm_train_XXXXXX";
+  const std::string root = mkdtemp(tmpl);
+  lcm::LCM lcm("memq://");
+  REQUIRE(lcm.good());
+  Collector c;
+  lcm.subscribeFunction("SUPERL_EPISODE", &Collector::on_episode, &c);
+  lcm.subscribeFunction("SUPERL_GENETIC", &Collector::on_genetic, &c);
+  auto sink = make_lcm_sink(lcm, "");
+
+  TrainOptions opt;
+  LoadedTask lt = load_task("aquatic");
+  opt.config.apply_algo_defaults(algo_spec("gppo"), lt.task->info());
+  Config cfg;
+  opt.config.bind(cfg);
+  for (const char* kv : {"run.seed=3", "run.episodes=8", "genetic.every=4", "genetic.population=2",
+                         "genetic.eval_episodes=2", "ppo.horizon=64", "ppo.minibatch=32"})
+    cfg.set(kv);
+  opt.config_text = cfg.to_toml();
+  opt.out = root;
+  opt.threads = 1;
+  opt.quiet = true;
+  opt.sinks.push_back(sink.get());
+  TrainResult r = train(opt);
+  drain(lcm);
+
+  auto rows = csv_rows(r.folder + "/episodes.csv");
+  REQUIRE(rows.size() == 8);
+  REQUIRE(c.episodes.size() == rows.size());
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const episode_t& m = c.episodes[i];
+    // columns: episode,env_steps,steps,reward,dense_reward,success,reason,success_rate,...
+    CHECK(m.episode == std::stoi(rows[i][0]));
+    CHECK(m.env_steps == std::stol(rows[i][1]));
+    CHECK(m.reward == Approx(std::stod(rows[i][3])).margin(1e-6));  // the CSV keeps 6 decimals
+    CHECK(static_cast<int>(m.success) == std::stoi(rows[i][5]));
+    CHECK(m.reason == rows[i][6]);
+    CHECK(m.success_rate == Approx(std::stod(rows[i][7])).margin(1e-4));
+    CHECK(m.run_id == r.folder.substr(r.folder.find_last_of('/') + 1));
+  }
+  CHECK(c.genetics.size() == 2);  // evaluations after episodes 4 and 8
+  std::filesystem::remove_all(root);
 }

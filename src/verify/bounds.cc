@@ -84,7 +84,7 @@ Bounder::Bounder(const VerifyNet& net, const Eigen::MatrixXd& objectives)
   a_pos_.setZero(width, max_rows);
   a_neg_.setZero(width, max_rows);
   d_.setZero(max_rows);
-  tmp_rows_.setZero(max_rows);
+  objective_radius_.setZero(nobj());
   sym_lower_.setZero(max_rows);
   centre_.setZero(width);
   radius_.setZero(width);
@@ -103,7 +103,7 @@ size_t Bounder::scratch_bytes() const {
   };
   add(objectives_); add(objectives_abs_); add(last_objectives_); add(last_objectives_abs_);
   add(a_); add(a_next_); add(a_pos_); add(a_neg_); add(grad_lo_); add(grad_hi_); add(grad_c_); add(grad_r_);
-  n += sizeof(double) * (d_.size() + tmp_rows_.size() + sym_lower_.size() + centre_.size() +
+  n += sizeof(double) * (d_.size() + objective_radius_.size() + sym_lower_.size() + centre_.size() +
                          radius_.size() + last_offsets_.size());
   addv(xlo_); addv(xhi_); addv(zlo_); addv(zhi_);
   addv(lower_slope_); addv(lower_icpt_); addv(upper_slope_); addv(upper_icpt_);
@@ -128,29 +128,27 @@ void Bounder::interval_layers() {
   }
 }
 
-void Bounder::interval_objectives(double* lower, double* upper) const {
+void Bounder::interval_objectives(double* lower, double* upper) {
   const int L = net_.nlayers();
   const int k = nobj();
+  Eigen::Map<Eigen::VectorXd> lo(lower, k), hi(upper, k);
   if (net_.acts[L - 1] == Activation::kLinear) {
     // g = (C W_L) x_{L-1} + C b_L over the box of the last hidden layer
-    const Eigen::VectorXd c = 0.5 * (xlo_[L - 1] + xhi_[L - 1]);
-    const Eigen::VectorXd r = 0.5 * (xhi_[L - 1] - xlo_[L - 1]);
-    const Eigen::VectorXd mid = last_objectives_ * c + last_offsets_;
-    const Eigen::VectorXd rad = last_objectives_abs_ * r;
-    for (int i = 0; i < k; ++i) {
-      lower[i] = mid(i) - rad(i);
-      upper[i] = mid(i) + rad(i);
-    }
+    const int n = net_.sizes[L - 1];
+    centre_.head(n) = 0.5 * (xlo_[L - 1] + xhi_[L - 1]);
+    radius_.head(n) = 0.5 * (xhi_[L - 1] - xlo_[L - 1]);
+    lo = last_offsets_;
+    lo.noalias() += last_objectives_ * centre_.head(n);
+    objective_radius_.noalias() = last_objectives_abs_ * radius_.head(n);
   } else {
-    const Eigen::VectorXd c = 0.5 * (xlo_[L] + xhi_[L]);
-    const Eigen::VectorXd r = 0.5 * (xhi_[L] - xlo_[L]);
-    const Eigen::VectorXd mid = objectives_ * c;
-    const Eigen::VectorXd rad = objectives_abs_ * r;
-    for (int i = 0; i < k; ++i) {
-      lower[i] = mid(i) - rad(i);
-      upper[i] = mid(i) + rad(i);
-    }
+    const int n = net_.nout();
+    centre_.head(n) = 0.5 * (xlo_[L] + xhi_[L]);
+    radius_.head(n) = 0.5 * (xhi_[L] - xlo_[L]);
+    lo.noalias() = objectives_ * centre_.head(n);
+    objective_radius_.noalias() = objectives_abs_ * radius_.head(n);
   }
+  hi = lo + objective_radius_;
+  lo -= objective_radius_;
 }
 
 void Bounder::relax(int l) {

@@ -69,12 +69,13 @@ class Bounder {
 
  private:
   void interval_layers();           // zlo_, zhi_, xlo_, xhi_ from xlo_[0], xhi_[0]
-  void interval_objectives(double* lower, double* upper) const;
+  void interval_objectives(double* lower, double* upper);
   // the lines of layer l's activation on [zlo_[l], zhi_[l]], and the bounds of x_{l+1}
   void relax(int l);
   // in place: rows of a over x_k (stored as columns: a_ is (sizes[k], rows)) with constants d
-  // (rows) become coefficients over x_0 (nin, rows) with new constants, such that a x_k + d >= a' x_0 + d' on the box
-  // (lower bounds; for upper bounds pass negated rows). Uses the relaxations of layers < k.
+  // (rows) become coefficients a' over x_0 (nin, rows) with constants d' such that
+  // a x_k + d >= a' x_0 + d' on the box (lower bounds; for upper bounds pass negated rows).
+  // Uses the relaxations of layers < k.
   void back_substitute(int k, int rows);
   // min over the input box of a x_0 + d for the first `rows` rows of a_ (after back_substitute)
   void concretise_lower(int rows, double* out);
@@ -97,7 +98,8 @@ class Bounder {
   std::vector<Eigen::VectorXd> lower_slope_, lower_icpt_, upper_slope_, upper_icpt_;
   // back-substitution scratch: a_ (width, rows), one column per bounded row; d_ (rows)
   Eigen::MatrixXd a_, a_next_, a_pos_, a_neg_;
-  Eigen::VectorXd d_, tmp_rows_;
+  Eigen::VectorXd d_;
+  Eigen::VectorXd objective_radius_;        // (nobj) interval objective radii
   Eigen::MatrixXd grad_lo_, grad_hi_, grad_c_, grad_r_;  // (width, nobj) smear scratch
   Eigen::VectorXd sym_lower_;               // (2 * max(nobj, width)) back-substituted bounds
 };

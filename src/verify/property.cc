@@ -211,7 +211,7 @@ Property parse_property(const std::string& text, const std::string& label, const
   p.description = str("description", false);
   if (p.name.empty()) throw UsageError(head + "'name' is empty");
   if (p.task != info.name)
-    throw Error(head + "property " + p.name + " is for task '" + p.task +
+    throw UsageError(head + "property " + p.name + " is for task '" + p.task +
                 "', but the policy is for task '" + info.name + "'");
 
   // the input box: declared ranges, then each [input] entry

@@ -19,7 +19,7 @@
 // a discrete property holds at x when the greedy action argmax_a Q(x)_a (logits for discrete
 // PPO) is allowed; a continuous one when every requirement holds for the policy's mean action.
 // Every mistake (unknown key, group, observation, index or action, a range outside the
-// declared one, an index set twice) is a superl::Error naming the file and the thing.
+// declared one, an index set twice, another task) is a UsageError naming the file and the thing.
 #pragma once
 #include <string>
 #include <vector>
@@ -59,7 +59,7 @@ std::vector<std::string> property_files(const std::string& dir);
 // the properties to verify on a task: each of `names` is a property name (its `name` key), a
 // file stem, or a path to a .toml file; with no names, every property in dir for info.name
 // (sorted by file name). Throws UsageError for a name that matches nothing (listing the known
-// ones) and Error for a property of another task.
+// ones) or a property of another task.
 std::vector<Property> select_properties(const std::vector<std::string>& names,
                                         const std::string& dir, const TaskInfo& info);
 
