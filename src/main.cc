@@ -17,12 +17,13 @@
 #include "run/checkpoint.h"
 #include "run/trainer.h"
 #include "sim/registry.h"
+#include "verify/verify_cli.h"
 
 using namespace superl;
 
 namespace {
 
-const char* kSubcommands[] = {"train", "eval", "render", "list", "bench"};
+const char* kSubcommands[] = {"train", "eval", "render", "list", "bench", "verify"};
 
 // the options shared by commands that build a run configuration
 struct RunFlags {
@@ -310,6 +311,38 @@ int main(int argc, char** argv) {
   bench_cmd->add_option("--threads", bench.threads, "threads for the parallel figure (default all)");
   bench_cmd->add_option("--task", bench.only_task, "only this task");
 
+  VerifyOptions verify_opt;
+  bool verify_all = false;
+  CLI::App* verify_cmd = app.add_subcommand(
+      "verify", "check a trained policy against its task's safety properties (paper Table 2)");
+  CLI::Option* verify_run = verify_cmd->add_option(
+      "--run", verify_opt.run, "run folder (uses checkpoints/final.ckpt and config.toml)");
+  CLI::Option* verify_ckpt =
+      verify_cmd->add_option("--checkpoint", verify_opt.checkpoint, "checkpoint file");
+  verify_run->excludes(verify_ckpt);
+  CLI::Option* verify_props =
+      verify_cmd
+          ->add_option("--property", verify_opt.properties,
+                       "property name, file stem or .toml path (repeatable; default: all of the "
+                       "task)")
+          ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  verify_cmd->add_flag("--all", verify_all, "every property of the checkpoint's task (the default)")
+      ->excludes(verify_props);
+  verify_cmd->add_option("--depth", verify_opt.depth, "most bisections along any path (default 20)");
+  verify_cmd->add_option("--bounds", verify_opt.bounds, "interval or symbolic (default symbolic)");
+  verify_cmd->add_option("--split", verify_opt.split, "widest or smart (default smart)");
+  verify_cmd->add_option("--threads", verify_opt.threads, "threads (default: all cores)");
+  verify_cmd->add_option("--max-boxes", verify_opt.max_boxes,
+                         "stop after this many boxes per property (default 0: no limit)");
+  verify_cmd->add_option("--samples", verify_opt.samples,
+                         "random inputs per property for the sampled violation rate (default "
+                         "100000; 0: none)");
+  verify_cmd->add_option("--properties-dir", verify_opt.properties_dir,
+                         "folder of property files (default data/properties)");
+  verify_cmd->add_option("--json", verify_opt.json,
+                         "where to write verify.json (default: the run folder)");
+  verify_cmd->add_option("--scene", verify_opt.scene, "MJCF scene file instead of the run's");
+
   std::vector<char*> cargv = {argv[0]};
   for (auto& a : args) cargv.push_back(a.data());
   try {
@@ -331,6 +364,7 @@ int main(int argc, char** argv) {
     if (eval_cmd->parsed()) return cmd_eval(eval_flags);
     if (render_cmd->parsed()) return cmd_render(render_flags);
     if (list_cmd->parsed()) return cmd_list();
+    if (verify_cmd->parsed()) return run_verify(verify_opt);
     if (bench_cmd->parsed()) {
       if (bench.seconds <= 0) throw UsageError("--seconds must be positive");
       run_bench(bench);

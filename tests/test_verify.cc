@@ -98,7 +98,8 @@ TaskInfo indoor_like() {
   return info;
 }
 
-TaskInfo box_task(const std::string& name, int nobs, int nact, bool discrete, double lo, double hi) {
+TaskInfo box_task(const std::string& name, int nobs, int nact, bool discrete, double lo,
+                  double hi) {
   TaskInfo info;
   info.name = name;
   info.nobs = nobs;
@@ -179,8 +180,10 @@ TEST_CASE("fast interval bounds equal the naive reference", "[verify]") {
     interval_bounds_reference(net, c, lo.data(), hi.data(), xlo, xhi, rl.data(), ru.data());
     for (int l = 0; l <= net.nlayers(); ++l)
       for (int j = 0; j < net.sizes[l]; ++j) {
-        worst = std::max(worst, std::abs(bounder.post_lower(l)(j) - xlo[l][j]) / (1 + std::abs(xlo[l][j])));
-        worst = std::max(worst, std::abs(bounder.post_upper(l)(j) - xhi[l][j]) / (1 + std::abs(xhi[l][j])));
+        const double dl = bounder.post_lower(l)(j) - xlo[l][j];
+        const double du = bounder.post_upper(l)(j) - xhi[l][j];
+        worst = std::max(worst, std::abs(dl) / (1 + std::abs(xlo[l][j])));
+        worst = std::max(worst, std::abs(du) / (1 + std::abs(xhi[l][j])));
       }
     for (int k = 0; k < c.rows(); ++k) {
       worst = std::max(worst, std::abs(fl[k] - rl[k]) / (1 + std::abs(rl[k])));
@@ -221,13 +224,15 @@ TEST_CASE("bounds contain every sampled output, for both methods", "[verify]") {
       }
     }
     INFO(bound_method_name(method) << ": " << outside << " of " << checked
-                                   << " sampled objectives outside their bounds, worst excess " << worst);
+                                   << " sampled objectives outside their bounds, worst excess "
+                                   << worst);
     CHECK(checked > 100000);
     CHECK(outside == 0);
   }
 }
 
-TEST_CASE("symbolic bounds are never looser than interval bounds, and usually tighter", "[verify]") {
+TEST_CASE("symbolic bounds are never looser than interval bounds, and usually tighter",
+          "[verify]") {
   Rng rng(13, Stream::kTest);
   int tighter = 0, trials = 0;
   double worst = 0.0;
@@ -319,14 +324,16 @@ TEST_CASE("a continuous property on a tanh network brackets its known violation 
     opt.bounds = method;
     opt.depth = 18;
     const VerifyResult r = verify_property(net, prop, opt);
-    INFO(bound_method_name(method) << ": violated " << r.violated_pct << "%, undecided " << r.undecided_pct);
+    INFO(bound_method_name(method) << ": violated " << r.violated_pct << "%, undecided "
+                                   << r.undecided_pct);
     CHECK(r.violated_pct <= 62.5 + 1e-9);
     CHECK(r.violated_pct + r.undecided_pct >= 62.5 - 1e-9);
     CHECK(r.undecided_pct < 2.0);
   }
 }
 
-TEST_CASE("regions reported safe hold under dense sampling; sampled rates lie in the bracket", "[verify]") {
+TEST_CASE("regions reported safe hold under dense sampling; sampled rates lie in the bracket",
+          "[verify]") {
   Rng rng(14, Stream::kTest);
   for (int trial = 0; trial < 8; ++trial) {
     // discrete: Q over 3 inputs, 4 actions; continuous: 2 tanh outputs
@@ -387,14 +394,16 @@ TEST_CASE("a mean of allowed actions proves what no single allowed action can", 
   m.bias(0, m.params()) << 0.0f, 0.0f, -0.5f;
   const VerifyNet net = verify_net_from_mlp(m);
   const TaskInfo info = box_task("line", 1, 3, true, -1.0, 1.0);
-  const Property p = parse_property("name = 'p'\ntask = 'line'\n[output]\nallowed = [0, 1]\n", "p", info);
+  const Property p =
+      parse_property("name = 'p'\ntask = 'line'\n[output]\nallowed = [0, 1]\n", "p", info);
   VerifierOptions opt;
   opt.depth = 10;
   const VerifyResult r = verify_property(net, p, opt);
   CHECK(r.boxes == 1);
   CHECK(r.safe_pct == 100.0);
   // and the mirror image: allowed {2} is violated everywhere, again on the root box
-  const Property q = parse_property("name = 'q'\ntask = 'line'\n[output]\nallowed = [2]\n", "q", info);
+  const Property q =
+      parse_property("name = 'q'\ntask = 'line'\n[output]\nallowed = [2]\n", "q", info);
   const VerifyResult v = verify_property(net, q, opt);
   CHECK(v.boxes == 1);
   CHECK(v.violated_pct == 100.0);
@@ -405,10 +414,12 @@ TEST_CASE("a mean of allowed actions proves what no single allowed action can", 
 
 TEST_CASE("results do not depend on the thread count", "[verify]") {
   Rng rng(15, Stream::kTest);
-  const Mlp m = random_mlp(rng, {4, 16, 16, 5}, {Activation::kRelu, Activation::kRelu, Activation::kLinear});
+  const Mlp m = random_mlp(rng, {4, 16, 16, 5},
+                           {Activation::kRelu, Activation::kRelu, Activation::kLinear});
   const VerifyNet net = verify_net_from_mlp(m);
   const TaskInfo info = box_task("hyper", 4, 5, true, 0.0, 1.0);
-  const Property p = parse_property("name = 'p'\ntask = 'hyper'\n[output]\nallowed = [1, 3]\n", "p", info);
+  const Property p =
+      parse_property("name = 'p'\ntask = 'hyper'\n[output]\nallowed = [1, 3]\n", "p", info);
   VerifierOptions opt;
   opt.depth = 14;
   opt.batch = 4;  // many batches
@@ -442,7 +453,8 @@ TEST_CASE("property files are validated with messages that name the mistake", "[
   const std::string ok_out = "[output]\nallowed = ['turn_45']\n";
   // a valid one: groups, names and indices, free ranges elsewhere
   const Property p = parse_property(head +
-                                        "[groups]\nright = { from = 0, to = 5 }\nahead = [9, 'laser_10']\n"
+                                        "[groups]\nright = { from = 0, to = 5 }\n"
+                                        "ahead = [9, 'laser_10']\n"
                                         "[input]\nright = [0.0, 0.1]\nahead = [0.0, 0.2]\n"
                                         "target_distance = [0.5, 1.0]\n20 = [-0.5, 0.5]\n" + ok_out,
                                     "ok", info);
@@ -473,7 +485,8 @@ TEST_CASE("property files are validated with messages that name the mistake", "[
   rejects(head + "[output]\nallowed = [7]\n", "action 7");
   // other mistakes
   rejects(head + "[input]\nlaser_0 = [0.0, 1.5]\n" + ok_out, "outside the declared range");
-  rejects(head + "[groups]\nfront = { from = 6, to = 12 }\n[input]\nfront = [0, 0.1]\nlaser_9 = [0, 0.1]\n" + ok_out,
+  rejects(head + "[groups]\nfront = { from = 6, to = 12 }\n[input]\nfront = [0, 0.1]\n" +
+              "laser_9 = [0, 0.1]\n" + ok_out,
           "already set by 'front'");
   rejects(head + "[input]\nlaser_0 = [0.5, 0.1]\n" + ok_out, "lo 0.5 > hi 0.1");
   rejects(head + "[output]\nallowed = [0, 1, 2, 3, 4]\n", "every action");
@@ -496,7 +509,8 @@ TEST_CASE("the shipped property files are valid for their tasks", "[verify]") {
     for (const Property& p : props) names.push_back(p.name);
   }
   std::sort(names.begin(), names.end());
-  CHECK(names == std::vector<std::string>{"Theta_A0", "Theta_A1", "Theta_I0", "Theta_I1", "Theta_I2"});
+  CHECK(names ==
+        std::vector<std::string>{"Theta_A0", "Theta_A1", "Theta_I0", "Theta_I1", "Theta_I2"});
   LoadedTask indoor = load_task("indoor");
   const Property i0 = select_properties({"Theta_I0"}, dir, indoor.task->info()).front();
   CHECK(i0.allowed == std::vector<int>{3, 4});  // the left turns: +45 and +90 deg/s
@@ -551,7 +565,8 @@ TEST_CASE("the dueling head folds into one exact linear layer", "[verify]") {
   CHECK(t.net.nout() == nact);
   RunConfig cfg;
   cfg.rainbow.dueling = false;
-  CHECK_THROWS_WITH(make_verify_target(ck, &cfg, info, "t.ckpt"), Catch::Contains("rainbow.dueling"));
+  CHECK_THROWS_WITH(make_verify_target(ck, &cfg, info, "t.ckpt"),
+                    Catch::Contains("rainbow.dueling"));
   cfg.rainbow.dueling = true;
   cfg.rainbow.c51 = true;
   CHECK_THROWS_WITH(make_verify_target(ck, &cfg, info, "t.ckpt"), Catch::Contains("C51"));

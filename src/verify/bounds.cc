@@ -102,7 +102,8 @@ size_t Bounder::scratch_bytes() const {
     for (const auto& x : v) n += sizeof(double) * x.size();
   };
   add(objectives_); add(objectives_abs_); add(last_objectives_); add(last_objectives_abs_);
-  add(a_); add(a_next_); add(a_pos_); add(a_neg_); add(grad_lo_); add(grad_hi_); add(grad_c_); add(grad_r_);
+  add(a_); add(a_next_); add(a_pos_); add(a_neg_);
+  add(grad_lo_); add(grad_hi_); add(grad_c_); add(grad_r_);
   n += sizeof(double) * (d_.size() + objective_radius_.size() + sym_lower_.size() + centre_.size() +
                          radius_.size() + last_offsets_.size());
   addv(xlo_); addv(xhi_); addv(zlo_); addv(zhi_);

@@ -42,8 +42,8 @@ std::string at(const std::string& label, const toml::node& node) {
 std::string unknown_key(const std::string& where, const std::string& key,
                         const std::vector<std::string>& known) {
   std::string hint = closest(key, known);
-  return where + "unknown key '" + key + "'" + (hint.empty() ? "" : " (did you mean '" + hint + "'?)") +
-         "; known keys: " + join(known);
+  return where + "unknown key '" + key + "'" +
+         (hint.empty() ? "" : " (did you mean '" + hint + "'?)") + "; known keys: " + join(known);
 }
 
 void check_keys(const std::string& label, const toml::table& t, const std::string& prefix,
@@ -129,7 +129,8 @@ std::map<std::string, std::vector<int>> parse_groups(const std::string& label,
       const toml::node* from = range->get("from");
       const toml::node* to = range->get("to");
       if (!from || !to)
-        throw UsageError(at(label, node) + what + " needs both 'from' and 'to' (inclusive indices)");
+        throw UsageError(at(label, node) + what +
+                         " needs both 'from' and 'to' (inclusive indices)");
       const int a = index_of_node(label, *from, info, what);
       const int b = index_of_node(label, *to, info, what);
       if (a > b)
@@ -257,11 +258,13 @@ Property parse_property(const std::string& text, const std::string& label, const
       const double lo = number(label, *range->get(0), "input '" + key + "' lo");
       const double hi = number(label, *range->get(1), "input '" + key + "' hi");
       if (lo > hi)
-        throw UsageError(at(label, node) + "input '" + key + "': lo " + fmt(lo) + " > hi " + fmt(hi));
+        throw UsageError(at(label, node) + "input '" + key + "': lo " + fmt(lo) + " > hi " +
+                         fmt(hi));
       for (int i : idx) {
         if (!set_by[i].empty())
           throw UsageError(at(label, node) + "input '" + key + "' sets " + info.obs_names[i] +
-                           " (index " + std::to_string(i) + "), already set by '" + set_by[i] + "'");
+                           " (index " + std::to_string(i) + "), already set by '" + set_by[i] +
+                           "'");
         set_by[i] = key;
         if (lo < info.obs_low[i] - kRangeSlack || hi > info.obs_high[i] + kRangeSlack)
           throw UsageError(at(label, node) + "input '" + key + "': [" + fmt(lo) + ", " + fmt(hi) +
@@ -285,14 +288,17 @@ Property parse_property(const std::string& text, const std::string& label, const
                        " has discrete actions: use output.allowed, not output.require");
     const toml::node* allowed = out.get("allowed");
     if (!allowed || !allowed->as_array())
-      throw UsageError(head + "output.allowed (a list of actions) is required for task " + info.name);
+      throw UsageError(head + "output.allowed (a list of actions) is required for task " +
+                       info.name);
     std::vector<int> a;
     for (const toml::node& e : *allowed->as_array()) a.push_back(action_index(label, e, info));
     std::sort(a.begin(), a.end());
     a.erase(std::unique(a.begin(), a.end()), a.end());
-    if (a.empty()) throw UsageError(at(label, *allowed) + "output.allowed is empty: nothing can hold");
+    if (a.empty())
+      throw UsageError(at(label, *allowed) + "output.allowed is empty: nothing can hold");
     if (static_cast<int>(a.size()) == info.nact)
-      throw UsageError(at(label, *allowed) + "output.allowed allows every action: nothing to verify");
+      throw UsageError(at(label, *allowed) +
+                       "output.allowed allows every action: nothing to verify");
     p.allowed = a;
     std::vector<std::string> names;
     for (int i : a) names.push_back(info.action_names[i]);

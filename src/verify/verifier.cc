@@ -25,7 +25,8 @@ double max_rss_mb() {
 double cpu_seconds() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + 1e-6 * u.ru_utime.tv_usec + u.ru_stime.tv_sec + 1e-6 * u.ru_stime.tv_usec;
+  return u.ru_utime.tv_sec + 1e-6 * u.ru_utime.tv_usec + u.ru_stime.tv_sec +
+         1e-6 * u.ru_stime.tv_usec;
 }
 
 int widest_input(const double* lo, const double* hi, int n) {
@@ -122,7 +123,8 @@ CompiledProperty compile_property(const Property& p, int nout) {
   // Q_a - Q_f serves both proofs
   std::vector<int> pair_row(na * nf);
   for (int i = 0; i < na; ++i)
-    for (int j = 0; j < nf; ++j) pair_row[i * nf + j] = add(unit(c.allowed[i]) - unit(c.forbidden[j]));
+    for (int j = 0; j < nf; ++j)
+      pair_row[i * nf + j] = add(unit(c.allowed[i]) - unit(c.forbidden[j]));
   c.safe_groups.resize(nf);
   c.violation_groups.resize(na);
   for (int j = 0; j < nf; ++j) {
@@ -241,6 +243,7 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
   std::vector<Counterexample> cex_violated, cex_undecided;
   const size_t box_bytes = 2 * nin * sizeof(double) + sizeof(int);
   size_t peak_stack = 1;
+  double parallel_seconds = 0.0;  // wall time inside the parallel bounding
 
   auto keep_counterexample = [&](std::vector<Counterexample>& list, Counterexample&& c) {
     // the largest boxes first; among equals the first found (a fixed order)
@@ -271,6 +274,7 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
     stack_hi.resize(first * nin);
     stack_depth.resize(first);
 
+    const Timer parallel_timer;
 #pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
     for (long b = 0; b < n; ++b) {
       const int t = omp_get_thread_num();
@@ -298,7 +302,8 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
         }
         if (s.split < 0) s.split = widest_input(lo, hi, nin);
       }
-      if (s.status == BoxStatus::kViolated || leaf || (s.status == BoxStatus::kUnknown && s.split < 0)) {
+      const bool unsplittable = s.status == BoxStatus::kUnknown && s.split < 0;
+      if (s.status == BoxStatus::kViolated || leaf || unsplittable) {
         // a concrete check of the centre: a counterexample, or evidence in an undecided box
         for (int i = 0; i < nin; ++i) centre[t][i] = 0.5 * (lo[i] + hi[i]);
         s.centre_out.resize(nout);
@@ -306,6 +311,8 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
         s.centre_violates = !holds_at(cp, s.centre_out.data(), &s.centre_greedy);
       }
     }
+
+    parallel_seconds += parallel_timer.seconds();
 
     // in slot order: count, keep counterexamples, split
     for (long b = 0; b < n; ++b) {
@@ -370,8 +377,10 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
     ++n_undecided[stack_depth[b]];
     ++res.undecided_boxes;
     if (opt.record_leaves)
-      res.leaves.push_back({std::vector<double>(stack_lo.begin() + b * nin, stack_lo.begin() + (b + 1) * nin),
-                            std::vector<double>(stack_hi.begin() + b * nin, stack_hi.begin() + (b + 1) * nin),
+      res.leaves.push_back({std::vector<double>(stack_lo.begin() + b * nin,
+                                                stack_lo.begin() + (b + 1) * nin),
+                            std::vector<double>(stack_hi.begin() + b * nin,
+                                                stack_hi.begin() + (b + 1) * nin),
                             BoxStatus::kUnknown, stack_depth[b]});
   }
 
@@ -388,12 +397,14 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
   res.counterexamples = cex_violated.empty() ? cex_undecided : cex_violated;
   res.peak_frontier = peak_stack;
   size_t bytes = peak_stack * box_bytes;
-  bytes += slots.size() * (sizeof(Slot) + nout * sizeof(double)) + bounds_lo.size() * 2 * sizeof(double);
+  bytes += slots.size() * (sizeof(Slot) + nout * sizeof(double)) +
+           bounds_lo.size() * 2 * sizeof(double);
   for (const auto& b : bounders) bytes += b->scratch_bytes();
   res.memory_mb = bytes / 1e6;
   res.rss_delta_mb = max_rss_mb() - rss_before;
   res.seconds = timer.seconds();
   res.cpu_seconds = cpu_seconds() - cpu_before;
+  res.parallel_fraction = res.seconds > 0.0 ? parallel_seconds / res.seconds : 0.0;
 
   // the sampled estimate, outside the verification's time: violations counted per chunk,
   // summed in chunk order

@@ -109,6 +109,8 @@ struct VerifyResult {
   bool hit_box_limit = false;  // max_boxes stopped the search
   double seconds = 0.0;        // wall time
   double cpu_seconds = 0.0;    // CPU time of the process over the same span, all threads
+  double parallel_fraction = 0.0;  // share of the wall time spent in the parallel bounding
+                                   // (Amdahl: T threads at most 1 / (1 - f + f / T) faster)
   size_t peak_frontier = 0;    // most boxes waiting in the frontier at once
   double memory_mb = 0.0;      // peak bytes held by the verifier (see above), MB = 1e6 bytes
   double rss_delta_mb = 0.0;   // growth of the process's ru_maxrss during the call, MB

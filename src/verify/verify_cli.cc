@@ -121,7 +121,8 @@ int run_verify(const VerifyOptions& opt) {
     throw UsageError("verify needs exactly one of --run FOLDER or --checkpoint FILE");
   if (opt.depth < 0 || opt.depth > 200)
     throw UsageError("--depth must be in [0, 200] (got " + std::to_string(opt.depth) + ")");
-  if (opt.threads < 0) throw UsageError("--threads must be positive (got " + std::to_string(opt.threads) + ")");
+  if (opt.threads < 0)
+    throw UsageError("--threads must be positive (got " + std::to_string(opt.threads) + ")");
   if (opt.max_boxes < 0) throw UsageError("--max-boxes must be positive or 0 (no limit)");
   VerifierOptions vo;
   if (opt.bounds == "interval") vo.bounds = BoundMethod::kInterval;
@@ -197,7 +198,9 @@ int run_verify(const VerifyOptions& opt) {
                 "estimate, not part of the proof)\n", vo.samples);
 
   // counterexamples
-  auto action_text = [&](int a) { return a >= 0 && a < info.nact ? info.action_names[a] : std::string("?"); };
+  auto action_text = [&](int a) {
+    return a >= 0 && a < info.nact ? info.action_names[a] : std::string("?");
+  };
   bool any = false;
   for (size_t k = 0; k < props.size(); ++k) {
     const VerifyResult& r = results[k];
@@ -252,13 +255,16 @@ int run_verify(const VerifyOptions& opt) {
     js << "      \"hit_box_limit\": " << (r.hit_box_limit ? "true" : "false") << ",\n";
     js << "      \"seconds\": " << num(r.seconds, 6) << ",\n";
     js << "      \"cpu_seconds\": " << num(r.cpu_seconds, 6) << ",\n";
+    js << "      \"parallel_fraction\": " << num(r.parallel_fraction, 4) << ",\n";
     js << "      \"peak_frontier_boxes\": " << r.peak_frontier << ",\n";
     js << "      \"memory_mb\": " << num(r.memory_mb, 6) << ",\n";
     js << "      \"rss_delta_mb\": " << num(r.rss_delta_mb, 6) << ",\n";
     js << "      \"samples\": " << r.samples << ",\n";
-    js << "      \"sampled_violation_pct\": " << (r.samples ? num(r.sampled_pct, 8) : "null") << ",\n";
+    js << "      \"sampled_violation_pct\": " << (r.samples ? num(r.sampled_pct, 8) : "null")
+       << ",\n";
     js << "      \"sampled_violation_95ci_pct\": "
-       << (r.samples ? "[" + num(r.sampled_low_pct, 8) + ", " + num(r.sampled_high_pct, 8) + "]" : "null")
+       << (r.samples ? "[" + num(r.sampled_low_pct, 8) + ", " + num(r.sampled_high_pct, 8) + "]"
+                     : "null")
        << ",\n";
     js << "      \"counterexamples\": [";
     for (size_t e = 0; e < r.counterexamples.size(); ++e) {

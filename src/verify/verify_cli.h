@@ -2,12 +2,14 @@
 //
 //   superl verify --run runs/indoor__rainbow__1__... [--property Theta_I0 ...] [--depth 20]
 //                 [--bounds symbolic|interval] [--split smart|widest] [--threads N]
+//                 [--samples 100000] [--max-boxes N]
 //
 // loads the checkpoint (and the run's config.toml, for the Rainbow head's layout), makes the
 // acting network (the dueling head folded into Q exactly), reads the properties from
 // data/properties, verifies each by bisection, prints a table like the paper's Table 2 on
-// stdout (one row per property: violated %, safe %, undecided %, boxes, time, memory) followed
-// by counterexamples, and writes verify.json (crash-safe) in the run folder.
+// stdout (one row per property: violated %, safe %, undecided %, boxes, time, memory, and the
+// sampled violation rate beside the proof) followed by counterexamples, and writes verify.json
+// (crash-safe, replacing any earlier one) in the run folder.
 #pragma once
 #include <string>
 #include <vector>
@@ -33,7 +35,7 @@ struct VerifyOptions {
   int threads = 0;                      // 0: all cores
   long max_boxes = 0;                   // 0: no limit per property
   long samples = 100000;                // random inputs for the sampled rate; 0: none
-  std::string json;                     // empty: <run folder>/verify.json (or beside the checkpoint)
+  std::string json;                     // empty: <run folder>/verify.json (or beside the ckpt)
   std::string scene;                    // MJCF scene instead of the run's (for the task's info)
 };
 
