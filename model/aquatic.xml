@@ -6,11 +6,26 @@
        buoyancy  rho*g*A_i*h_i up (h_i: submerged depth of the point below the wave height,
                  clipped to the hull height; A_i: the hull's waterplane area / samples), plus
                  the down-slope push -rho*g*A_i*h_i*grad(eta) of the tilted surface,
-       drag      linear + quadratic in the point's velocity relative to the water's orbital
-                 velocity, per body axis (surge, sway, heave), scaled by how wet the point is,
+       drag      linear + quadratic in the point's velocity relative to the water (its orbital
+                 velocity plus the episode's surface current), per body axis (surge, sway,
+                 heave), scaled by how wet the point is,
      plus angular damping and the thrust of both thrusters (along the hull axis, at the
      thruster sites), and applies them as the free joint's qfrc_applied (equivalent to
      xfrc_applied, cheaper). Gravity is MuJoCo's.
+
+     What makes it a navigation problem rather than a pointing one (all drawn per episode from
+     its seed, none observed):
+       - a surface current (tidal, river or wind drift; 0.1-0.4 m/s, at most a third of the
+         boat's top speed) carries the boat: pointing at the target now gives a curved, longer
+         pursuit path, whatever drifts or turns slowly is carried off, and a policy that only
+         reached targets by chance (or by backing up) on still water no longer does; it has
+         to keep way on and correct from the bearing alone;
+       - the motors lag their command (propeller and motor inertia) and push less astern;
+       - the GPS drifts (a correlated error of a few cm) and the compass has a bias and
+         noise, so the observed bearing wobbles most when the target is close;
+       - the target must be reached within a quarter metre, a quarter of a boat length;
+       - the waves are somewhat steeper (up to 1/20) and shorter, so they rock and yaw the
+         boat more.
 
      Conventions: body x forward (bow), y to port (left), z up. Yaw is counter-clockwise from
      world x seen from above; more left thrust than right turns the boat to starboard
@@ -40,8 +55,14 @@
   </visual>
 
   <custom>
-    <!-- thrust of one thruster at action +-1, N (two give ~1.2 m/s and ~1.2 rad/s at most) -->
+    <!-- thrust of one thruster at action +1, N (two give ~1.1 m/s and ~1.2 rad/s at most) -->
     <numeric name="aquatic_thrust_max" data="10"/>
+    <!-- thrust astern at action -1 as a fraction of the above: a propeller shaped for ahead
+         pushes less astern (Blue Robotics T200: 4.1 of 5.25 kgf, 0.78) -->
+    <numeric name="aquatic_thrust_reverse" data="0.8"/>
+    <!-- first-order time constant of each motor's thrust, s: the command is a set point the
+         motor and propeller spin up (or down) to -->
+    <numeric name="aquatic_thrust_time_constant" data="0.3"/>
     <!-- sea water density, kg/m^3 -->
     <numeric name="aquatic_water_density" data="1025"/>
     <!-- buoyancy/drag sample points along the bottom of each hull box -->
@@ -53,27 +74,43 @@
     <!-- extra angular damping about body x y z (roll pitch yaw), N m s -->
     <numeric name="aquatic_angular_damping" data="0.5 0.5 0.5"/>
     <!-- targets: distance from the boat (m, [min max]) in a uniformly random direction;
-         success within this radius of the boat's centre (m). The paper's 5 cm is a tenth of a
-         hull width for a 1 m boat; half a boat length is our default. -->
+         success within this radius of the boat's centre (m), checked at each control step.
+         The paper's 5 cm is half a hull width for a 1 m boat (its GPS error alone is of that
+         order); a quarter of a boat length is our default. The marker's ring (geom
+         target_ring) shows it. -->
     <numeric name="aquatic_target_distance" data="1.5 4.0"/>
-    <numeric name="aquatic_success_radius" data="0.5"/>
-    <!-- control period (s, a multiple of the timestep) and timeout (control steps) -->
+    <numeric name="aquatic_success_radius" data="0.25"/>
+    <!-- control period (s, a multiple of the timestep) and timeout (control steps): 25 s,
+         three times what a competent drone needs for the farthest target against the
+         strongest current (turn, then 4 m at 0.7 m/s), so that a timeout means lost, not
+         merely slow or deflected -->
     <numeric name="aquatic_control_dt" data="0.2"/>
-    <numeric name="aquatic_max_steps" data="100"/>
+    <numeric name="aquatic_max_steps" data="125"/>
     <!-- start pose after a timeout / divergence / restart: x y yaw (m m rad) -->
     <numeric name="aquatic_start" data="0 0 0"/>
     <!-- the wave field, drawn per episode: number of components (<= 8), per-component
          amplitude (m) and wavelength (m) ranges, mean direction uniform in [0, 2pi) with each
          component within +-spread (rad), speed factor range on the deep-water frequency
-         sqrt(g*2pi/wavelength); waves build up over the ramp (s) at each episode start -->
+         sqrt(g*2pi/wavelength); waves build up over the ramp (s) at each episode start.
+         Steepness 2a/L is at most 0.05 per component (waves break near 1/7): a moderate
+         wind sea with crests up to 15 cm for three components, on 12 cm high hulls -->
     <numeric name="aquatic_wave_components" data="3"/>
-    <numeric name="aquatic_wave_amplitude" data="0.01 0.04"/>
-    <numeric name="aquatic_wave_length" data="2.5 8.0"/>
+    <numeric name="aquatic_wave_amplitude" data="0.02 0.05"/>
+    <numeric name="aquatic_wave_length" data="2.0 6.0"/>
     <numeric name="aquatic_wave_spread" data="0.6"/>
     <numeric name="aquatic_wave_speed" data="0.8 1.2"/>
     <numeric name="aquatic_wave_ramp" data="1.0"/>
+    <!-- the surface current, m/s [min max], in a uniformly random direction; it builds up and
+         crossfades with the waves' ramp -->
+    <numeric name="aquatic_current" data="0.1 0.4"/>
     <!-- observation scales: pitch / pitch_scale is clipped to [-1, 1] (rad) -->
     <numeric name="aquatic_pitch_scale" data="0.785398"/>
+    <!-- sensors. GPS: each horizontal axis errs by a first-order Gauss-Markov process of this
+         std (m) and correlation time (s), an RTK-grade receiver's drift. Compass: white noise
+         of this std (rad) on a bias drawn per start, uniform within +- the second value (rad).
+         The observation is computed from the measured position and heading. -->
+    <numeric name="aquatic_gps_noise" data="0.02 2.0"/>
+    <numeric name="aquatic_compass_noise" data="0.02 0.03"/>
     <!-- a tilt beyond this (rad) is a capsize: the episode ends as diverged -->
     <numeric name="aquatic_max_tilt" data="1.2"/>
   </custom>
@@ -109,7 +146,7 @@
 
     <body name="target" mocap="true" pos="3 0 0">
       <geom name="target" type="cylinder" size="0.08 0.2" pos="0 0 0.1" material="accent"/>
-      <geom name="target_ring" type="cylinder" size="0.5 0.005" rgba="1 0.5 0.1 0.25"/>
+      <geom name="target_ring" type="cylinder" size="0.25 0.005" rgba="1 0.5 0.1 0.25"/>
     </body>
 
     <!-- the body frame sits at the centre of the keel plane (hull bottoms) -->

@@ -70,19 +70,28 @@ LongTask long_episode_task() {
 }
 
 // the roughest sea the scene's ranges allow: largest amplitudes, shortest (steepest) waves,
-// fastest, every component
+// fastest, every component, the strongest current
 WaveRanges roughest(const AquaticTask& task) {
   WaveRanges w = task.params().waves;
   w.amplitude_min = w.amplitude_max;
   w.wavelength_max = w.wavelength_min;
   w.speed_min = w.speed_max;
+  w.current_min = w.current_max;
   return w;
 }
 
+// flat, still water: no waves, no current
 WaveRanges calm(const AquaticTask& task) {
   WaveRanges w = task.params().waves;
   w.amplitude_min = w.amplitude_max = 0.0;
+  w.current_min = w.current_max = 0.0;
   return w;
+}
+
+// the scene with perfect sensors (no GPS or compass error)
+std::string exact_sensors(const std::string& xml) {
+  return set_numeric(set_numeric(xml, "aquatic_gps_noise", "0 1"), "aquatic_compass_noise",
+                     "0 0");
 }
 
 // a simple reactive controller that reaches targets: turn towards the bearing, go forward when
@@ -150,14 +159,16 @@ TEST_CASE("aquatic: loads, declares its interface, random actions keep observati
       task.reset(episodes);
     }
   }
-  // 1000 steps of 100-step episodes: at least 9 ended (timeouts or lucky successes)
-  CHECK(terminals >= 9);
+  // 1000 steps of episodes of at most max_steps: at least this many ended (timeouts or lucky
+  // successes)
+  CHECK(terminals >= 1000 / info.max_steps);
 }
 
 TEST_CASE("aquatic: observation conventions: distance, bearing to port > 0, pitch bow-up > 0",
           "[aquatic]") {
-  LoadedTask loaded = load_task("aquatic");
-  AquaticTask& task = as_aquatic(loaded);
+  std::unique_ptr<Task> owner =
+      make_aquatic_task(Scene::from_string(exact_sensors(aquatic_xml()), "aquatic.xml (exact)"));
+  AquaticTask& task = dynamic_cast<AquaticTask&>(*owner);
   task.set_wave_ranges(calm(task));
   Rng episodes(16, Stream::kEpisode);
   task.reset(episodes);
@@ -330,7 +341,9 @@ TEST_CASE("aquatic: equal thrust drives forward, unequal thrust turns", "[aquati
   CHECK(ahead[0] > 2.5);  // ~1.1 m/s top speed
   CHECK(std::fabs(ahead[1]) < 0.05);
   CHECK(std::fabs(ahead[2]) < 0.01);
-  CHECK(astern[0] < -2.5);
+  CHECK(astern[0] < -2.0);
+  // a propeller pushes less astern: the boat backs slower than it goes ahead
+  CHECK(-astern[0] < ahead[0] - 0.2);
   // the convention: more left thrust turns to starboard (clockwise from above, yaw decreases)
   INFO("starboard " << starboard[2] << ", port " << port[2]);
   CHECK(starboard[2] < -0.5);
@@ -342,6 +355,172 @@ TEST_CASE("aquatic: equal thrust drives forward, unequal thrust turns", "[aquati
   double rough_ahead[3];
   run(1, 1, rough_ahead);
   CHECK(rough_ahead[0] > 2.0);
+}
+
+TEST_CASE("aquatic: the motors lag their command and push less astern", "[aquatic]") {
+  LoadedTask loaded = load_task("aquatic");
+  AquaticTask& task = as_aquatic(loaded);
+  const AquaticParams& p = task.params();
+  REQUIRE(p.thrust_time_constant > 0.0);
+  REQUIRE(p.thrust_reverse < 1.0);
+  task.set_wave_ranges(calm(task));
+  Rng episodes(18, Stream::kEpisode);
+  task.reset(episodes);
+  CHECK(task.thrust(0) == 0.0);
+  CHECK(task.thrust(1) == 0.0);
+  // a step command from rest: after one control period T the thrust is (1 - exp(-T/tau)) of it
+  // (exact for the per-physics-step update), ahead on the left and astern on the right
+  const float command[2] = {1.0f, -1.0f};
+  task.step(Action::continuous(command));
+  const double rise = 1.0 - std::exp(-task.info().control_dt / p.thrust_time_constant);
+  CHECK(task.thrust(0) == Approx(p.thrust_max * rise).epsilon(1e-9));
+  CHECK(task.thrust(1) == Approx(-p.thrust_reverse * p.thrust_max * rise).epsilon(1e-9));
+  // held for ten time constants it has settled on the command
+  const int settle = static_cast<int>(std::ceil(10 * p.thrust_time_constant / task.info().control_dt));
+  for (int i = 0; i < settle; ++i) task.step(Action::continuous(command));
+  CHECK(task.thrust(0) == Approx(p.thrust_max).epsilon(1e-4));
+  CHECK(task.thrust(1) == Approx(-p.thrust_reverse * p.thrust_max).epsilon(1e-4));
+  // a timeout's restart stops the motors
+  task.restart();
+  CHECK(task.thrust(0) == 0.0);
+}
+
+TEST_CASE("aquatic: a current carries the boat; its thrust and drag act relative to the water",
+          "[aquatic]") {
+  LongTask loaded = long_episode_task();
+  AquaticTask& task = *loaded.task;
+  const float zero[2] = {0, 0}, ahead[2] = {1, 1};
+  // still water, then a steady current of 0.3 m/s towards the start heading's starboard quarter
+  const double current[2] = {0.24, -0.18};
+  Rng episodes(21, Stream::kEpisode);
+  auto run = [&](const float* action, int nsteps) {
+    task.restart();
+    task.reset(episodes);
+    WaveField sea;
+    sea.set_current(current[0], current[1]);
+    task.set_sea(sea);
+    // (passing the target ends no episode here: the physics goes on regardless)
+    for (int i = 0; i < nsteps; ++i) {
+      StepResult r = task.step(Action::continuous(action));
+      REQUIRE(r.terminal != Terminal::kDiverged);
+    }
+  };
+  // drifting, the boat takes the current's velocity (drag vanishes relative to the water)
+  run(zero, 150);
+  const mjtNum* v = task.data()->qvel;
+  CHECK(v[0] == Approx(current[0]).margin(0.005));
+  CHECK(v[1] == Approx(current[1]).margin(0.005));
+  double drift[2];
+  task.waves().current(task.wave_time(), drift);
+  CHECK(drift[0] == current[0]);
+  CHECK(drift[1] == current[1]);
+  // under way it moves at its speed through the water plus the current
+  run(ahead, 150);
+  const double over_ground[2] = {task.data()->qvel[0], task.data()->qvel[1]};
+  task.restart();
+  task.reset(episodes);
+  task.set_sea(WaveField());
+  for (int i = 0; i < 150; ++i) task.step(Action::continuous(ahead));
+  const double through_water[2] = {task.data()->qvel[0], task.data()->qvel[1]};
+  CHECK(through_water[0] > 1.0);
+  CHECK(over_ground[0] == Approx(through_water[0] + current[0]).margin(0.01));
+  // (the heading is held: the current adds a velocity, it does not turn the boat)
+  CHECK(over_ground[1] == Approx(through_water[1] + current[1]).margin(0.01));
+}
+
+TEST_CASE("aquatic: GPS and compass errors have the declared statistics and enter the "
+          "observation", "[aquatic]") {
+  LongTask loaded = long_episode_task();
+  AquaticTask& task = *loaded.task;
+  const AquaticParams& p = task.params();
+  REQUIRE(p.gps_noise > 0.0);
+  REQUIRE(p.compass_noise > 0.0);
+  REQUIRE(p.compass_bias > 0.0);
+  task.set_wave_ranges(calm(task));
+  const float zero[2] = {0, 0};
+  // many short episodes from the start pose (the boat at rest, a new compass bias each), then a
+  // long one: the GPS error's spread and its correlation one control period apart, the
+  // compass noise around its bias
+  Stats gps, compass_noise, bias;
+  double lag_product = 0.0, lag_norm = 0.0;
+  const double dt = task.info().control_dt;
+  for (int e = 0; e < 40; ++e) {
+    task.restart();
+    Rng episodes(19, Stream::kEpisode, e);
+    task.reset(episodes);
+    double last[2] = {task.gps_error()[0], task.gps_error()[1]};
+    Stats episode_compass;
+    for (int i = 0; i < 200; ++i) {
+      task.step(Action::continuous(zero));
+      const double* g = task.gps_error();
+      for (int k = 0; k < 2; ++k) {
+        gps.add(g[k]);
+        lag_product += g[k] * last[k];
+        lag_norm += last[k] * last[k];
+        last[k] = g[k];
+      }
+      episode_compass.add(task.compass_error());
+      // what the observation is made of: the target seen from the GPS position, the bearing
+      // against the compass heading
+      double target[2];
+      task.target_position(target);
+      const mjtNum* q = task.data()->qpos;
+      const double dx = target[0] - q[0] - g[0], dy = target[1] - q[1] - g[1];
+      float obs[3];
+      task.observe(obs);
+      const double bearing = std::remainder(std::atan2(dy, dx) - task.yaw() - task.compass_error(),
+                                            2 * kPi);
+      REQUIRE(obs[0] == Approx(std::hypot(dx, dy) / p.target_distance_max).margin(1e-6));
+      REQUIRE(obs[1] == Approx(bearing / kPi).margin(1e-6));
+    }
+    // within an episode the compass scatters around a constant bias
+    CHECK(std::fabs(episode_compass.mean()) <=
+          p.compass_bias + 4 * p.compass_noise / std::sqrt(200.0));
+    bias.add(episode_compass.mean());
+    compass_noise.add(episode_compass.stddev());
+  }
+  INFO("gps mean " << gps.mean() << " std " << gps.stddev() << "; compass noise "
+       << compass_noise.mean() << ", bias spread " << bias.stddev());
+  // 16000 correlated samples (about 16000 * dt / (2 T) independent ones): 10% on the spread
+  CHECK(std::fabs(gps.mean()) < 0.2 * p.gps_noise);
+  CHECK(gps.stddev() == Approx(p.gps_noise).epsilon(0.1));
+  CHECK(lag_product / lag_norm ==
+        Approx(std::exp(-dt / p.gps_correlation_time)).margin(0.03));
+  CHECK(compass_noise.mean() == Approx(p.compass_noise).epsilon(0.05));
+  // biases uniform in +-compass_bias: spread compass_bias / sqrt(3) (40 samples: 25%)
+  CHECK(bias.stddev() == Approx(p.compass_bias / std::sqrt(3.0)).epsilon(0.25));
+
+  // after a success the GPS error carries on (the same receiver): one more Gauss-Markov step
+  // e' = keep e + fresh N, not a fresh draw
+  task.restart();
+  Rng episodes(20, Stream::kEpisode);
+  task.reset(episodes);
+  double target[2];
+  task.target_position(target);
+  task.data()->qpos[0] = target[0];
+  task.data()->qpos[1] = target[1];
+  REQUIRE(task.step(Action::continuous(zero)).terminal == Terminal::kSuccess);
+  const double before[2] = {task.gps_error()[0], task.gps_error()[1]};
+  task.reset(episodes);
+  const double keep = std::exp(-dt / p.gps_correlation_time);
+  const double fresh = std::sqrt(1 - keep * keep) * p.gps_noise;
+  for (int k = 0; k < 2; ++k) {
+    CHECK(task.gps_error()[k] != before[k]);
+    CHECK(std::fabs(task.gps_error()[k] - keep * before[k]) < 5 * fresh);
+  }
+
+  // a scene with perfect sensors observes the truth
+  std::unique_ptr<Task> exact =
+      make_aquatic_task(Scene::from_string(exact_sensors(aquatic_xml()), "exact.xml"));
+  auto& exact_task = dynamic_cast<AquaticTask&>(*exact);
+  exact_task.reset(episodes);
+  for (int i = 0; i < 10; ++i) exact_task.step(Action::continuous(zero));
+  CHECK(exact_task.gps_error()[0] == 0.0);
+  CHECK(exact_task.gps_error()[1] == 0.0);
+  CHECK(exact_task.compass_error() == 0.0);
+  float obs[3];
+  exact_task.observe(obs);
+  CHECK(obs[0] == Approx(exact_task.target_distance() / p.target_distance_max).margin(1e-6));
 }
 
 TEST_CASE("aquatic: rewards, timeouts and continuation after a success", "[aquatic]") {
@@ -548,6 +727,8 @@ TEST_CASE("waves: height, slope and orbital velocity match the formula and its d
   WaveRanges ranges;
   ranges.ncomponents = 3;
   ranges.ramp = 1.0;
+  ranges.current_min = 0.2;
+  ranges.current_max = 0.5;
   WaveField sea;
   Rng rng(12, Stream::kTest);
   sea.randomize(ranges, rng);
@@ -580,7 +761,28 @@ TEST_CASE("waves: height, slope and orbital velocity match the formula and its d
     REQUIRE(s.slope[0] == Approx(dx).margin(1e-6));
     REQUIRE(s.slope[1] == Approx(dy).margin(1e-6));
     REQUIRE(s.velocity[2] == Approx(dt).margin(1e-6));
+    // horizontally: the orbital velocity s a omega d cos(theta) plus the current s c
+    const double u = std::min(1.0, std::max(0.0, t / ranges.ramp));
+    const double ramp = u * u * (3 - 2 * u);
+    double c[2];
+    sea.current(t, c);
+    double orbital[2] = {0, 0};
+    for (int k = 0; k < sea.ncomponents(); ++k) {
+      const WaveComponent& w = sea.component(k);
+      const double theta = w.wavenumber * (w.dir_x * x + w.dir_y * y) - w.omega * t + w.phase;
+      orbital[0] += ramp * w.amplitude * w.omega * w.dir_x * std::cos(theta);
+      orbital[1] += ramp * w.amplitude * w.omega * w.dir_y * std::cos(theta);
+    }
+    REQUIRE(s.velocity[0] == Approx(orbital[0] + c[0]).margin(1e-9));
+    REQUIRE(s.velocity[1] == Approx(orbital[1] + c[1]).margin(1e-9));
+    // the current builds up with the waves and holds its speed once built
+    REQUIRE(std::hypot(c[0], c[1]) >= ramp * ranges.current_min - 1e-12);
+    REQUIRE(std::hypot(c[0], c[1]) <= ramp * ranges.current_max + 1e-12);
   }
+  double current_start[2];
+  sea.current(0.0, current_start);
+  CHECK(current_start[0] == 0.0);  // from still water
+  CHECK(current_start[1] == 0.0);
   // many points at once (the physics path) agree with one at a time (up to the last bits: the
   // vectorized loop body and its scalar remainder may round differently)
   WavePoints batch;
@@ -616,8 +818,21 @@ TEST_CASE("waves: height, slope and orbital velocity match the formula and its d
   next.crossfade(ranges, rng, t_now);
   CHECK(next.height(1.5, -2.0, 0.0) == Approx(before).margin(1e-9));
   CHECK(next.ncomponents() == 6);
+  // and so does the current, from the old one to a new one over the ramp
+  double old_current[2], handover[2], new_current[2];
+  sea.current(t_now, old_current);
+  next.current(0.0, handover);
+  CHECK(handover[0] == Approx(old_current[0]).margin(1e-12));
+  CHECK(handover[1] == Approx(old_current[1]).margin(1e-12));
   next.settle(ranges.ramp);
   CHECK(next.ncomponents() == 3);
+  next.current(ranges.ramp + 5.0, new_current);
+  CHECK(std::hypot(new_current[0], new_current[1]) >= ranges.current_min);
+  CHECK(std::hypot(new_current[0], new_current[1]) <= ranges.current_max);
+  CHECK(std::hypot(new_current[0] - old_current[0], new_current[1] - old_current[1]) > 1e-3);
+  next.set_calm();
+  next.current(0.0, new_current);
+  CHECK(new_current[0] == 0.0);
 
   // a calm sea is flat
   WaveField flat;

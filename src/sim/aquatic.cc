@@ -8,7 +8,12 @@
 // on calm water (the paper: a timeout resets the robot to its starting position); after a
 // success the next episode continues from the current pose and velocity, and its sea
 // crossfades from the present one so the surface under the boat stays continuous. Every reset
-// draws a target (uniform direction, distance in range, from the boat) and a sea, in that order.
+// draws a target (uniform direction, distance in range, from the boat) and a sea (waves and
+// surface current), in that order, then the seed of the episode's sensor noise.
+//
+// what the drone cannot see: the current (drag is relative to the water, so it carries the
+// boat), the lag of its motors behind their command, and the errors of its sensors (a
+// correlated GPS drift, a compass bias plus noise) through which it observes the target.
 #include "sim/aquatic.h"
 
 #include <algorithm>

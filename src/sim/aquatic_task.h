@@ -83,6 +83,12 @@ class AquaticTask : public Task {
   // the rest draft of the hulls (m) and the number of buoyancy points
   double rest_draft() const { return rest_draft_; }
   int npoints() const { return npoints_; }
+  // the thrust each motor delivers now (N; side 0 left, 1 right), lagging its command
+  double thrust(int side) const { return thrust_now_[side]; }
+  // the sensors' errors in the current observation: GPS position (m, world x y) and compass
+  // heading (rad, its episode bias included)
+  const double* gps_error() const { return gps_error_; }
+  double compass_error() const { return compass_error_; }
 
  private:
   void place_at_start();
@@ -92,6 +98,9 @@ class AquaticTask : public Task {
   void apply_forces(double thrust_left, double thrust_right);
   bool absurd_state() const;
   void boat_rotation(double mat[9]) const;
+  // the sensors' errors for the next observation, from the episode's sensor stream: from their
+  // stationary distributions (a fresh start) or one control period on from the last ones
+  void draw_sensor_noise(bool stationary);
 
   std::shared_ptr<const Scene> scene_;
   const mjModel* model_;
@@ -133,17 +142,14 @@ class AquaticTask : public Task {
   double point_force_[3][kMaxPoints];   // (3, npoints)
   double point_moment_[3][kMaxPoints];  // (3, npoints)
 
-  // the sensors' errors now, drawn at each control step from the episode's sensor stream
-  void draw_sensor_noise(bool stationary);
-
   // episode state
   WaveField waves_;
-  double thrust_now_[2] = {0, 0};  // N, each motor's delivered thrust (lags the command)
-  Rng sensor_rng_;
-  double gps_error_[2] = {0, 0};   // m, world x y
-  double compass_bias_now_ = 0.0;  // rad, this episode's
-  double compass_error_ = 0.0;     // rad, bias plus this step's noise
   double wave_t0_ = 0.0;        // d->time when the sea began
+  double thrust_now_[2] = {0, 0};  // N, each motor's delivered thrust (lags the command)
+  Rng sensor_rng_;                 // the sensors' noise, seeded by each reset
+  double gps_error_[2] = {0, 0};   // m, world x y
+  double compass_bias_now_ = 0.0;  // rad, this episode's compass bias
+  double compass_error_ = 0.0;     // rad, the bias plus this step's noise
   double target_[2] = {0, 0};
   double distance_prev_ = 0.0;
   int steps_ = 0;
