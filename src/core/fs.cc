@@ -5,9 +5,11 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <string>
 
 #include "core/error.h"
 
@@ -41,12 +43,29 @@ void write_file_atomic(const std::string& path, const std::string& data) {
   }
 }
 
-std::string read_file(const std::string& path) {
+std::string read_file(const std::string& path, size_t max_bytes, const std::string& kind) {
+  const std::string what = "cannot read " + (kind.empty() ? "" : kind + " ") + path + ": ";
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0) throw Error(what + std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) throw Error(what + "it is a folder");
+  if (!S_ISREG(st.st_mode) && !S_ISFIFO(st.st_mode)) throw Error(what + "not a regular file");
+  if (S_ISREG(st.st_mode) && static_cast<uint64_t>(st.st_size) > max_bytes)
+    throw Error(what + std::to_string(st.st_size) + " bytes, more than the " +
+                std::to_string(max_bytes) + " such a file may have");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot read " + path + ": " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  if (!in) throw Error(what + std::strerror(errno));
+  // bounded even when the size was not known up front (a pipe)
+  std::string data;
+  char buf[1 << 16];
+  while (in) {
+    in.read(buf, sizeof buf);
+    data.append(buf, static_cast<size_t>(in.gcount()));
+    if (data.size() > max_bytes)
+      throw Error(what + "more than the " + std::to_string(max_bytes) +
+                  " bytes such a file may have");
+  }
+  if (in.bad()) throw Error(what + "read error");
+  return data;
 }
 
 bool path_exists(const std::string& path) {
@@ -69,7 +88,8 @@ void make_dirs(const std::string& path) {
     cur += part;
     if (::mkdir(cur.c_str(), 0755) != 0 && errno != EEXIST)
       throw Error("cannot create folder " + cur + ": " + std::strerror(errno));
-    if (!is_directory(cur)) throw Error("cannot create folder " + cur + ": not a folder");
+    if (!is_directory(cur))
+      throw Error("cannot create folder " + path + ": " + cur + " exists and is not a folder");
     cur += "/";
   }
 }

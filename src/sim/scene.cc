@@ -1,11 +1,13 @@
 #include "sim/scene.h"
 
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <mutex>
 
 #include "core/error.h"
+#include "core/fs.h"
 
 namespace superl {
 
@@ -29,6 +31,19 @@ std::string type_name(mjtObj type) {
   }
 }
 
+// MuJoCo's messages span lines ("XML parse error 14:\nError=... Line number=1: ...\n\n"):
+// one line, runs of white space made one space
+std::string one_line(const char* text) {
+  std::string out;
+  for (const char* p = text; *p; ++p) {
+    const bool space = std::isspace(static_cast<unsigned char>(*p));
+    if (space && (out.empty() || out.back() == ' ')) continue;
+    out += space ? ' ' : *p;
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return out;
+}
+
 // compiles with the error text MuJoCo writes into a buffer (the loader never calls the
 // error handler for parse errors); `label` names the source in the message
 mjModel* compile(const std::string& path, const mjVFS* vfs, const std::string& label) {
@@ -36,13 +51,13 @@ mjModel* compile(const std::string& path, const mjVFS* vfs, const std::string& l
   char err[1024] = {0};
   mjModel* m = mj_loadXML(path.c_str(), vfs, err, sizeof(err));
   if (!m) {
-    std::string msg = err[0] ? err : "unknown error";
+    std::string msg = err[0] ? one_line(err) : "unknown error";
     throw Error("cannot load scene " + label + ": " + msg);
   }
   if (err[0]) {
     // a compiled model with a warning: MuJoCo reports it in the same buffer
     mj_deleteModel(m);
-    throw Error("scene " + label + " compiled with a warning: " + err);
+    throw Error("scene " + label + " compiled with a warning: " + one_line(err));
   }
   return m;
 }
@@ -60,6 +75,7 @@ void install_mujoco_handlers() {
 std::shared_ptr<const Scene> Scene::load(const std::string& path) {
   std::ifstream probe(path);
   if (!probe) throw Error("cannot open scene " + path + ": " + std::strerror(errno));
+  if (is_directory(path)) throw Error("cannot open scene " + path + ": it is a folder");
   mjModel* m = compile(path, nullptr, path);
   return std::shared_ptr<const Scene>(new Scene(m, path));
 }
