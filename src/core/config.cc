@@ -4,12 +4,11 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <cstring>
-#include <fstream>
 #include <sstream>
 #include <toml++/toml.h>
 
 #include "core/error.h"
+#include "core/fs.h"
 
 namespace superl {
 
@@ -58,6 +57,13 @@ const Config::Field* Config::find(const std::string& key) const {
   return const_cast<Config*>(this)->find(key);
 }
 bool Config::has(const std::string& key) const { return find(key) != nullptr; }
+bool Config::is_table(const std::string& prefix) const {
+  for (const auto& f : fields_)
+    if (f.key.size() > prefix.size() && f.key.compare(0, prefix.size(), prefix) == 0 &&
+        f.key[prefix.size()] == '.')
+      return true;
+  return false;
+}
 std::vector<std::string> Config::keys() const {
   std::vector<std::string> k;
   for (const auto& f : fields_) k.push_back(f.key);
@@ -146,12 +152,15 @@ void Config::load_string(const std::string& text, const std::string& label) {
     stack.pop_back();
     for (const auto& [k, node] : *table) {
       std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
-      if (const toml::table* sub = node.as_table()) {
+      Field* f = find(key);
+      const std::string at = where(label, node.source());
+      // a table is walked unless it sits where a value belongs (then its type is wrong below);
+      // an empty table no key lives in is reported, a non-empty one through its keys
+      if (const toml::table* sub = node.as_table(); sub && !f) {
+        if (sub->empty() && !is_table(key)) throw UsageError(at + unknown_key_message(key));
         stack.push_back({key, sub});
         continue;
       }
-      Field* f = find(key);
-      const std::string at = where(label, node.source());
       if (!f) throw UsageError(at + unknown_key_message(key));
       std::string text;
       if (std::holds_alternative<double*>(f->value)) {
@@ -174,11 +183,17 @@ void Config::load_string(const std::string& text, const std::string& label) {
 }
 
 void Config::load_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw UsageError("cannot read config " + path + ": " + std::strerror(errno));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  load_string(ss.str(), path);
+  // a config is a few KB: anything much larger (or a folder, a device) is not one
+  constexpr size_t kMaxConfigBytes = size_t(4) << 20;
+  std::string text;
+  try {
+    text = read_file(path, kMaxConfigBytes, "config");
+  } catch (const UsageError&) {
+    throw;
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  load_string(text, path);
 }
 
 std::string Config::to_toml() const {

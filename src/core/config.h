@@ -27,6 +27,8 @@ class Config {
   void set(const std::string& assignment);
 
   bool has(const std::string& key) const;
+  // true when some key lives under "prefix."
+  bool is_table(const std::string& prefix) const;
   std::vector<std::string> keys() const;
   // TOML text with every field and its doc line
   std::string to_toml() const;
