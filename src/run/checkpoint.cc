@@ -1,9 +1,13 @@
 #include "run/checkpoint.h"
 
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "rl/algos.h"
+#include "sim/registry.h"
 
 namespace superl {
 
@@ -28,6 +32,21 @@ void put_u64(std::string& out, uint64_t v) { out.append(reinterpret_cast<const c
 void put_str(std::string& out, const std::string& s) {
   put_u32(out, static_cast<uint32_t>(s.size()));
   out += s;
+}
+
+// a name from a file, safe to print: other bytes as \xHH
+std::string printable(const std::string& s) {
+  std::string out;
+  for (unsigned char ch : s) {
+    if (ch >= 0x20 && ch < 0x7f) {
+      out += static_cast<char>(ch);
+    } else {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", ch);
+      out += buf;
+    }
+  }
+  return out;
 }
 
 // a bounded reader: every read checks that the bytes are there
@@ -103,6 +122,16 @@ PolicyCheckpoint decode_checkpoint(const std::string& bytes, const std::string& 
   PolicyCheckpoint c;
   c.task = r.str("task name");
   c.algo = r.str("algo name");
+  // the checksum covers the payload only: names this superl does not know are a corrupt header
+  bool known_task = false, known_algo = false;
+  for (const TaskSpec& t : task_specs()) known_task |= t.name == c.task;
+  for (const AlgoSpec& a : algo_specs()) known_algo |= a.name == c.algo;
+  if (!known_task)
+    throw Error("checkpoint " + label + ": unknown task '" + printable(c.task) +
+                "' (corrupt header?)");
+  if (!known_algo)
+    throw Error("checkpoint " + label + ": unknown algo '" + printable(c.algo) +
+                "' (corrupt header?)");
   const uint32_t nsizes = r.u32("layer count");
   if (nsizes < 2 || nsizes > kMaxLayers)
     throw Error("checkpoint " + label + ": " + std::to_string(nsizes) +
@@ -136,6 +165,11 @@ PolicyCheckpoint decode_checkpoint(const std::string& bytes, const std::string& 
     throw Error("checkpoint " + label + ": checksum mismatch (the file is corrupt)");
   c.genome.resize(nparams);
   std::memcpy(c.genome.data(), r.here(), payload);
+  // a NaN or an infinity never enters a genome, not even from a file with a good checksum
+  for (size_t i = 0; i < c.genome.size(); ++i)
+    if (!std::isfinite(c.genome[i]))
+      throw Error("checkpoint " + label + ": parameter " + std::to_string(i) + " of " +
+                  std::to_string(c.genome.size()) + " is not finite");
   return c;
 }
 
@@ -144,7 +178,8 @@ void save_checkpoint(const std::string& path, const PolicyCheckpoint& c) {
 }
 
 PolicyCheckpoint load_checkpoint(const std::string& path) {
-  return decode_checkpoint(read_file(path), path);
+  // the largest header plus the largest payload decode accepts: a bigger file is not read
+  return decode_checkpoint(read_file(path, kMaxPayload + 4096, "checkpoint"), path);
 }
 
 }  // namespace superl
