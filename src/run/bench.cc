@@ -7,6 +7,7 @@
 #include <memory>
 #include <vector>
 
+#include "core/error.h"
 #include "core/timer.h"
 #include "evo/genetic.h"
 #include "nn/mlp.h"
@@ -161,6 +162,12 @@ void bench_genetic(const TaskSpec& spec, const std::shared_ptr<const Scene>& sce
 }  // namespace
 
 void run_bench(const BenchOptions& opt) {
+  // NaN or a tiny time would leave a measurement without a sample
+  if (!(opt.seconds >= 1e-3 && opt.seconds <= 3600.0))
+    throw UsageError("--seconds must be in [0.001, 3600] (got " + std::to_string(opt.seconds) + ")");
+  if (opt.threads < 0)
+    throw UsageError("--threads must be positive (got " + std::to_string(opt.threads) + ")");
+  if (!opt.only_task.empty()) task_spec(opt.only_task);  // unknown names list the valid ones
   const int all = opt.threads > 0 ? opt.threads : omp_get_num_procs();
   std::printf("%-8s %14s %10s %16s %16s %14s\n", "task", "mj_step/s", "phys/ctrl",
               "ctrl/s 1 thread", "ctrl/s threads", "ctrl cost");
