@@ -9,6 +9,7 @@
 
 #include "core/config.h"
 #include "core/error.h"
+#include "core/flags.h"
 #include "core/fs.h"
 #include "io/lcm_sink.h"
 #include "io/video.h"
@@ -65,10 +66,11 @@ void add_run_flags(CLI::App* cmd, RunFlags& f) {
 RunConfig resolve_config(const RunFlags& f, std::string* toml_out) {
   // the file may name the task and algorithm; flags win
   RunConfig probe;
-  if (!f.config_file.empty()) {
+  {
     Config c;
     probe.bind(c);
-    c.load_file(f.config_file);
+    if (!f.config_file.empty()) c.load_file(f.config_file);
+    for (const auto& s : f.sets) c.set(s);  // --set run.task=... counts too
   }
   RunConfig cfg;
   cfg.run.task = f.task_opt->count() ? f.task : probe.run.task;
@@ -97,6 +99,7 @@ RunConfig resolve_config(const RunFlags& f, std::string* toml_out) {
   }
   if (cfg.run.episodes <= 0) cfg.run.episodes = default_episodes(cfg.run.task, cfg.run.algo);
   if (f.threads < 0) throw UsageError("--threads must be positive (got " + std::to_string(f.threads) + ")");
+  validate_run_config(algo, info, cfg);  // before any run folder exists
   if (toml_out) *toml_out = c.to_toml();
   return cfg;
 }
@@ -155,6 +158,8 @@ LoadedPolicy load_policy(const std::string& command, const std::string& run,
   if (run.empty() == checkpoint.empty())
     throw UsageError(command + " needs exactly one of --run FOLDER or --checkpoint FILE");
   std::string ckpt_path = checkpoint;
+  if (!checkpoint.empty() && !path_exists(checkpoint))
+    throw UsageError("--checkpoint " + checkpoint + ": no such file");
   RunConfig cfg;
   if (!run.empty()) {
     if (!is_directory(run)) throw UsageError("--run " + run + ": not a folder");
@@ -243,16 +248,6 @@ int cmd_render(const RenderFlags& f) {
   return 0;
 }
 
-// "did you mean" for an unexpected argument
-std::string suggest(const CLI::App* cmd, const std::string& arg) {
-  std::vector<std::string> names;
-  for (const CLI::Option* o : cmd->get_options())
-    for (const auto& n : o->get_lnames()) names.push_back("--" + n);
-  std::string word = arg.substr(0, arg.find('='));
-  std::string best = closest(word, names);
-  return best.empty() ? "" : " (did you mean " + best + "?)";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -262,6 +257,11 @@ int main(int argc, char** argv) {
   if (!args.empty())
     for (const char* s : kSubcommands) has_sub |= args[0] == s;
   const bool top_help = !args.empty() && (args[0] == "-h" || args[0] == "--help");
+  if (!has_sub && !top_help && !args.empty() && (args[0].empty() || args[0][0] != '-')) {
+    std::fprintf(stderr, "superl: %s\nsee 'superl --help'\n",
+                 unknown_command_message(args[0], {std::begin(kSubcommands), std::end(kSubcommands)}).c_str());
+    return kExitUsage;
+  }
   if (!has_sub && !top_help) args.insert(args.begin(), "train");
 
   CLI::App app{"superl: Supe-RL (genetic soft updates for deep RL) for robot navigation, in one "
@@ -343,6 +343,8 @@ int main(int argc, char** argv) {
                          "where to write verify.json (default: the run folder)");
   verify_cmd->add_option("--scene", verify_opt.scene, "MJCF scene file instead of the run's");
 
+  check_numeric_flags(app);
+
   std::vector<char*> cargv = {argv[0]};
   for (auto& a : args) cargv.push_back(a.data());
   try {
@@ -354,12 +356,15 @@ int main(int argc, char** argv) {
       return app.exit(e);
     } catch (const CLI::ExtrasError& e) {
       const CLI::App* cmd = app.get_subcommands().empty() ? &app : app.get_subcommands()[0];
-      std::string msg = e.what();
-      for (const auto& rest : cmd->remaining()) msg += suggest(cmd, rest);
-      throw UsageError(msg);
+      throw UsageError(unexpected_arguments_message(*cmd));
     } catch (const CLI::ParseError& e) {
       throw UsageError(e.what());
     }
+#ifdef SUPERL_FUZZ_CLI
+    // fuzz/fuzz_cli.cc: every flag parsed and the train config resolved, no command run
+    if (train_cmd->parsed()) resolve_config(train_flags, nullptr);
+    return 0;
+#endif
     if (train_cmd->parsed()) return cmd_train(train_flags);
     if (eval_cmd->parsed()) return cmd_eval(eval_flags);
     if (render_cmd->parsed()) return cmd_render(render_flags);

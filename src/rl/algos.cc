@@ -75,4 +75,30 @@ std::unique_ptr<Learner> make_learner(const AlgoSpec& algo, const TaskInfo& info
   return make_rainbow(info, cfg.rainbow, seed);
 }
 
+void validate_run_config(const AlgoSpec& algo, const TaskInfo& info, const RunConfig& cfg) {
+  // the widest layer an Mlp takes (nn/mlp.cc); the learners would fail an internal check
+  constexpr int kMaxWidth = 1024;
+  auto width = [&](const std::string& what, long n) {
+    if (n > kMaxWidth)
+      throw UsageError(what + " makes a network layer " + std::to_string(n) +
+                       " wide; at most " + std::to_string(kMaxWidth) + " is supported");
+  };
+  width("task " + info.name + "'s " + std::to_string(info.nobs) + " observations", info.nobs);
+  width("task " + info.name + "'s " + std::to_string(info.nact) + " actions", info.nact);
+  if (algo.base == "rainbow" && cfg.rainbow.c51) {
+    const long nhead = static_cast<long>(cfg.rainbow.dueling ? 1 + info.nact : info.nact) *
+                       cfg.rainbow.atoms;
+    width("rainbow.atoms = " + std::to_string(cfg.rainbow.atoms) + " with " +
+              std::to_string(info.nact) + " actions" +
+              (cfg.rainbow.dueling ? " and a dueling head" : ""),
+          nhead);
+  }
+  if (!(cfg.genetic.sr_mid <= cfg.genetic.sr_high))
+    throw UsageError("genetic.sr_mid (" + std::to_string(cfg.genetic.sr_mid) +
+                     ") must not exceed genetic.sr_high (" + std::to_string(cfg.genetic.sr_high) +
+                     ")");
+  // the learner's own checks (ppo.minibatch <= ppo.horizon, rainbow.vmin < rainbow.vmax, ...)
+  make_learner(algo, info, cfg);
+}
+
 }  // namespace superl

@@ -50,4 +50,8 @@ int default_episodes(const std::string& task, const std::string& algo);
 std::unique_ptr<Learner> make_learner(const AlgoSpec& algo, const TaskInfo& info,
                                       const RunConfig& cfg);
 
+// every check the learner of `algo` makes of `cfg` on a task, before anything is written: a
+// network wider than the MLP allows, crossed bounds, ... Throws UsageError naming the key.
+void validate_run_config(const AlgoSpec& algo, const TaskInfo& info, const RunConfig& cfg);
+
 }  // namespace superl
