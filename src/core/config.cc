@@ -1,6 +1,7 @@
 #include "core/config.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -138,7 +139,87 @@ std::string where(const std::string& label, const toml::source_region& src) {
 }
 }  // namespace
 
+TomlSpot toml_unsafe_spot(const std::string& t) {
+  auto key_start = [](unsigned char c) {
+    return std::isalnum(c) || c == '_' || c == '-' || c == '"' || c == '\'';
+  };
+  auto blank = [](char c) { return c == ' ' || c == '\t'; };
+  auto ascii = [](char c) { return static_cast<unsigned char>(c) < 0x80; };
+  int line = 1;
+  size_t line_start = 0;
+  auto spot = [&](size_t at, const char* reason) {
+    return TomlSpot{line, static_cast<int>(at - line_start) + 1, reason};
+  };
+  int depth = 0;                    // [ and { open in a value
+  const char* multiline = nullptr;  // the closing quotes of an open multi-line string
+  bool statement_start = true;      // only blanks since a newline outside any value
+  size_t i = t.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a UTF-8 byte order mark
+  for (; i < t.size(); ++i) {
+    const char c = t[i];
+    if (c == '\n') {
+      ++line;
+      line_start = i + 1;
+      statement_start = depth == 0 && !multiline;
+      continue;
+    }
+    if (multiline) {
+      if (c == '\\' && multiline[0] == '"') {
+        // an escape, or a line-ending backslash that skips white space up to the next text
+        size_t j = i + 1;
+        while (j < t.size() && (blank(t[j]) || t[j] == '\r' || t[j] == '\n')) {
+          if (t[j] == '\n') ++line, line_start = j + 1;
+          ++j;
+        }
+        if (j < t.size() && !ascii(t[j]))
+          return spot(j, "a backslash in a multi-line string must not be followed by a "
+                         "non-ASCII character");
+        i = j > i + 1 ? j - 1 : i + 1;
+      } else if (t.compare(i, 3, multiline) == 0) {
+        multiline = nullptr;
+        i += 2;
+      }
+      continue;
+    }
+    if (blank(c) || c == '\r') continue;
+    if (c == '#') {
+      while (i + 1 < t.size() && t[i + 1] != '\n') ++i;
+      continue;
+    }
+    if (!ascii(c)) return spot(i, "non-ASCII characters belong in strings and comments only");
+    if (statement_start && c == '[') {
+      // toml++: '[', blanks, an optional second '[', blanks, then the name (or ']', an error)
+      size_t j = i + 1;
+      while (j < t.size() && blank(t[j])) ++j;
+      if (j < t.size() && t[j] == '[')
+        for (++j; j < t.size() && blank(t[j]);) ++j;
+      if (j < t.size() && t[j] != ']' && !key_start(static_cast<unsigned char>(t[j])))
+        return spot(j, "a table name must start with a letter, a digit, '_', '-' or a quote");
+      statement_start = false;
+      continue;
+    }
+    statement_start = false;
+    if (c == '"' || c == '\'') {
+      if (t.compare(i, 3, std::string(3, c)) == 0) {
+        multiline = c == '"' ? "\"\"\"" : "'''";
+        i += 2;
+        continue;
+      }
+      // a one-line string: to its closing quote (escapes in basic strings) or the line's end
+      for (++i; i < t.size() && t[i] != c && t[i] != '\n'; ++i)
+        if (c == '"' && t[i] == '\\' && i + 1 < t.size() && t[i + 1] != '\n') ++i;
+      if (i < t.size() && t[i] == '\n') --i;
+      continue;
+    }
+    if (c == '[' || c == '{') ++depth;
+    else if ((c == ']' || c == '}') && depth > 0) --depth;
+  }
+  return {};
+}
+
 void Config::load_string(const std::string& text, const std::string& label) {
+  if (const TomlSpot bad = toml_unsafe_spot(text); !bad.reason.empty())
+    throw UsageError("config " + label + ":" + std::to_string(bad.line) + ":" +
+                     std::to_string(bad.column) + ": " + bad.reason);
   toml::table root;
   try {
     root = toml::parse(text, label);

@@ -47,6 +47,18 @@ class Config {
   std::vector<Field> fields_;
 };
 
+// toml++ 3.3 (Debian 12) aborts, or runs into undefined behaviour, on some malformed text
+// (found by fuzz/fuzz_config.cc): a table header whose name starts with a character no key
+// starts with ("[\n", "[[[", "[=": an assertion, fixed after 3.3 by marzer/tomlplusplus#301), and
+// a non-ASCII character where it tests for white space (outside strings and comments, or after
+// a backslash in a multi-line basic string: "unreachable" code for U+00A1..U+0499). TOML allows
+// neither; every TOML text superl parses is checked first. No reason: nothing found.
+struct TomlSpot {
+  int line = 0, column = 0;
+  std::string reason;
+};
+TomlSpot toml_unsafe_spot(const std::string& text);
+
 // Levenshtein distance, for "did you mean" hints
 int edit_distance(const std::string& a, const std::string& b);
 // the closest candidate within a small distance, or ""

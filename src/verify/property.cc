@@ -182,8 +182,16 @@ int action_index(const std::string& label, const toml::node& node, const TaskInf
 
 }  // namespace
 
+// what toml++ 3.3 would abort on (core/config.h)
+static void check_table_headers(const std::string& text, const std::string& label) {
+  if (const TomlSpot bad = toml_unsafe_spot(text); !bad.reason.empty())
+    throw UsageError("property " + label + ":" + std::to_string(bad.line) + ":" +
+                     std::to_string(bad.column) + ": " + bad.reason);
+}
+
 Property parse_property(const std::string& text, const std::string& label, const TaskInfo& info) {
   SUPERL_CHECK(static_cast<int>(info.obs_names.size()) == info.nobs, "task info names its inputs");
+  check_table_headers(text, label);
   toml::table root;
   try {
     root = toml::parse(text, label);
@@ -386,8 +394,10 @@ std::vector<std::string> property_files(const std::string& dir) {
 namespace {
 // name and task of a property file without validating the rest
 std::pair<std::string, std::string> peek(const std::string& path) {
+  const std::string text = read_file(path);
+  check_table_headers(text, path);
   try {
-    const toml::table t = toml::parse(read_file(path), path);
+    const toml::table t = toml::parse(text, path);
     return {t["name"].value_or(std::string()), t["task"].value_or(std::string())};
   } catch (const toml::parse_error& e) {
     std::ostringstream os;
