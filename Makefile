@@ -4,7 +4,8 @@
 #   make test       install deps, build, run the Catch2 suite
 #   make run        install deps, build, run the main job on its defaults
 #   make bench      ./superl bench
-#   make asan       AddressSanitizer + UBSan build of the tests, and run them
+#   make asan       AddressSanitizer + UBSan build of the binary and the tests, and run them
+#   make fuzz       libFuzzer targets (clang), each run for FUZZ_SECONDS (default 60)
 #   make clean
 
 CXX      ?= g++
@@ -22,18 +23,24 @@ BUILD    ?= build
 SRCS     := $(shell find src -name '*.cc' ! -name main.cc | sort)
 OBJS     := $(SRCS:%.cc=$(BUILD)/%.o)
 MAIN_OBJ := $(BUILD)/src/main.o
-TEST_SRCS:= $(shell find tests -name '*.cc' | sort)
-TEST_OBJS:= $(TEST_SRCS:%.cc=$(BUILD)/%.o)
+TEST_SRCS:= $(shell find tests -name '*.cc' | sort) fuzz/fuzz_inputs.cc
+# main.cc once more, parsing and validating without running a command (fuzz/fuzz_inputs.h)
+CLI_OBJ  := $(BUILD)/fuzz/main_cli.o
+TEST_OBJS:= $(TEST_SRCS:%.cc=$(BUILD)/%.o) $(CLI_OBJ)
 LIB      := $(BUILD)/libsuperl.a
 TEST_BIN := $(BUILD)/superl_tests
 
-.PHONY: all deps test run bench asan clean
+.PHONY: all deps test run bench asan fuzz fuzz-build clean
 all: superl
 
 deps:
 	@scripts/install-deps.sh
 
 superl: $(MAIN_OBJ) $(LIB)
+	$(CXX) $(ALLFLAGS) -o $@ $^ $(LDLIBS)
+
+# the binary inside a build folder (build-asan/superl: the bad-input tests run it under ASan)
+$(BUILD)/superl: $(MAIN_OBJ) $(LIB)
 	$(CXX) $(ALLFLAGS) -o $@ $^ $(LDLIBS)
 
 $(LIB): $(OBJS)
@@ -47,7 +54,12 @@ $(BUILD)/%.o: %.cc
 	@mkdir -p $(dir $@)
 	$(CXX) $(ALLFLAGS) -MMD -MP -c $< -o $@
 
-# the test binary finds the scenes through SUPERL_MODEL_DIR; the summary line is Catch2's
+$(CLI_OBJ): src/main.cc
+	@mkdir -p $(dir $@)
+	$(CXX) $(ALLFLAGS) -DSUPERL_FUZZ_CLI -Dmain=superl_cli_main -MMD -MP -c $< -o $@
+
+# the test binary finds the scenes through SUPERL_MODEL_DIR and runs ./superl for the bad-input
+# corpus (tests/bad_inputs.tsv; SUPERL_BIN picks another binary); the summary line is Catch2's
 test: deps
 	@$(MAKE) --no-print-directory superl $(TEST_BIN)
 	SUPERL_MODEL_DIR=$(CURDIR)/model ./$(TEST_BIN) $(TEST_ARGS)
@@ -59,14 +71,53 @@ run: deps
 bench: superl
 	./superl bench
 
+# the whole suite, the bad-input corpus run by the sanitized binary too
+SAN_FLAGS := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+SAN_ENV    = SUPERL_MODEL_DIR=$(CURDIR)/model ASAN_OPTIONS=detect_leaks=1 \
+             LSAN_OPTIONS=suppressions=$(CURDIR)/tools/lsan.supp
 asan:
-	@$(MAKE) --no-print-directory BUILD=build-asan OPT=-O1 \
-	  EXTRA="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
-	  build-asan/superl_tests
-	SUPERL_MODEL_DIR=$(CURDIR)/model ASAN_OPTIONS=detect_leaks=1 LSAN_OPTIONS=suppressions=$(CURDIR)/tools/lsan.supp ./build-asan/superl_tests $(TEST_ARGS)
+	@$(MAKE) --no-print-directory BUILD=build-asan OPT=-O1 EXTRA="$(SAN_FLAGS)" \
+	  build-asan/superl build-asan/superl_tests
+	$(SAN_ENV) SUPERL_BIN=build-asan/superl ./build-asan/superl_tests $(TEST_ARGS)
 
 clean:
-	rm -rf build build-asan superl
+	rm -rf build build-asan build-fuzz superl
+
+# --- fuzzing ---
+# libFuzzer targets fuzz/fuzz_{checkpoint,config,cli}.cc, built with clang, ASan and UBSan in
+# build-fuzz/ (every superl source compiled again there). `make fuzz` runs each target for
+# FUZZ_SECONDS from the seeds in fuzz/corpus/<target>/ plus what earlier runs found
+# (build-fuzz/corpus/<target>/); a crashing input is written to build-fuzz/crashes/<target>/ and
+# the run stops. Keep such inputs in tests/regressions/<target>/: tests/test_regressions.cc
+# replays them. FUZZ_TARGETS picks targets, FUZZ_ARGS adds libFuzzer flags.
+FUZZ_BUILD   := build-fuzz
+FUZZ_TARGETS ?= checkpoint config cli
+FUZZ_SECONDS ?= 60
+FUZZ_BINS     = $(FUZZ_TARGETS:%=$(FUZZ_BUILD)/fuzz_%)
+# one process, one thread each (libFuzzer's default): the machine is shared
+FUZZ_FLAGS   := -timeout=20 -rss_limit_mb=2048 -print_final_stats=1
+FUZZ_FLAGS_cli := -close_fd_mask=3
+
+# the targets' own objects are kept (make would delete them as intermediate)
+.SECONDARY: $(FUZZ_TARGETS:%=$(FUZZ_BUILD)/fuzz/fuzz_%.o)
+
+fuzz-build:
+	@$(MAKE) --no-print-directory BUILD=$(FUZZ_BUILD) CXX=clang++ OPT=-O1 \
+	  EXTRA="-fsanitize=fuzzer-no-link $(SAN_FLAGS)" $(FUZZ_BINS)
+
+$(FUZZ_BUILD)/fuzz_%: $(FUZZ_BUILD)/fuzz/fuzz_%.o $(FUZZ_BUILD)/fuzz/fuzz_inputs.o $(CLI_OBJ) $(LIB)
+	$(CXX) $(ALLFLAGS) -fsanitize=fuzzer -o $@ $^ $(LDLIBS)
+
+fuzz: fuzz-build
+	@for t in $(FUZZ_TARGETS); do \
+	  mkdir -p $(FUZZ_BUILD)/corpus/$$t $(FUZZ_BUILD)/crashes/$$t; \
+	  dict=""; [ -f fuzz/$$t.dict ] && dict=-dict=fuzz/$$t.dict; \
+	  echo "fuzz: $$t for $(FUZZ_SECONDS) s"; \
+	  $(SAN_ENV) $(FUZZ_BUILD)/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) $(FUZZ_FLAGS) \
+	    $$( [ $$t = cli ] && echo "$(FUZZ_FLAGS_cli)") $$dict \
+	    -artifact_prefix=$(FUZZ_BUILD)/crashes/$$t/ $(FUZZ_ARGS) \
+	    $(FUZZ_BUILD)/corpus/$$t fuzz/corpus/$$t || exit 1; \
+	done
 
 # --- lcm types ---
 # superl's LCM messages (tools/lcmtypes/*.lcm) are generated by lcm-gen at build time, never

@@ -16,7 +16,7 @@ packages=(
   libcli11-dev             # flags
   libtomlplusplus-dev      # configs
   python3-matplotlib python3-numpy  # scripts/ plots only
-  clang libclang-rt-14-dev # fuzzing and sanitizers
+  clang libclang-rt-14-dev libomp-14-dev  # fuzzing (libFuzzer, OpenMP for clang)
   xvfb x11-apps imagemagick  # screenshots of lcm-spy
 )
 
