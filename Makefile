@@ -74,7 +74,7 @@ bench: superl
 # the whole suite, the bad-input corpus run by the sanitized binary too
 SAN_FLAGS := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 SAN_ENV    = SUPERL_MODEL_DIR=$(CURDIR)/model ASAN_OPTIONS=detect_leaks=1 \
-             LSAN_OPTIONS=suppressions=$(CURDIR)/tools/lsan.supp
+             LSAN_OPTIONS=suppressions=$(CURDIR)/tools/lsan.supp:print_suppressions=0
 asan:
 	@$(MAKE) --no-print-directory BUILD=build-asan OPT=-O1 EXTRA="$(SAN_FLAGS)" \
 	  build-asan/superl build-asan/superl_tests

@@ -258,8 +258,9 @@ int main(int argc, char** argv) {
     for (const char* s : kSubcommands) has_sub |= args[0] == s;
   const bool top_help = !args.empty() && (args[0] == "-h" || args[0] == "--help");
   if (!has_sub && !top_help && !args.empty() && (args[0].empty() || args[0][0] != '-')) {
+    const std::vector<std::string> commands(std::begin(kSubcommands), std::end(kSubcommands));
     std::fprintf(stderr, "superl: %s\nsee 'superl --help'\n",
-                 unknown_command_message(args[0], {std::begin(kSubcommands), std::end(kSubcommands)}).c_str());
+                 unknown_command_message(args[0], commands).c_str());
     return kExitUsage;
   }
   if (!has_sub && !top_help) args.insert(args.begin(), "train");
