@@ -51,7 +51,9 @@
     <global offwidth="1280" offheight="720" azimuth="120" elevation="-25"/>
     <quality shadowsize="2048"/>
     <map znear="0.01" zfar="60" haze="0.4"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1"/>
+    <!-- a dim headlight and a low sun: grazing light shades the wave slopes, so the waves read
+         in a video; a brighter headlight lights every slope alike and flattens them -->
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.25 0.25 0.25" specular="0.05 0.05 0.05"/>
   </visual>
 
   <custom>
@@ -121,7 +123,7 @@
              width="128" height="128"/>
     <texture name="ripples" type="2d" builtin="checker" rgb1="0.12 0.33 0.52"
              rgb2="0.14 0.37 0.57" width="256" height="256"/>
-    <material name="water" texture="ripples" texrepeat="40 40" specular="0.6" shininess="0.8"
+    <material name="water" texture="ripples" texrepeat="40 40" specular="1" shininess="0.6"
               reflectance="0.1" rgba="1 1 1 0.9"/>
     <material name="hull" rgba="0.92 0.92 0.88 1" specular="0.4" shininess="0.5"/>
     <material name="deck" rgba="0.25 0.27 0.3 1"/>
@@ -136,7 +138,7 @@
   </default>
 
   <worldbody>
-    <light name="sun" directional="true" pos="0 0 10" dir="-0.3 -0.4 -1" diffuse="0.8 0.8 0.75"
+    <light name="sun" directional="true" pos="0 0 10" dir="0.5 -0.87 -0.55" diffuse="0.9 0.9 0.85"
            specular="0.3 0.3 0.3" castshadow="true"/>
     <camera name="overview" pos="-6 -6 6" mode="targetbody" target="drone"/>
 

@@ -55,7 +55,7 @@
   </custom>
 
   <visual>
-    <global offwidth="1280" offheight="720" azimuth="90" elevation="-50"/>
+    <global offwidth="1280" offheight="720" azimuth="90" elevation="-60"/>
     <quality shadowsize="4096" offsamples="4"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.4 0.4 0.4" specular="0.1 0.1 0.1"/>
     <map znear="0.01"/>
