@@ -16,14 +16,17 @@ Outputs:
                         (--x both, the default), or only one of them (--x episode|wall).
                         Versus episode, seeds of different lengths are cut to the common range;
                         versus wall time, each seed is sampled on a common time grid (the value
-                        of the last episode finished by then) up to the shortest seed's duration.
+                        of the last episode finished by then) up to the longest seed's duration,
+                        a seed that finished earlier holding its final value.
   FILE_genetic.png      (next to --out, only if some run has a genetic.csv with rows)
                         Figure 3: cumulative successful genetic updates versus cumulative
                         genetic evaluations, mean +- std over seeds.
   stdout                a table per algorithm: seeds, final success rate (last 100 episodes,
                         mean+-std over seeds), episodes and wall seconds to reach the paper's
                         threshold (median over seeds; the rule of summary.json: the first
-                        episode with a full 100-episode window at or above the threshold).
+                        episode with a full 100-episode window at or above the threshold), the
+                        median wall seconds, and the median share of wall time the genetic
+                        evaluations took (from genetic.csv's eval_wall_s).
 
 Exit status: 0 on success, 2 on bad input (a folder that is not a run, no usable runs).
 Needs Debian's python3-matplotlib and python3-numpy (hence /usr/bin/python3).
@@ -246,8 +249,9 @@ def plot_curves(runs, args):
     rows = {"both": ["episode", "wall"], "episode": ["episode"], "wall": ["wall"]}[args.x]
     fig, axes = plt.subplots(len(rows), 2, figsize=(13, 4.4 * len(rows)), squeeze=False)
 
-    # the longest plotted time: each group is drawn up to its shortest seed's duration
-    max_wall = max(min(float(r["ep"]["wall_s"][-1]) for r in members)
+    # the longest plotted time: each group is drawn up to its longest seed's duration, a seed
+    # that finished earlier holding its last value
+    max_wall = max(max(float(r["ep"]["wall_s"][-1]) for r in members)
                    for _, _, _, members in groups)
     wall_minutes = max_wall > 600
     wall_unit = "min" if wall_minutes else "s"
@@ -272,7 +276,7 @@ def plot_curves(runs, args):
                 draw_band(ax_r, x, [c[:n] for c in rw], colour, style, label)
             else:
                 walls = [r["ep"]["wall_s"] for r in members]
-                t_end = min(float(w[-1]) for w in walls)
+                t_end = max(float(w[-1]) for w in walls)
                 grid = np.linspace(0.0, t_end, 1000)
                 draw_band(ax_s, grid / wall_scale,
                           [at_times(grid, w, c) for w, c in zip(walls, sr)], colour, style,
@@ -380,7 +384,7 @@ def fmt_median(values, fmt):
 def print_table(runs, args):
     tasks, groups = group_runs(runs)
     header = ["algorithm", "seeds", "episodes", "final success (last 100)", "threshold",
-              "episodes to threshold", "wall s to threshold"]
+              "episodes to threshold", "wall s to threshold", "wall s", "genetic eval share"]
     table = []
     for key, name, style, members in groups:
         thr = args.threshold if args.threshold is not None else TASK_THRESHOLDS.get(key[0])
@@ -397,8 +401,14 @@ def print_table(runs, args):
             ep_col = fmt_median([c[0] for c in crossings], "{:.0f}")
             wall_col = fmt_median([c[1] for c in crossings], "{:.1f}")
             thr_col = f"{thr:.2f}"
+        walls = [float(r["ep"]["wall_s"][-1]) for r in members]
+        # the genetic evaluations' share of each run's wall time (genetic.csv's eval_wall_s)
+        shares = [float(np.sum(r["genetic"]["eval_wall_s"])) / w
+                  for r, w in zip(members, walls)
+                  if r["genetic"] is not None and "eval_wall_s" in r["genetic"] and w > 0]
+        share_col = f"{100 * float(np.median(shares)):.0f}% (median)" if shares else "-"
         table.append([name, str(len(members)), length, f"{m:.3f} ± {s:.3f}", thr_col, ep_col,
-                      wall_col])
+                      wall_col, f"{float(np.median(walls)):.0f} (median)", share_col])
     widths = [max(len(row[i]) for row in table + [header]) for i in range(len(header))]
     line = "  ".join(h.ljust(w) for h, w in zip(header, widths)).rstrip()
     print(line)
