@@ -13,10 +13,11 @@
 <mujoco model="superl_indoor">
   <compiler autolimits="true" angle="degree"/>
 
-  <!-- 10 ms steps, 10 per control period. Explicit Euler is stable with the wheel armature
-       below (kv*dt/armature = 0.5 < 2); 5 ms gives the same trajectories within 1 mm over 2 s
-       at twice the cost. Newton with pyramidal cones was the fastest solver here. -->
-  <option timestep="0.01" iterations="20" tolerance="1e-8" solver="Newton" cone="pyramidal"/>
+  <!-- 20 ms steps, 5 per control period. Explicit Euler is stable with the wheel armature
+       below (kv*dt/armature = 1 < 2); 10 ms gives trajectories within a few mm over 2 s at twice
+       the cost, and the genetic evaluation's thousands of episodes are most of a run's time.
+       Newton with pyramidal cones was the fastest solver here. -->
+  <option timestep="0.02" iterations="20" tolerance="1e-8" solver="Newton" cone="pyramidal"/>
 
   <!-- the solver's scratch: a control step uses under 1000 numbers, the automatic size (1.3 M,
        10 MB per simulation) mostly costs memory when many tasks run at once -->
@@ -27,7 +28,7 @@
          each discrete action (deg/s, counter-clockwise positive, paper 3.1.1) -->
     <numeric name="indoor_forward_speed" data="0.2"/>
     <numeric name="indoor_turn_rates" data="-90 -45 0 45 90"/>
-    <!-- seconds of simulation per action: 10 Hz, i.e. 10 physics steps -->
+    <!-- seconds of simulation per action: 10 Hz, i.e. 5 physics steps -->
     <numeric name="indoor_control_period" data="0.1"/>
     <!-- reward (paper 3.1.1): reach within mu, crash, dense omega*(d_prev - d) -->
     <numeric name="indoor_success_radius" data="0.05"/>
@@ -42,8 +43,12 @@
     <numeric name="indoor_target_region" data="-1.85 1.85 -1.85 1.85"/>
     <numeric name="indoor_target_clearance" data="0.2"/>
     <numeric name="indoor_target_min_distance" data="0.5"/>
-    <!-- start pose(s) as x y yaw_deg triples; with several, each return to start draws one -->
-    <numeric name="indoor_start" data="-1.5 -1.5 45"/>
+    <!-- start pose(s) as x y yaw_deg triples; with several, each return to start (after a
+         collision or a timeout, and every genetic-evaluation episode) draws one: six poses
+         spread over the room, so that an evaluation measures navigation from anywhere rather
+         than the first move out of one corner (restart() alone uses the first) -->
+    <numeric name="indoor_start" data="-1.5 -1.5 45  1.6 -1.6 135  1.65 0.9 -90  -1.6 1.6 0
+                                        0.5 -0.3 90  -1.65 0.25 0"/>
     <!-- laser (LDS-01): rays evenly over [-fov/2, fov/2] deg, max range in m -->
     <numeric name="indoor_laser_rays" data="19"/>
     <numeric name="indoor_laser_fov" data="180"/>

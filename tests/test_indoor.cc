@@ -139,9 +139,12 @@ TEST_CASE("indoor: registry task, 1000 random actions stay finite and in range",
   }
   // random driving in a cluttered room hits something within 1000 steps
   CHECK(terminals > 0);
-  // 10 physics steps per control step, fewer on the steps that ended an episode early
-  CHECK(task.physics_steps() <= 1000L * 10);
-  CHECK(task.physics_steps() >= 1000L * 10 - terminals * 10);
+  // control_dt / timestep physics steps per control step, fewer on the steps that ended an
+  // episode early
+  const long substeps = std::lround(info.control_dt / loaded.scene->model()->opt.timestep);
+  REQUIRE(substeps >= 1);
+  CHECK(task.physics_steps() <= 1000L * substeps);
+  CHECK(task.physics_steps() >= 1000L * substeps - terminals * substeps);
 }
 
 TEST_CASE("indoor: driving straight into a wall is a collision, then back to start", "[indoor]") {
@@ -300,7 +303,8 @@ TEST_CASE("indoor: reaching a target straight ahead gives +1", "[indoor]") {
 
 TEST_CASE("indoor: after a success the robot continues from where it is", "[indoor]") {
   // open corner of the room; a bearing-greedy driver reaches three targets in a row
-  auto task = make_task(with_params(indoor_xml(), {{"indoor_target_region", "-1.8 -1.0 -1.8 -1.3"}}));
+  auto task = make_task(with_params(indoor_xml(), {{"indoor_target_region", "-1.8 -1.0 -1.8 -1.3"},
+                                                   {"indoor_start", "-1.5 -1.5 45"}}));
   Rng first(7, Stream::kEpisode, 0);
   task->reset(first);
   for (int episode = 1; episode <= 3; ++episode) {
@@ -403,8 +407,9 @@ TEST_CASE("indoor: same seed gives the same episodes bit for bit, after restart(
   CHECK(targets_a[1] != targets_c[1]);
 }
 
-TEST_CASE("indoor: timeout after max_steps, then back to the start", "[indoor]") {
-  auto task = make_task(with_params(indoor_xml(), {{"indoor_max_steps", "5"}}));
+TEST_CASE("indoor: timeout after max_steps, then back to a start", "[indoor]") {
+  auto task = make_task(with_params(indoor_xml(), {{"indoor_max_steps", "5"},
+                                                   {"indoor_start", "-1.5 -1.5 45"}}));
   Rng rng(9, Stream::kEpisode);
   task->reset(rng);
   StepResult r;
@@ -421,9 +426,39 @@ TEST_CASE("indoor: timeout after max_steps, then back to the start", "[indoor]")
   CHECK(robot_qpos(*task)[1] == -1.5);
 }
 
-TEST_CASE("indoor: a diverged simulation ends the episode with finite observations", "[indoor]") {
+TEST_CASE("indoor: with several start poses every return to start draws one of them",
+          "[indoor]") {
   LoadedTask loaded = load_task("indoor");
   Task& task = *loaded.task;
+  const std::vector<double> starts = loaded.scene->param_vector("indoor_start", {});
+  REQUIRE(starts.size() >= 6);
+  REQUIRE(starts.size() % 3 == 0);
+  const size_t nstarts = starts.size() / 3;
+  std::vector<int> seen(nstarts, 0);
+  for (uint64_t e = 0; e < 40 * nstarts; ++e) {
+    task.restart();
+    Rng rng(21, Stream::kEpisode, e);
+    task.reset(rng);
+    const double* q = robot_qpos(task);
+    size_t match = nstarts;
+    for (size_t k = 0; k < nstarts; ++k)
+      if (std::fabs(q[0] - starts[3 * k]) < 1e-9 && std::fabs(q[1] - starts[3 * k + 1]) < 1e-9)
+        match = k;
+    INFO("episode " << e << " starts at " << q[0] << ", " << q[1]);
+    REQUIRE(match < nstarts);
+    ++seen[match];
+  }
+  // uniform over the poses: 40 expected each; every pose drawn, none hugely over-drawn
+  for (size_t k = 0; k < nstarts; ++k) {
+    INFO("start " << k);
+    CHECK(seen[k] > 15);
+    CHECK(seen[k] < 70);
+  }
+}
+
+TEST_CASE("indoor: a diverged simulation ends the episode with finite observations", "[indoor]") {
+  auto owner = make_task(with_params(indoor_xml(), {{"indoor_start", "-1.5 -1.5 45"}}));
+  Task& task = *owner;
   Rng rng(13, Stream::kEpisode);
   task.reset(rng);
   task.step(Action::discrete(kStraight));

@@ -68,7 +68,12 @@ struct RainbowConfig {
   double gamma = 0.99;              // discount
   int n_step = 1;                   // n-step returns; 1 = off (as the paper ran it)
   double tau = 0.01;                // target = (1-tau)*target + tau*online after every update (paper)
-  double huber_delta = 1.0;         // Huber loss threshold (quadratic inside, linear outside)
+  // Huber loss threshold (quadratic inside, linear outside). 10, not the usual 1: the indoor
+  // returns reach ~40 (dense 10*(d_prev - d) over metres of path), and early TD errors of
+  // several units clipped at 1 learned slower (indoor success at 2000 episodes: rainbow 0.73
+  // with 1, one seed, against 0.79-0.80 with 10, three seeds; sgrainbow 0.40 against
+  // 0.81-0.87); the same value for every variant
+  double huber_delta = 10.0;
   double grad_clip = 10.0;          // max L2 norm of the gradient; 0 = off (ours)
   int warmup_steps = 1000;          // env steps stored before the first update (ours)
   double updates_per_step = 1.0;    // gradient updates per env step; fractions accumulate (0.25 = every 4th step)
