@@ -1,8 +1,11 @@
 #include "core/fs.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
+#include <algorithm>
 
 #include <cerrno>
 #include <cstring>
@@ -13,7 +16,30 @@
 
 namespace superl {
 
+namespace {
+
+std::string parent_of(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  return slash == 0 ? "/" : path.substr(0, slash);
+}
+
+// makes a rename or a new file in `folder` durable
+void fsync_folder(const std::string& folder, const std::string& path) {
+  int fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw Error("cannot write " + path + ": " + std::strerror(errno));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  // some file systems cannot sync a folder; the rename itself has happened
+  if (rc != 0 && err != EINVAL && err != EROFS)
+    throw Error("cannot write " + path + ": " + std::strerror(err));
+}
+
+}  // namespace
+
 void write_file_atomic(const std::string& path, const std::string& data) {
+  // the temporary is in the same folder, so rename() replaces the old file in one step
   const std::string tmp = path + ".tmp." + std::to_string(getpid());
   int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw Error("cannot write " + path + ": " + std::strerror(errno));
@@ -29,7 +55,13 @@ void write_file_atomic(const std::string& path, const std::string& data) {
     }
     done += static_cast<size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+  if (::fsync(fd) != 0) {
+    int err = errno;
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    throw Error("cannot write " + path + ": " + std::strerror(err));
+  }
+  if (::close(fd) != 0) {
     int err = errno;
     ::unlink(tmp.c_str());
     throw Error("cannot write " + path + ": " + std::strerror(err));
@@ -39,6 +71,7 @@ void write_file_atomic(const std::string& path, const std::string& data) {
     ::unlink(tmp.c_str());
     throw Error("cannot write " + path + ": " + std::strerror(err));
   }
+  fsync_folder(parent_of(path), path);
 }
 
 std::string read_file(const std::string& path) {
@@ -47,6 +80,62 @@ std::string read_file(const std::string& path) {
   std::ostringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+std::string read_file_prefix(const std::string& path, size_t max_bytes) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw Error("cannot read " + path + ": " + std::strerror(errno));
+  std::string out(max_bytes, '\0');
+  size_t done = 0;
+  while (done < max_bytes) {
+    ssize_t n = ::read(fd, &out[done], max_bytes - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      int err = errno;
+      ::close(fd);
+      throw Error("cannot read " + path + ": " + std::strerror(err));
+    }
+    if (n == 0) break;
+    done += static_cast<size_t>(n);
+  }
+  ::close(fd);
+  out.resize(done);
+  return out;
+}
+
+long file_size(const std::string& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0) throw Error("cannot read " + path + ": " + std::strerror(errno));
+  return static_cast<long>(st.st_size);
+}
+
+void truncate_file(const std::string& path, long size) {
+  int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) throw Error("cannot truncate " + path + ": " + std::strerror(errno));
+  if (::ftruncate(fd, size) != 0 || ::fsync(fd) != 0) {
+    int err = errno;
+    ::close(fd);
+    throw Error("cannot truncate " + path + ": " + std::strerror(err));
+  }
+  ::close(fd);
+}
+
+std::vector<std::string> list_folder(const std::string& folder) {
+  DIR* dir = ::opendir(folder.c_str());
+  if (!dir) throw Error("cannot read folder " + folder + ": " + std::strerror(errno));
+  std::vector<std::string> names;
+  while (const dirent* e = ::readdir(dir)) {
+    const std::string name = e->d_name;
+    if (name != "." && name != "..") names.push_back(name);
+  }
+  ::closedir(dir);
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+void remove_file(const std::string& path) {
+  if (::unlink(path.c_str()) != 0 && errno != ENOENT)
+    throw Error("cannot remove " + path + ": " + std::strerror(errno));
 }
 
 bool path_exists(const std::string& path) {

@@ -1,14 +1,25 @@
 // files written so that a file under its final name is always whole
 #pragma once
+#include <cstddef>
 #include <string>
+#include <vector>
 
 namespace superl {
 
-// writes data to PATH.tmp.<pid> in the same folder, flushes and fsyncs it, then renames it to
-// path; throws superl::Error naming the file and the reason (e.g. disk full), leaving any
-// previous file at `path` untouched
+// writes data to PATH.tmp.<pid> in the same folder, fsyncs it, renames it to path and fsyncs
+// the folder; throws superl::Error naming the file and the reason (e.g. disk full), removing
+// the temporary and leaving any previous file at `path` untouched
 void write_file_atomic(const std::string& path, const std::string& data);
 std::string read_file(const std::string& path);  // throws superl::Error
+// at most max_bytes from the start of the file
+std::string read_file_prefix(const std::string& path, size_t max_bytes);
+long file_size(const std::string& path);
+// cuts the file to `size` bytes and fsyncs it
+void truncate_file(const std::string& path, long size);
+// the names in a folder (no . and ..), sorted
+std::vector<std::string> list_folder(const std::string& folder);
+// unlink; a missing file is not an error
+void remove_file(const std::string& path);
 bool path_exists(const std::string& path);
 bool is_directory(const std::string& path);
 // mkdir -p; throws superl::Error naming the folder
