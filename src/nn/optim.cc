@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/serial.h"
+
 namespace superl {
 
 void Adam::step(float* params, const float* grad) {
@@ -26,6 +28,34 @@ void Adam::reset() {
   std::fill(m_.begin(), m_.end(), 0.0f);
   std::fill(v_.begin(), v_.end(), 0.0f);
   t_ = 0;
+}
+
+void Adam::save(Writer& w) const {
+  w.floats(m_);
+  w.floats(v_);
+  w.i64(t_);
+  w.f64(cfg_.lr);
+}
+
+void Adam::load(Reader& r) {
+  r.floats(m_, "adam first moment");
+  r.floats(v_, "adam second moment");
+  t_ = r.i64("adam step count");
+  cfg_.lr = r.f64("adam lr");
+  if (t_ < 0) r.fail("adam step count " + std::to_string(t_) + " is negative");
+}
+
+void Sgd::save(Writer& w) const {
+  w.floats(vel_);
+  w.i64(t_);
+  w.f64(lr_);
+}
+
+void Sgd::load(Reader& r) {
+  r.floats(vel_, "sgd velocity");
+  t_ = r.i64("sgd step count");
+  lr_ = r.f64("sgd lr");
+  if (t_ < 0) r.fail("sgd step count " + std::to_string(t_) + " is negative");
 }
 
 void Sgd::step(float* params, const float* grad) {

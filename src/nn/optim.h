@@ -6,6 +6,9 @@
 
 namespace superl {
 
+class Writer;
+class Reader;
+
 // a learning-rate schedule: lr as a function of the update count (starting at 0)
 using LrSchedule = std::function<double(int64_t step)>;
 
@@ -29,7 +32,10 @@ class Adam {
   void reset();
   int64_t steps() const { return t_; }
   int size() const { return static_cast<int>(m_.size()); }
-  // state for checkpoints
+  // state for checkpoints: moments, step count and the current lr (the schedule itself is
+  // code, set again by the owner)
+  void save(Writer& w) const;
+  void load(Reader& r);
   std::vector<float>& first_moment() { return m_; }
   std::vector<float>& second_moment() { return v_; }
   int64_t& step_count() { return t_; }
@@ -52,6 +58,9 @@ class Sgd {
   void set_schedule(LrSchedule s) { schedule_ = std::move(s); }
   void reset();
   int64_t steps() const { return t_; }
+  // velocity, step count and the current lr, for checkpoints
+  void save(Writer& w) const;
+  void load(Reader& r);
   std::vector<float>& velocity() { return vel_; }
   int64_t& step_count() { return t_; }
 

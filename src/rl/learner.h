@@ -13,6 +13,9 @@
 
 namespace superl {
 
+class Writer;
+class Reader;
+
 // a forward-only copy of a learner's acting network (no gradients, no optimizer state).
 // Each evaluation thread owns its own instance; act() is greedy and deterministic.
 class Policy {
@@ -81,6 +84,15 @@ class Learner {
   virtual double exploration() const = 0;
   // number of gradient updates so far
   virtual long updates() const = 0;
+
+  // the whole training state for checkpoints: networks, optimizer moments and step counts,
+  // the replay buffer or partial rollout, random streams, schedules, counters and statistics;
+  // nothing that a learner of the same configuration rebuilds anyway (scratch, workspaces).
+  // load_state() reads what save_state() of a learner with the same configuration wrote and
+  // throws superl::Error naming the field when a name, size or value does not fit; called
+  // between episodes (no act() waiting for its observe())
+  virtual void save_state(Writer& w) const = 0;
+  virtual void load_state(Reader& r) = 0;
 };
 
 }  // namespace superl

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "core/serial.h"
 #include "rl/distributions.h"
 
 namespace superl {
@@ -534,6 +535,90 @@ double PpoLearner::exploration() const {
   double s = 0.0;
   for (float l : log_std_) s += std::exp(static_cast<double>(l));
   return s / nact_;
+}
+
+// ---------------------------------------------------------------------------------------------
+// checkpoints: only the rollout's filled rows; the pending act() is not state (checkpoints are
+// taken between episodes, and the next act() starts afresh)
+
+void PpoLearner::save_state(Writer& w) const {
+  w.str(name());
+  w.flag(discrete_);
+  w.i32(nobs_);
+  w.i32(nact_);
+  w.floats(actor_.params(), actor_.nparams());
+  w.floats(critic_.params(), critic_.nparams());
+  w.floats(log_std_);
+  actor_opt_.save(w);
+  log_std_opt_.save(w);
+  critic_opt_.save(w);
+  w.rng(shuffle_rng_);
+
+  const int n = size_;
+  w.i32(n);
+  w.floats(obs_.data(), static_cast<size_t>(n) * nobs_);
+  w.floats(next_obs_.data(), static_cast<size_t>(n) * nobs_);
+  w.floats(raw_actions_.data(), discrete_ ? 0 : static_cast<size_t>(n) * nact_);
+  w.ints(action_index_.data(), n);
+  w.floats(log_probs_.data(), n);
+  w.floats(values_.data(), n);
+  w.floats(rewards_.data(), n);
+  w.bytes(terminal_.data(), n);
+  w.bytes(truncated_.data(), n);
+
+  for (long c : {updates_, skipped_updates_, rejected_steps_, genetic_updates_, episodes_, rollouts_})
+    w.i64(c);
+  for (double v : {last_.total_loss, last_.policy_loss, last_.value_loss, last_.entropy,
+                   last_.approx_kl, last_.clip_fraction, last_explained_variance_,
+                   last_entropy_normalised_})
+    w.f64(v);
+}
+
+void PpoLearner::load_state(Reader& r) {
+  const std::string name = r.str("learner name");
+  if (name != this->name()) r.fail("holds a " + name + " learner, not ppo");
+  const bool discrete = r.flag("action kind");
+  const int nobs = r.i32("observation size"), nact = r.i32("action size");
+  if (discrete != discrete_ || nobs != nobs_ || nact != nact_)
+    r.fail("a ppo learner for " + std::to_string(nobs) + " observations and " +
+           std::to_string(nact) + (discrete ? " discrete" : " continuous") +
+           " actions does not fit this task (" + std::to_string(nobs_) + ", " +
+           std::to_string(nact_) + (discrete_ ? " discrete" : " continuous") + ")");
+  r.floats(actor_.params(), actor_.nparams(), "actor parameters");
+  r.floats(critic_.params(), critic_.nparams(), "critic parameters");
+  r.floats(log_std_, "log-std");
+  actor_opt_.load(r);
+  log_std_opt_.load(r);
+  critic_opt_.load(r);
+  r.rng(shuffle_rng_, "minibatch stream");
+
+  const int n = r.i32("rollout size");
+  if (n < 0 || n >= cfg_.horizon)
+    r.fail("rollout of " + std::to_string(n) + " steps, ppo.horizon is " +
+           std::to_string(cfg_.horizon));
+  r.floats(obs_.data(), static_cast<size_t>(n) * nobs_, "rollout observations");
+  r.floats(next_obs_.data(), static_cast<size_t>(n) * nobs_, "rollout next observations");
+  r.floats(raw_actions_.data(), discrete_ ? 0 : static_cast<size_t>(n) * nact_, "rollout actions");
+  r.ints(action_index_.data(), n, "rollout action indices");
+  r.floats(log_probs_.data(), n, "rollout log-probabilities");
+  r.floats(values_.data(), n, "rollout values");
+  r.floats(rewards_.data(), n, "rollout rewards");
+  r.bytes(terminal_.data(), n, "rollout terminal flags");
+  r.bytes(truncated_.data(), n, "rollout truncation flags");
+  for (int t = 0; t < n; ++t)
+    if (terminal_[t] > 1 || truncated_[t] > 1 ||
+        (discrete_ && (action_index_[t] < 0 || action_index_[t] >= nact_)))
+      r.fail("rollout step " + std::to_string(t) + " is invalid");
+  size_ = n;
+
+  for (long* c : {&updates_, &skipped_updates_, &rejected_steps_, &genetic_updates_, &episodes_,
+                  &rollouts_})
+    *c = static_cast<long>(r.i64("counters"));
+  for (double* v : {&last_.total_loss, &last_.policy_loss, &last_.value_loss, &last_.entropy,
+                    &last_.approx_kl, &last_.clip_fraction, &last_explained_variance_,
+                    &last_entropy_normalised_})
+    *v = r.f64("statistics");
+  pending_ = false;
 }
 
 std::unique_ptr<Learner> make_ppo(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed) {

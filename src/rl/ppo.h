@@ -132,6 +132,8 @@ class PpoLearner final : public Learner {
   // continuous: mean policy std; discrete: last update's mean entropy / log(nact) (1 at start)
   double exploration() const override;
   long updates() const override { return updates_; }
+  void save_state(Writer& w) const override;
+  void load_state(Reader& r) override;
 
   // the parts of update(), public for tests: finish_rollout() computes the bootstrap values,
   // GAE and (normalised) advantages of the stored steps; minibatch_gradients() overwrites the

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/serial.h"
 
 #if defined(__SSE__)
 #include <xmmintrin.h>
@@ -789,6 +790,79 @@ bool RainbowLearner::add_experience(const std::vector<Transition>& batch) {
     replay_.push(t.obs, t.action, t.reward, t.next_obs, t.terminal, 1);
   }
   return true;
+}
+
+// checkpoints: the noise samples and the effective noisy networks are drawn afresh before each
+// use, so they are not state; everything else that outlives an update is
+void RainbowLearner::save_state(Writer& w) const {
+  w.str(name());
+  w.i32(nobs_);
+  w.i32(nact_);
+  w.i32(natoms_);
+  w.i32(head_.nhead());
+  w.flag(cfg_.noisy);
+  w.flag(use_adam_);
+  w.floats(online_.params(), online_.nparams());
+  w.floats(target_.params(), target_.nparams());
+  adam_.save(w);
+  sgd_.save(w);
+  if (cfg_.noisy) {
+    w.floats(sigma_);
+    w.floats(target_sigma_);
+    adam_sigma_.save(w);
+    sgd_sigma_.save(w);
+  }
+  replay_.save(w);
+  nstep_.save(w);
+  w.rng(replay_rng_);
+  w.rng(noise_rng_);
+  for (double v : {epsilon_, beta_, sgd_lr_, update_credit_, grad_norm_}) w.f64(v);
+  for (long c : {updates_, skipped_updates_, skipped_transitions_, env_steps_, episodes_}) w.i64(c);
+  w.f64(loss_sum_);
+  w.f64(q_sum_);
+  w.i64(stat_count_);
+  w.f64(last_loss_);
+  w.f64(last_q_);
+}
+
+void RainbowLearner::load_state(Reader& r) {
+  const std::string name = r.str("learner name");
+  if (name != this->name()) r.fail("holds a " + name + " learner, not rainbow");
+  const int nobs = r.i32("observation size"), nact = r.i32("action count");
+  const int natoms = r.i32("atoms"), nhead = r.i32("head size");
+  const bool noisy = r.flag("noisy"), adam = r.flag("optimizer");
+  if (nobs != nobs_ || nact != nact_ || natoms != natoms_ || nhead != head_.nhead() ||
+      noisy != cfg_.noisy || adam != use_adam_)
+    r.fail("a rainbow learner with " + std::to_string(nobs) + " observations, " +
+           std::to_string(nact) + " actions, head " + std::to_string(nhead) + (noisy ? ", noisy" : "") +
+           (adam ? ", adam" : ", sgd") + " does not fit the run's configuration (" +
+           std::to_string(nobs_) + ", " + std::to_string(nact_) + ", head " +
+           std::to_string(head_.nhead()) + (cfg_.noisy ? ", noisy" : "") +
+           (use_adam_ ? ", adam" : ", sgd") + ")");
+  r.floats(online_.params(), online_.nparams(), "online network");
+  r.floats(target_.params(), target_.nparams(), "target network");
+  adam_.load(r);
+  sgd_.load(r);
+  if (cfg_.noisy) {
+    r.floats(sigma_, "noisy sigma");
+    r.floats(target_sigma_, "target noisy sigma");
+    adam_sigma_.load(r);
+    sgd_sigma_.load(r);
+  }
+  replay_.load(r, nact_, cfg_.n_step);
+  nstep_.load(r, nact_);
+  r.rng(replay_rng_, "replay stream");
+  r.rng(noise_rng_, "noise stream");
+  for (double* v : {&epsilon_, &beta_, &sgd_lr_, &update_credit_, &grad_norm_}) *v = r.f64("schedules");
+  for (long* c : {&updates_, &skipped_updates_, &skipped_transitions_, &env_steps_, &episodes_})
+    *c = static_cast<long>(r.i64("counters"));
+  loss_sum_ = r.f64("statistics");
+  q_sum_ = r.f64("statistics");
+  stat_count_ = static_cast<long>(r.i64("statistics"));
+  last_loss_ = r.f64("statistics");
+  last_q_ = r.f64("statistics");
+  if (!(epsilon_ >= 0.0 && epsilon_ <= 1.0) || !(beta_ >= 0.0 && beta_ <= 1.0))
+    r.fail("epsilon or beta outside [0, 1]");
 }
 
 LearnerStats RainbowLearner::stats() const {

@@ -175,6 +175,8 @@ class RainbowLearner : public Learner {
   LearnerStats stats() const override;
   double exploration() const override { return epsilon_; }
   long updates() const override { return updates_; }
+  void save_state(Writer& w) const override;
+  void load_state(Reader& r) override;
 
   // one gradient update from a replay sample (the schedule in observe() calls it)
   void update();

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/serial.h"
 
 namespace superl {
 
@@ -50,6 +51,17 @@ int SumTree::find(double u) const {
     }
   }
   return k - leaves_;
+}
+
+void SumTree::assign(const double* values, int n) {
+  SUPERL_CHECK(n >= 0 && n <= capacity_, "sum-tree assign size");
+  std::fill(sum_.begin(), sum_.end(), 0.0);
+  std::fill(min_.begin(), min_.end(), kInf);
+  for (int i = 0; i < n; ++i) sum_[leaves_ + i] = min_[leaves_ + i] = values[i];
+  for (int k = leaves_ - 1; k >= 1; --k) {
+    sum_[k] = sum_[2 * k] + sum_[2 * k + 1];
+    min_[k] = std::min(min_[2 * k], min_[2 * k + 1]);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -106,6 +118,57 @@ void PrioritizedReplay::update_priority(int i, double td_abs) {
   tree_.set(i, std::pow(p, alpha_));
 }
 
+void PrioritizedReplay::save(Writer& w) const {
+  const size_t rows = static_cast<size_t>(size_) * nobs_;
+  w.i32(capacity_);
+  w.i32(nobs_);
+  w.i32(size_);
+  w.i32(next_);
+  w.f64(max_priority_);
+  w.floats(obs_.data(), rows);
+  w.floats(next_obs_.data(), rows);
+  w.ints(action_.data(), size_);
+  w.floats(reward_.data(), size_);
+  w.bytes(done_.data(), size_);
+  w.bytes(nsteps_.data(), size_);
+  std::vector<double> leaves(size_);
+  for (int i = 0; i < size_; ++i) leaves[i] = tree_.get(i);
+  w.doubles(leaves.data(), leaves.size());
+}
+
+void PrioritizedReplay::load(Reader& r, int nact, int max_nsteps) {
+  const int capacity = r.i32("replay capacity"), nobs = r.i32("replay observation size");
+  if (capacity != capacity_ || nobs != nobs_)
+    r.fail("replay of " + std::to_string(capacity) + " slots of " + std::to_string(nobs) +
+           " observations, the run's config has " + std::to_string(capacity_) + " of " +
+           std::to_string(nobs_));
+  const int size = r.i32("replay size"), next = r.i32("replay position");
+  if (size < 0 || size > capacity_ || next < 0 || next >= capacity_ ||
+      (size < capacity_ && next != size))
+    r.fail("replay size " + std::to_string(size) + " and position " + std::to_string(next) +
+           " do not fit its " + std::to_string(capacity_) + " slots");
+  const double max_priority = r.f64("replay max priority");
+  if (!(max_priority > 0.0) || !std::isfinite(max_priority)) r.fail("replay max priority is not positive");
+  const size_t rows = static_cast<size_t>(size) * nobs_;
+  r.floats(obs_.data(), rows, "replay observations");
+  r.floats(next_obs_.data(), rows, "replay next observations");
+  r.ints(action_.data(), size, "replay actions");
+  r.floats(reward_.data(), size, "replay rewards");
+  r.bytes(done_.data(), size, "replay done flags");
+  r.bytes(nsteps_.data(), size, "replay n-step counts");
+  std::vector<double> leaves(size);
+  r.doubles(leaves.data(), leaves.size(), "replay priorities");
+  for (int i = 0; i < size; ++i) {
+    if (action_[i] < 0 || action_[i] >= nact || done_[i] > 1 || nsteps_[i] < 1 ||
+        nsteps_[i] > max_nsteps || !(leaves[i] > 0.0) || !std::isfinite(leaves[i]))
+      r.fail("replay slot " + std::to_string(i) + " is invalid");
+  }
+  size_ = size;
+  next_ = next;
+  max_priority_ = max_priority;
+  tree_.assign(leaves.data(), size);
+}
+
 // ---------------------------------------------------------------------------------------------
 // n-step accumulator
 
@@ -142,6 +205,38 @@ void NStepAccumulator::add(const float* obs, int action, float reward, const flo
   // the oldest step now has its n rewards; a terminal step ends it with done
   if (count_ == n_) emit_oldest(terminal, replay);
   if (terminal || truncated) flush(terminal, replay);
+}
+
+void NStepAccumulator::save(Writer& w) const {
+  // oldest first, so that the ring's position is not part of the state
+  w.i32(count_);
+  std::vector<float> obs(static_cast<size_t>(count_) * nobs_), reward(count_);
+  std::vector<int32_t> action(count_);
+  for (int k = 0; k < count_; ++k) {
+    const int slot = (head_ + k) % n_;
+    std::memcpy(obs.data() + static_cast<size_t>(k) * nobs_,
+                obs_.data() + static_cast<size_t>(slot) * nobs_, sizeof(float) * nobs_);
+    action[k] = action_[slot];
+    reward[k] = reward_[slot];
+  }
+  w.floats(obs.data(), obs.size());
+  w.ints(action.data(), action.size());
+  w.floats(reward.data(), reward.size());
+  w.floats(next_obs_);
+}
+
+void NStepAccumulator::load(Reader& r, int nact) {
+  const int count = r.i32("n-step pending count");
+  if (count < 0 || count >= n_)
+    r.fail("n-step queue of " + std::to_string(count) + " steps, n_step is " + std::to_string(n_));
+  r.floats(obs_.data(), static_cast<size_t>(count) * nobs_, "n-step observations");
+  r.ints(action_.data(), count, "n-step actions");
+  r.floats(reward_.data(), count, "n-step rewards");
+  r.floats(next_obs_, "n-step next observation");
+  for (int k = 0; k < count; ++k)
+    if (action_[k] < 0 || action_[k] >= nact) r.fail("n-step action out of range");
+  head_ = 0;
+  count_ = count;
 }
 
 void NStepAccumulator::flush(bool terminal, PrioritizedReplay& replay) {

@@ -17,6 +17,9 @@
 
 namespace superl {
 
+class Writer;
+class Reader;
+
 // a complete binary tree over `capacity` leaves: every inner node holds the sum and the minimum
 // of its children. set() is O(log n), find() is a prefix-sum search, total() and min() O(1).
 class SumTree {
@@ -34,6 +37,9 @@ class SumTree {
   // the leaf i with prefix(i) <= u < prefix(i) + leaf(i), prefix(i) = sum of the leaves before
   // i. Requires total() > 0; never returns a zero leaf, even for u >= total() (rounding).
   int find(double u) const;
+  // leaves [0, n) = values, the rest unset; every inner node recomputed from its children, so
+  // the tree equals one built by set() calls with the same leaves (checkpoints)
+  void assign(const double* values, int n);
 
  private:
   int capacity_ = 0;
@@ -80,6 +86,11 @@ class PrioritizedReplay {
   double max_priority() const { return max_priority_; }
   double alpha() const { return alpha_; }
 
+  // every stored transition, its priority and the ring position (checkpoints); load() checks
+  // the shape against this buffer's and the actions and n-step counts against nact, max_nsteps
+  void save(Writer& w) const;
+  void load(Reader& r, int nact, int max_nsteps);
+
  private:
   int capacity_ = 0, nobs_ = 0;
   int size_ = 0;  // slots filled
@@ -113,6 +124,9 @@ class NStepAccumulator {
            bool truncated, PrioritizedReplay& replay);
   // emits every pending step (bootstrapping from the last next state unless terminal)
   void flush(bool terminal, PrioritizedReplay& replay);
+  // the pending steps, oldest first (checkpoints)
+  void save(Writer& w) const;
+  void load(Reader& r, int nact);
 
  private:
   // emits the oldest pending step with the rewards of the `count_` pending steps
