@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/serial.h"
 #include "sim/aquatic_task.h"
 
 namespace superl {
@@ -629,6 +630,42 @@ StepResult AquaticTask::step(const Action& action) {
     result.terminal = Terminal::kTimeout;
   }
   return result;
+}
+
+// between episodes the boat may go on from where it is (after a success): its physics, the sea
+// and its clock, the motors' thrust and the sensors' errors all carry over
+void AquaticTask::save_state(Writer& w) const {
+  save_physics(w, model_, data_.get());
+  waves_.save(w);
+  w.f64(wave_t0_);
+  w.doubles(thrust_now_, 2);
+  w.rng(sensor_rng_);
+  w.doubles(gps_error_, 2);
+  w.f64(compass_bias_now_);
+  w.f64(compass_error_);
+  w.doubles(target_, 2);
+  w.f64(distance_prev_);
+  w.i32(steps_);
+  w.flag(continue_next_);
+}
+
+void AquaticTask::load_state(Reader& r) {
+  load_physics(r, model_, data_.get());
+  waves_.load(r);
+  wave_t0_ = r.f64("wave clock");
+  r.doubles(thrust_now_, 2, "motor thrust");
+  r.rng(sensor_rng_, "sensor stream");
+  r.doubles(gps_error_, 2, "gps error");
+  compass_bias_now_ = r.f64("compass bias");
+  compass_error_ = r.f64("compass error");
+  r.doubles(target_, 2, "target");
+  distance_prev_ = r.f64("target distance");
+  steps_ = r.i32("episode steps");
+  continue_next_ = r.flag("continue flag");
+  for (double v : {wave_t0_, thrust_now_[0], thrust_now_[1], gps_error_[0], gps_error_[1],
+                   compass_bias_now_, compass_error_, target_[0], target_[1], distance_prev_})
+    if (!std::isfinite(v)) r.fail("the aquatic task state is not finite");
+  if (steps_ < 0 || steps_ > params_.max_steps) r.fail("episode step count out of range");
 }
 
 std::unique_ptr<Task> make_aquatic_task(std::shared_ptr<const Scene> scene) {

@@ -58,6 +58,8 @@ class AquaticTask : public Task {
   double target_distance() const override;
   void target_position(double xy[2]) const override;
   long physics_steps() const override { return physics_steps_; }
+  void save_state(Writer& w) const override;
+  void load_state(Reader& r) override;
 
   // the sea of the current episode and its clock (seconds since it began)
   const WaveField& waves() const { return waves_; }

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/serial.h"
 
 namespace superl {
 
@@ -83,6 +84,8 @@ class IndoorTask final : public Task {
     xy[1] = target_[1];
   }
   long physics_steps() const override { return physics_steps_; }
+  void save_state(Writer& w) const override;
+  void load_state(Reader& r) override;
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
@@ -531,6 +534,29 @@ StepResult IndoorTask::step(const Action& action) {
     if (steps_ >= max_steps_) out.terminal = Terminal::kTimeout;
   }
   return out;
+}
+
+// the next reset() keeps the pose after a success; the physics and the episode's members are
+// saved whole so that the task also reads back consistent for observe() and rendering
+void IndoorTask::save_state(Writer& w) const {
+  save_physics(w, m_, data_.get());
+  w.doubles(target_, 2);
+  w.f64(distance_);
+  w.i32(steps_);
+  w.flag(keep_pose_);
+  w.floats(obs_);
+}
+
+void IndoorTask::load_state(Reader& r) {
+  load_physics(r, m_, data_.get());
+  r.doubles(target_, 2, "target");
+  distance_ = r.f64("target distance");
+  steps_ = r.i32("episode steps");
+  keep_pose_ = r.flag("keep-pose flag");
+  r.floats(obs_, "observation");
+  if (!std::isfinite(target_[0]) || !std::isfinite(target_[1]) || !std::isfinite(distance_))
+    r.fail("the indoor task state is not finite");
+  if (steps_ < 0 || steps_ > max_steps_) r.fail("episode step count out of range");
 }
 
 }  // namespace

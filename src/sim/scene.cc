@@ -6,6 +6,7 @@
 #include <mutex>
 
 #include "core/error.h"
+#include "core/serial.h"
 
 namespace superl {
 
@@ -131,6 +132,60 @@ void clear_warnings(mjData* d) {
     d->warning[i].number = 0;
     d->warning[i].lastinfo = 0;
   }
+}
+
+void save_physics(Writer& w, const mjModel* m, const mjData* d) {
+  w.doubles(&d->time, 1);
+  w.doubles(d->qpos, m->nq);
+  w.doubles(d->qvel, m->nv);
+  w.doubles(d->act, m->na);
+  w.doubles(d->ctrl, m->nu);
+  w.doubles(d->qacc_warmstart, m->nv);
+  w.doubles(d->qfrc_applied, m->nv);
+  w.doubles(d->xfrc_applied, 6 * static_cast<size_t>(m->nbody));
+  w.doubles(d->mocap_pos, 3 * static_cast<size_t>(m->nmocap));
+  w.doubles(d->mocap_quat, 4 * static_cast<size_t>(m->nmocap));
+  w.doubles(d->userdata, m->nuserdata);
+}
+
+void load_physics(Reader& r, const mjModel* m, mjData* d) {
+  // read into a copy first: a damaged section leaves d untouched
+  std::vector<mjtNum> buf;
+  const size_t sizes[] = {1,
+                          static_cast<size_t>(m->nq),
+                          static_cast<size_t>(m->nv),
+                          static_cast<size_t>(m->na),
+                          static_cast<size_t>(m->nu),
+                          static_cast<size_t>(m->nv),
+                          static_cast<size_t>(m->nv),
+                          6 * static_cast<size_t>(m->nbody),
+                          3 * static_cast<size_t>(m->nmocap),
+                          4 * static_cast<size_t>(m->nmocap),
+                          static_cast<size_t>(m->nuserdata)};
+  mjtNum* dest[] = {&d->time,          d->qpos,         d->qvel,         d->act,
+                    d->ctrl,           d->qacc_warmstart, d->qfrc_applied, d->xfrc_applied,
+                    d->mocap_pos,      d->mocap_quat,   d->userdata};
+  const char* names[] = {"time",   "qpos",         "qvel",         "act",
+                         "ctrl",   "qacc_warmstart", "qfrc_applied", "xfrc_applied",
+                         "mocap_pos", "mocap_quat", "userdata"};
+  size_t total = 0;
+  for (size_t n : sizes) total += n;
+  buf.resize(total);
+  size_t at = 0;
+  for (int i = 0; i < 11; ++i) {
+    r.doubles(buf.data() + at, sizes[i], names[i]);
+    at += sizes[i];
+  }
+  for (mjtNum v : buf)
+    if (!std::isfinite(v)) r.fail("the physics state is not finite");
+  at = 0;
+  for (int i = 0; i < 11; ++i) {
+    if (sizes[i]) std::memcpy(dest[i], buf.data() + at, sizeof(mjtNum) * sizes[i]);
+    at += sizes[i];
+  }
+  // mj_forward reads the warm start but does not write it: the next mj_step sees the saved one
+  mj_forward(m, d);
+  clear_warnings(d);
 }
 
 }  // namespace superl

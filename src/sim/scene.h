@@ -9,6 +9,9 @@
 
 namespace superl {
 
+class Writer;
+class Reader;
+
 // installs MuJoCo's error and warning handlers once (idempotent): errors become
 // superl::Error exceptions, warnings are swallowed (tasks read d->warning counters instead),
 // so no "Press Enter to exit" prompt and no MUJOCO_LOG.TXT
@@ -64,5 +67,12 @@ class SimData {
 bool sim_diverged(const mjData* d);
 // clears the warning counters (at episode start)
 void clear_warnings(mjData* d);
+
+// the inputs of MuJoCo's dynamics, i.e. what the next mj_step reads: time, qpos, qvel, act,
+// ctrl, the constraint solver's warm start, applied forces, mocap poses and userdata.
+// load_physics() checks every size against the model, then runs mj_forward so that the derived
+// quantities (poses, contacts, sensors) match the state; for checkpoints
+void save_physics(Writer& w, const mjModel* m, const mjData* d);
+void load_physics(Reader& r, const mjModel* m, mjData* d);
 
 }  // namespace superl

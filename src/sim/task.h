@@ -18,6 +18,9 @@
 
 namespace superl {
 
+class Writer;
+class Reader;
+
 // why an episode ended; kNone while it runs
 enum class Terminal { kNone = 0, kSuccess, kCollision, kTimeout, kDiverged };
 const char* terminal_name(Terminal t);
@@ -71,6 +74,14 @@ class Task {
   virtual void target_position(double xy[2]) const = 0;
   // physics steps taken since construction (for benchmarks)
   virtual long physics_steps() const = 0;
+
+  // what carries over from one episode to the next, for checkpoints taken between episodes:
+  // the physics state and the task's own members that the next reset() and step() read (the
+  // pose kept after a success, the sea, motor thrust, sensor errors). load_state() follows
+  // restart() on a task of the same scene and throws superl::Error naming the field when the
+  // state does not fit; afterwards the task continues exactly as the saved one would have
+  virtual void save_state(Writer& w) const = 0;
+  virtual void load_state(Reader& r) = 0;
 };
 
 }  // namespace superl

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/serial.h"
 
 namespace superl {
 
@@ -126,6 +127,43 @@ void WaveField::settle(double t) {
     components_[kept++] = w;
   }
   ncomponents_ = kept;
+}
+
+void WaveField::save(Writer& w) const {
+  w.i32(ncomponents_);
+  for (int k = 0; k < ncomponents_; ++k) {
+    const WaveComponent& c = components_[k];
+    const double v[6] = {c.amplitude, c.wavenumber, c.dir_x, c.dir_y, c.omega, c.phase};
+    w.doubles(v, 6);
+    w.i32(c.fade);
+  }
+  w.f64(ramp_);
+  w.doubles(current_, 2);
+  w.doubles(current_old_, 2);
+}
+
+void WaveField::load(Reader& r) {
+  const int n = r.i32("wave component count");
+  if (n < 0 || n > kMaxComponents)
+    r.fail("sea of " + std::to_string(n) + " wave components (at most " +
+           std::to_string(kMaxComponents) + ")");
+  WaveField sea;
+  for (int k = 0; k < n; ++k) {
+    double v[6];
+    r.doubles(v, 6, "wave component");
+    WaveComponent& c = sea.components_[k];
+    c.amplitude = v[0], c.wavenumber = v[1], c.dir_x = v[2], c.dir_y = v[3], c.omega = v[4],
+    c.phase = v[5];
+    c.fade = r.i32("wave fade");
+    for (double x : v)
+      if (!std::isfinite(x)) r.fail("wave component " + std::to_string(k) + " is not finite");
+    if (c.fade < -1 || c.fade > 1) r.fail("wave fade is not -1, 0 or 1");
+  }
+  sea.ncomponents_ = n;
+  sea.ramp_ = r.f64("wave ramp");
+  r.doubles(sea.current_, 2, "current");
+  r.doubles(sea.current_old_, 2, "fading current");
+  *this = sea;
 }
 
 void WaveField::set(const WaveComponent* components, int n, double ramp) {

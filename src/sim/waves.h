@@ -18,6 +18,9 @@
 
 namespace superl {
 
+class Writer;
+class Reader;
+
 struct WaveComponent {
   double amplitude = 0.0;   // a_k, m
   double wavenumber = 0.0;  // kappa_k = 2 pi / wavelength, rad/m
@@ -102,6 +105,10 @@ class WaveField {
   double max_height() const;
   // the current at time t (m/s, world x and y)
   void current(double t, double out[2]) const;
+
+  // every component, the ramp and the currents, bit for bit (checkpoints)
+  void save(Writer& w) const;
+  void load(Reader& r);
 
  private:
   // smoothstep build-up factor and its time derivative
