@@ -4,12 +4,12 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "core/serial.h"
 
 namespace superl {
 
-uint64_t fnv1a64(const void* data, size_t n) {
+uint64_t fnv1a64(const void* data, size_t n, uint64_t h) {
   const unsigned char* p = static_cast<const unsigned char*>(data);
-  uint64_t h = 0xcbf29ce484222325ull;
   for (size_t i = 0; i < n; ++i) {
     h ^= p[i];
     h *= 0x100000001b3ull;
@@ -21,130 +21,210 @@ namespace {
 
 constexpr uint32_t kMaxString = 256;
 constexpr uint32_t kMaxLayers = 64;
+constexpr uint32_t kMaxWidth = 1024;
 constexpr uint64_t kMaxPayload = 1ull << 32;
+constexpr int64_t kMaxEpisode = 1ll << 40;
+// the longest possible header: magic, version, two strings, the shape, three u64
+constexpr size_t kMaxHeader = 8 + 4 + 2 * (4 + kMaxString) + 4 + 2 * 4 * kMaxLayers + 3 * 8;
 
-void put_u32(std::string& out, uint32_t v) { out.append(reinterpret_cast<const char*>(&v), 4); }
-void put_u64(std::string& out, uint64_t v) { out.append(reinterpret_cast<const char*>(&v), 8); }
-void put_str(std::string& out, const std::string& s) {
-  put_u32(out, static_cast<uint32_t>(s.size()));
-  out += s;
+std::string label_of(const std::string& label) { return "checkpoint " + label; }
+
+uint64_t nparams_of(const std::vector<int>& sizes) {
+  uint64_t n = 0;
+  for (size_t i = 1; i < sizes.size(); ++i)
+    n += static_cast<uint64_t>(sizes[i - 1]) * sizes[i] + sizes[i];
+  return n;
 }
 
-// a bounded reader: every read checks that the bytes are there
-class Reader {
- public:
-  Reader(const std::string& bytes, const std::string& label) : b_(bytes), label_(label) {}
-  void need(size_t n, const char* what) {
-    if (b_.size() - pos_ < n)
-      throw Error("checkpoint " + label_ + ": truncated (" + what + " missing)");
-  }
-  uint32_t u32(const char* what) {
-    need(4, what);
-    uint32_t v;
-    std::memcpy(&v, b_.data() + pos_, 4);
-    pos_ += 4;
-    return v;
-  }
-  uint64_t u64(const char* what) {
-    need(8, what);
-    uint64_t v;
-    std::memcpy(&v, b_.data() + pos_, 8);
-    pos_ += 8;
-    return v;
-  }
-  std::string str(const char* what) {
-    uint32_t n = u32(what);
-    if (n > kMaxString)
-      throw Error("checkpoint " + label_ + ": " + what + " is " + std::to_string(n) +
-                  " bytes long (corrupt header)");
-    need(n, what);
-    std::string s = b_.substr(pos_, n);
-    pos_ += n;
-    return s;
-  }
-  const char* here() const { return b_.data() + pos_; }
-  size_t left() const { return b_.size() - pos_; }
-  void skip(size_t n) { pos_ += n; }
+std::string encode(const PolicyCheckpoint& c, int64_t episode, const std::string* state) {
+  SUPERL_CHECK(c.sizes.size() >= 2 && c.acts.size() + 1 == c.sizes.size(), "checkpoint shape");
+  // sections: tag, u64 size, content; the policy section is the bare floats
+  std::string body;
+  auto section = [&body](const char* tag, const char* data, uint64_t n) {
+    body.append(tag, 4);
+    body.append(reinterpret_cast<const char*>(&n), 8);
+    body.append(data, n);
+  };
+  section("PLCY", reinterpret_cast<const char*>(c.genome.data()), c.genome.size() * sizeof(float));
+  if (state) section("TRAN", state->data(), state->size());
 
- private:
-  const std::string& b_;
-  const std::string& label_;
-  size_t pos_ = 0;
-};
-
-}  // namespace
-
-std::string encode_checkpoint(const PolicyCheckpoint& c) {
-  std::string out(kCheckpointMagic, 8);
-  put_u32(out, kCheckpointVersion);
-  put_str(out, c.task);
-  put_str(out, c.algo);
-  put_u32(out, static_cast<uint32_t>(c.sizes.size()));
-  for (int s : c.sizes) put_u32(out, static_cast<uint32_t>(s));
-  for (Activation a : c.acts) put_u32(out, static_cast<uint32_t>(a));
-  const uint64_t payload = c.genome.size() * sizeof(float);
-  put_u64(out, payload);
-  put_u64(out, fnv1a64(c.genome.data(), payload));
-  out.append(reinterpret_cast<const char*>(c.genome.data()), payload);
+  Writer h;
+  h.u64(0);  // magic, below
+  h.u32(kCheckpointVersion);
+  h.str(c.task);
+  h.str(c.algo);
+  h.u32(static_cast<uint32_t>(c.sizes.size()));
+  for (int s : c.sizes) h.u32(static_cast<uint32_t>(s));
+  for (Activation a : c.acts) h.u32(static_cast<uint32_t>(a));
+  h.i64(episode);
+  h.u64(body.size());
+  std::string out = h.take();
+  std::memcpy(&out[0], kCheckpointMagic, 8);
+  const uint64_t checksum = fnv1a64(body.data(), body.size(), fnv1a64(out.data(), out.size()));
+  out.append(reinterpret_cast<const char*>(&checksum), 8);
+  out += body;
   return out;
 }
 
-PolicyCheckpoint decode_checkpoint(const std::string& bytes, const std::string& label) {
-  Reader r(bytes, label);
-  r.need(8, "magic");
-  if (std::memcmp(r.here(), kCheckpointMagic, 8) != 0)
-    throw Error("checkpoint " + label + ": not a superl checkpoint (wrong magic)");
-  r.skip(8);
-  const uint32_t version = r.u32("version");
-  if (version > kCheckpointVersion)
-    throw Error("checkpoint " + label + ": format version " + std::to_string(version) +
-                " is newer than this superl reads (" + std::to_string(kCheckpointVersion) + ")");
-  if (version == 0) throw Error("checkpoint " + label + ": format version 0 is invalid");
-  PolicyCheckpoint c;
-  c.task = r.str("task name");
-  c.algo = r.str("algo name");
+// the header; throws naming the file. Reads only the header bytes.
+CheckpointHeader parse_header(const std::string& bytes, const std::string& label) {
+  Reader r(bytes, label_of(label));
+  CheckpointHeader h;
+  if (bytes.size() < 8)
+    r.fail("truncated (" + std::to_string(bytes.size()) + " bytes, not even a header)");
+  if (std::memcmp(bytes.data(), kCheckpointMagic, 8) != 0)
+    r.fail("not a superl checkpoint (wrong magic)");
+  r.u64("magic");
+  h.version = r.u32("version");
+  if (h.version == 0) r.fail("format version 0 is invalid");
+  if (h.version > kCheckpointVersion)
+    r.fail("format version " + std::to_string(h.version) + " is newer than this superl reads (" +
+           std::to_string(kCheckpointVersion) + "); use a newer superl");
+  h.task = r.str("task name", kMaxString);
+  h.algo = r.str("algo name", kMaxString);
   const uint32_t nsizes = r.u32("layer count");
   if (nsizes < 2 || nsizes > kMaxLayers)
-    throw Error("checkpoint " + label + ": " + std::to_string(nsizes) +
-                " layer sizes (corrupt header)");
-  uint64_t nparams = 0;
+    r.fail(std::to_string(nsizes) + " layer sizes (corrupt header)");
   for (uint32_t i = 0; i < nsizes; ++i) {
-    uint32_t s = r.u32("layer sizes");
-    if (s == 0 || s > 1024)
-      throw Error("checkpoint " + label + ": layer width " + std::to_string(s) + " (corrupt header)");
-    c.sizes.push_back(static_cast<int>(s));
-    if (i > 0) nparams += static_cast<uint64_t>(c.sizes[i - 1]) * s + s;
+    const uint32_t s = r.u32("layer sizes");
+    if (s == 0 || s > kMaxWidth)
+      r.fail("layer width " + std::to_string(s) + " (corrupt header)");
+    h.sizes.push_back(static_cast<int>(s));
   }
   for (uint32_t i = 0; i + 1 < nsizes; ++i) {
-    uint32_t a = r.u32("activations");
+    const uint32_t a = r.u32("activations");
     if (a > static_cast<uint32_t>(Activation::kTanh))
-      throw Error("checkpoint " + label + ": unknown activation " + std::to_string(a));
-    c.acts.push_back(static_cast<Activation>(a));
+      r.fail("unknown activation " + std::to_string(a));
+    h.acts.push_back(static_cast<Activation>(a));
   }
-  const uint64_t payload = r.u64("payload size");
-  const uint64_t checksum = r.u64("checksum");
-  if (payload > kMaxPayload || payload != nparams * sizeof(float))
-    throw Error("checkpoint " + label + ": payload of " + std::to_string(payload) +
-                " bytes does not match the network's " + std::to_string(nparams) + " parameters");
-  if (r.left() < payload)
-    throw Error("checkpoint " + label + ": truncated (" + std::to_string(r.left()) + " of " +
-                std::to_string(payload) + " payload bytes)");
-  if (r.left() > payload)
-    throw Error("checkpoint " + label + ": " + std::to_string(r.left() - payload) +
+  if (h.version >= 2) {
+    h.episode = r.i64("episode");
+    if (h.episode < 0 || h.episode > kMaxEpisode)
+      r.fail("episode " + std::to_string(h.episode) + " (corrupt header)");
+  }
+  h.payload = r.u64("payload size");
+  h.checksum = r.u64("checksum");
+  h.header_bytes = bytes.size() - r.left();
+  if (h.payload > kMaxPayload)
+    r.fail("payload of " + std::to_string(h.payload) + " bytes (corrupt header)");
+  return h;
+}
+
+struct Decoded {
+  CheckpointHeader header;
+  PolicyCheckpoint policy;
+  bool has_state = false;
+  std::string state;
+};
+
+Decoded decode(const std::string& bytes, const std::string& label) {
+  Decoded d;
+  CheckpointHeader& h = d.header;
+  h = parse_header(bytes, label);
+  const std::string where = label_of(label);
+  auto fail = [&](const std::string& why) -> void { throw Error(where + ": " + why); };
+  const uint64_t nparams = nparams_of(h.sizes);
+  if (h.version == 1 && h.payload != nparams * sizeof(float))
+    fail("payload of " + std::to_string(h.payload) + " bytes does not match the network's " +
+         std::to_string(nparams) + " parameters");
+  const size_t left = bytes.size() - h.header_bytes;
+  if (left < h.payload)
+    fail("truncated (" + std::to_string(left) + " of " + std::to_string(h.payload) +
+         " payload bytes)");
+  if (left > h.payload)
+    fail(std::to_string(left - h.payload) + " unexpected bytes after the payload");
+  const char* payload = bytes.data() + h.header_bytes;
+  const uint64_t checksum =
+      h.version == 1 ? fnv1a64(payload, h.payload)
+                     : fnv1a64(payload, h.payload, fnv1a64(bytes.data(), h.header_bytes - 8));
+  if (checksum != h.checksum) fail("checksum mismatch (the file is corrupt)");
+
+  d.policy.task = h.task;
+  d.policy.algo = h.algo;
+  d.policy.sizes = h.sizes;
+  d.policy.acts = h.acts;
+  d.policy.genome.resize(nparams);
+  if (h.version == 1) {
+    std::memcpy(d.policy.genome.data(), payload, h.payload);
+    return d;
+  }
+  Reader r(payload, h.payload, where);
+  Reader policy = r.section("PLCY", "policy");
+  if (policy.left() != nparams * sizeof(float))
+    policy.fail("a policy of " + std::to_string(policy.left()) + " bytes does not match the "
+                "network's " + std::to_string(nparams) + " parameters");
+  std::memcpy(d.policy.genome.data(), policy.cursor(), policy.left());
+  if (r.left() > 0) {
+    Reader state = r.section("TRAN", "training state");
+    d.has_state = true;
+    d.state.assign(state.cursor(), state.left());
+  }
+  r.finish();
+  return d;
+}
+
+std::string read_checkpoint_file(const std::string& path) {
+  // the header says how long the file must be: nothing beyond that is read
+  const CheckpointHeader h = parse_header(read_file_prefix(path, kMaxHeader), path);
+  const uint64_t expected = h.header_bytes + h.payload;
+  const uint64_t size = static_cast<uint64_t>(file_size(path));
+  if (size < expected)
+    throw Error(label_of(path) + ": truncated (" + std::to_string(size - h.header_bytes) + " of " +
+                std::to_string(h.payload) + " payload bytes)");
+  if (size > expected)
+    throw Error(label_of(path) + ": " + std::to_string(size - expected) +
                 " unexpected bytes after the payload");
-  if (fnv1a64(r.here(), payload) != checksum)
-    throw Error("checkpoint " + label + ": checksum mismatch (the file is corrupt)");
-  c.genome.resize(nparams);
-  std::memcpy(c.genome.data(), r.here(), payload);
+  return read_file(path);
+}
+
+}  // namespace
+
+std::string encode_checkpoint(const PolicyCheckpoint& c) { return encode(c, 0, nullptr); }
+
+std::string encode_checkpoint(const TrainingCheckpoint& c) {
+  return encode(c.policy, c.episode, &c.state);
+}
+
+PolicyCheckpoint decode_checkpoint(const std::string& bytes, const std::string& label) {
+  return decode(bytes, label).policy;
+}
+
+TrainingCheckpoint decode_training_checkpoint(const std::string& bytes,
+                                              const std::string& label) {
+  Decoded d = decode(bytes, label);
+  if (!d.has_state)
+    throw Error(label_of(label) + ": holds a policy only (format version " +
+                std::to_string(d.header.version) + ", no training state): a run cannot continue "
+                "from it");
+  TrainingCheckpoint c;
+  c.policy = std::move(d.policy);
+  c.episode = d.header.episode;
+  c.state = std::move(d.state);
   return c;
+}
+
+CheckpointHeader decode_checkpoint_header(const std::string& bytes, const std::string& label) {
+  return parse_header(bytes, label);
 }
 
 void save_checkpoint(const std::string& path, const PolicyCheckpoint& c) {
   write_file_atomic(path, encode_checkpoint(c));
 }
 
+void save_checkpoint(const std::string& path, const TrainingCheckpoint& c) {
+  write_file_atomic(path, encode_checkpoint(c));
+}
+
 PolicyCheckpoint load_checkpoint(const std::string& path) {
-  return decode_checkpoint(read_file(path), path);
+  return decode_checkpoint(read_checkpoint_file(path), path);
+}
+
+TrainingCheckpoint load_training_checkpoint(const std::string& path) {
+  return decode_training_checkpoint(read_checkpoint_file(path), path);
+}
+
+CheckpointHeader load_checkpoint_header(const std::string& path) {
+  return parse_header(read_file_prefix(path, kMaxHeader), path);
 }
 
 }  // namespace superl

@@ -1,6 +1,23 @@
-// checkpoint files: a header (magic, format version, task, algo, network shape, payload size,
-// checksum) and a payload. Reading is bounded by the header's sizes and every field is checked
-// before anything is used: a truncated, corrupt, foreign or mismatched file is a clear error.
+// checkpoint files: a header (magic, format version, task, algo, acting network shape,
+// episodes trained, payload size, checksum) and a payload of tagged sections. Reading is
+// bounded by the header's sizes and every field is checked before anything is used: a
+// truncated, corrupt, foreign or mismatched file is a clear error naming the file.
+//
+// format version 2 (all numbers in the machine's byte order, little-endian on x86 and arm):
+//   char[8]  magic "SUPERLCK"
+//   u32      version (2)
+//   u32+str  task, algo                              (each at most 256 bytes)
+//   u32      nsizes; u32 sizes[nsizes]               acting network widths, input first
+//   u32      acts[nsizes - 1]                        Activation after each layer
+//   u64      episode                                 training episodes done (0: a bare policy)
+//   u64      payload size
+//   u64      checksum: FNV-1a 64 of every header byte before it, then of the payload
+//   payload  sections, each char[4] tag, u64 size, content:
+//     "PLCY" the acting network's flat parameters, float[nparams]   (always, first)
+//     "TRAN" the training state (run/trainer.cc)                     (training checkpoints)
+// eval, render and verify read the policy section only; `train --resume` needs both.
+// Version 1 files (the same header without `episode`, the payload the bare parameters) are
+// still read as policies.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -11,7 +28,7 @@
 namespace superl {
 
 constexpr char kCheckpointMagic[8] = {'S', 'U', 'P', 'E', 'R', 'L', 'C', 'K'};
-constexpr uint32_t kCheckpointVersion = 1;
+constexpr uint32_t kCheckpointVersion = 2;
 
 struct PolicyCheckpoint {
   std::string task;                 // registry name
@@ -21,14 +38,40 @@ struct PolicyCheckpoint {
   std::vector<float> genome;        // the acting network's flat parameters
 };
 
-// 64-bit FNV-1a
-uint64_t fnv1a64(const void* data, size_t n);
+// a checkpoint a run can continue from
+struct TrainingCheckpoint {
+  PolicyCheckpoint policy;
+  int64_t episode = 0;   // training episodes done
+  std::string state;     // the content of the "TRAN" section
+};
 
-std::string encode_checkpoint(const PolicyCheckpoint& c);
-// throws superl::Error "checkpoint LABEL: <reason>"
+// the header alone (choosing the newest checkpoint without reading whole files)
+struct CheckpointHeader {
+  uint32_t version = 0;
+  std::string task, algo;
+  std::vector<int> sizes;
+  std::vector<Activation> acts;
+  int64_t episode = 0;
+  uint64_t payload = 0;   // payload bytes
+  uint64_t checksum = 0;
+  size_t header_bytes = 0;  // where the payload starts
+};
+
+// 64-bit FNV-1a, continuing from `h` (the offset basis for a fresh hash)
+uint64_t fnv1a64(const void* data, size_t n, uint64_t h = 0xcbf29ce484222325ull);
+
+std::string encode_checkpoint(const PolicyCheckpoint& c);    // policy section only
+std::string encode_checkpoint(const TrainingCheckpoint& c);  // policy and training state
+// throw superl::Error "checkpoint LABEL: <reason>"
 PolicyCheckpoint decode_checkpoint(const std::string& bytes, const std::string& label);
+TrainingCheckpoint decode_training_checkpoint(const std::string& bytes, const std::string& label);
+CheckpointHeader decode_checkpoint_header(const std::string& bytes, const std::string& label);
 
-void save_checkpoint(const std::string& path, const PolicyCheckpoint& c);  // crash-safe
+void save_checkpoint(const std::string& path, const PolicyCheckpoint& c);    // crash-safe
+void save_checkpoint(const std::string& path, const TrainingCheckpoint& c);  // crash-safe
+// read at most what the header announces; the file must be exactly that long
 PolicyCheckpoint load_checkpoint(const std::string& path);
+TrainingCheckpoint load_training_checkpoint(const std::string& path);
+CheckpointHeader load_checkpoint_header(const std::string& path);
 
 }  // namespace superl
