@@ -15,6 +15,7 @@
 #include "rl/algos.h"
 #include "run/bench.h"
 #include "run/checkpoint.h"
+#include "run/train_cli.h"
 #include "run/trainer.h"
 #include "sim/registry.h"
 #include "verify/verify_cli.h"
@@ -25,89 +26,8 @@ namespace {
 
 const char* kSubcommands[] = {"train", "eval", "render", "list", "bench", "verify"};
 
-// the options shared by commands that build a run configuration
-struct RunFlags {
-  std::string task, algo, scene, config_file, out = "runs";
-  int seed = 1, episodes = 0, threads = 0;
-  std::vector<std::string> sets;
-  bool quiet = false;
-  int video_every = 0;
-  std::string lcm_url, lcm_prefix;
-  bool no_lcm = false;
-  CLI::Option* lcm_opt = nullptr;
-  CLI::Option *task_opt = nullptr, *algo_opt = nullptr, *seed_opt = nullptr,
-              *episodes_opt = nullptr, *scene_opt = nullptr;
-};
-
-void add_run_flags(CLI::App* cmd, RunFlags& f) {
-  f.task_opt = cmd->add_option("--task", f.task, "task: " + task_names() + " (default aquatic)");
-  f.algo_opt = cmd->add_option("--algo", f.algo, "algorithm: " + algo_names() + " (default gppo)");
-  f.seed_opt = cmd->add_option("--seed", f.seed, "seed of every random stream (default 1)");
-  f.episodes_opt = cmd->add_option(
-      "--episodes", f.episodes, "training episodes (default: enough for the paper's threshold)");
-  cmd->add_option("--threads", f.threads, "threads for the genetic evaluation (default: all cores)");
-  cmd->add_option("--config", f.config_file, "TOML file of hyper-parameters");
-  cmd->add_option("--set", f.sets, "override one hyper-parameter: key=value (repeatable)")
-      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-  cmd->add_option("--out", f.out, "parent folder of run folders (default runs)");
-  f.scene_opt = cmd->add_option("--scene", f.scene, "MJCF scene file instead of the task's own");
-  cmd->add_flag("--quiet", f.quiet, "no progress lines");
-  f.lcm_opt = cmd->add_option("--lcm", f.lcm_url,
-                              "LCM URL for live metrics (default: $LCM_DEFAULT_URL or LCM's "
-                              "udpm://239.255.76.67:7667?ttl=0); watch with tools/lcm-spy");
-  CLI::Option* no_lcm_opt = cmd->add_flag("--no-lcm", f.no_lcm, "do not publish live metrics");
-  f.lcm_opt->excludes(no_lcm_opt);
-  cmd->add_option("--lcm-channel-prefix", f.lcm_prefix,
-                  "prefix of the channels SUPERL_EPISODE, SUPERL_GENETIC, SUPERL_LEARNER");
-}
-
-// defaults < algorithm defaults < --config file < --set < explicit flags
-RunConfig resolve_config(const RunFlags& f, std::string* toml_out) {
-  // the file may name the task and algorithm; flags win
-  RunConfig probe;
-  if (!f.config_file.empty()) {
-    Config c;
-    probe.bind(c);
-    c.load_file(f.config_file);
-  }
-  RunConfig cfg;
-  cfg.run.task = f.task_opt->count() ? f.task : probe.run.task;
-  cfg.run.algo = f.algo_opt->count() ? f.algo : probe.run.algo;
-  const AlgoSpec& algo = algo_spec(cfg.run.algo);
-  const TaskSpec& spec = task_spec(cfg.run.task);
-  std::string scene = f.scene_opt->count() ? f.scene : probe.run.scene;
-  // the task's info decides some defaults (discrete or continuous heads)
-  LoadedTask loaded = load_task(spec.name, scene);
-  const TaskInfo& info = loaded.task->info();
-  if (algo.needs_discrete && !info.discrete)
-    throw UsageError("--algo " + algo.name + " needs a discrete-action task; " + spec.name +
-                     " is continuous (use ppo or gppo)");
-  cfg.apply_algo_defaults(algo, info);
-  Config c;
-  cfg.bind(c);
-  if (!f.config_file.empty()) c.load_file(f.config_file);
-  for (const auto& s : f.sets) c.set(s);
-  cfg.run.task = spec.name;
-  cfg.run.algo = algo.name;
-  cfg.run.scene = scene;
-  if (f.seed_opt->count()) cfg.run.seed = f.seed;
-  if (f.episodes_opt->count()) {
-    if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
-    cfg.run.episodes = f.episodes;
-  }
-  if (cfg.run.episodes <= 0) cfg.run.episodes = default_episodes(cfg.run.task, cfg.run.algo);
-  if (f.threads < 0) throw UsageError("--threads must be positive (got " + std::to_string(f.threads) + ")");
-  if (toml_out) *toml_out = c.to_toml();
-  return cfg;
-}
-
-int cmd_train(const RunFlags& f) {
-  TrainOptions opt;
-  opt.config = resolve_config(f, &opt.config_text);
-  opt.out = f.out;
-  opt.threads = f.threads;
-  opt.quiet = f.quiet;
-  opt.video_every = f.video_every;
+int cmd_train(const TrainFlags& f) {
+  TrainOptions opt = train_options(f);
   // before train(): a malformed --lcm is a usage error before any run folder exists
   std::unique_ptr<MetricsSink> lcm_sink;
   if (!f.no_lcm) {
@@ -118,7 +38,14 @@ int cmd_train(const RunFlags& f) {
     lcm_sink = make_lcm_sink(lo);
     opt.sinks.push_back(lcm_sink.get());
   }
-  train(opt);
+  opt.stop = stop_on_signals();
+  const TrainResult r = train(opt);
+  if (r.interrupted) {
+    std::fprintf(stderr,
+                 "interrupted at episode %d: checkpoint %s; resume with superl train --resume %s\n",
+                 r.episodes, r.checkpoint.c_str(), r.folder.c_str());
+    return 128 + r.interrupted;  // the shell's convention: 130 for SIGINT, 143 for SIGTERM
+  }
   return 0;
 }
 
@@ -267,12 +194,9 @@ int main(int argc, char** argv) {
   CLI::App app{"superl: Supe-RL (genetic soft updates for deep RL) for robot navigation, in one "
                "binary"};
   app.require_subcommand(1, 1);
-  RunFlags train_flags;
+  TrainFlags train_flags;
   CLI::App* train_cmd = app.add_subcommand("train", "train a policy (the default command)");
-  add_run_flags(train_cmd, train_flags);
-  train_cmd->add_option("--video-every", train_flags.video_every,
-                        "every K episodes, an MP4 of the greedy agent in RUN/videos/episode_K.mp4 "
-                        "(default 0: none)");
+  add_train_flags(train_cmd, train_flags);
 
   EvalFlags eval_flags;
   CLI::App* eval_cmd =

@@ -1,18 +1,25 @@
 #include "io/csv_sink.h"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstring>
 
 #include "core/error.h"
+#include "core/fs.h"
 
 namespace superl {
 
 namespace {
-std::FILE* open_csv(const std::string& path, const char* header) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
+std::FILE* open_csv(const std::string& path, const char* header, bool append) {
+  std::FILE* f = std::fopen(path.c_str(), append ? "a" : "w");
   if (!f) throw Error("cannot write " + path + ": " + std::strerror(errno));
-  std::fprintf(f, "%s\n", header);
-  std::fflush(f);
+  if (!append) std::fprintf(f, "%s\n", header);
+  if (std::fflush(f) != 0) {
+    const int err = errno;
+    std::fclose(f);
+    throw Error("cannot write " + path + ": " + std::strerror(err));
+  }
   return f;
 }
 void check(std::FILE* f, const std::string& path) {
@@ -30,9 +37,23 @@ const char* CsvSink::genetic_header() {
          "transitions_shared,eval_wall_s";
 }
 
-CsvSink::CsvSink(const std::string& folder, bool genetic) : folder_(folder) {
-  episodes_ = open_csv(folder + "/episodes.csv", episodes_header());
-  if (genetic) genetic_ = open_csv(folder + "/genetic.csv", genetic_header());
+CsvSink::CsvSink(const std::string& folder, bool genetic, bool append) : folder_(folder) {
+  episodes_ = open_csv(folder + "/episodes.csv", episodes_header(), append);
+  try {
+    if (genetic) genetic_ = open_csv(folder + "/genetic.csv", genetic_header(), append);
+  } catch (...) {
+    std::fclose(episodes_);
+    throw;
+  }
+}
+
+void CsvSink::sync() {
+  for (auto [f, name] : {std::pair<std::FILE*, const char*>{episodes_, "/episodes.csv"},
+                         {genetic_, "/genetic.csv"}}) {
+    if (!f) continue;
+    if (std::fflush(f) != 0 || ::fsync(fileno(f)) != 0)
+      throw Error("cannot write " + folder_ + name + ": " + std::strerror(errno));
+  }
 }
 
 CsvSink::~CsvSink() {
@@ -61,6 +82,28 @@ void CsvSink::genetic(const GeneticRecord& g) {
 void CsvSink::end() {
   check(episodes_, folder_ + "/episodes.csv");
   if (genetic_) check(genetic_, folder_ + "/genetic.csv");
+}
+
+CsvPrefix read_csv_prefix(const std::string& path, const char* header, long rows) {
+  const std::string text = read_file(path);
+  CsvPrefix out;
+  const size_t line_end = text.find('\n');
+  if (line_end == std::string::npos || text.compare(0, line_end, header) != 0)
+    throw Error(path + ": not the CSV this run writes (its first line is not the header '" +
+                std::string(header) + "')");
+  size_t end = line_end + 1;
+  while (static_cast<long>(out.rows.size()) < rows) {
+    const size_t next = text.find('\n', end);
+    if (next == std::string::npos) break;  // no complete line left
+    out.rows.push_back(text.substr(end, next - end));
+    end = next + 1;
+  }
+  if (static_cast<long>(out.rows.size()) < rows)
+    throw Error(path + " has " + std::to_string(out.rows.size()) + " complete rows but the "
+                "checkpoint was written after " + std::to_string(rows) + ": rows are missing, "
+                "the run cannot continue without a gap");
+  out.bytes = static_cast<long>(end);
+  return out;
 }
 
 }  // namespace superl

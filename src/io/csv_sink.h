@@ -3,6 +3,7 @@
 #pragma once
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "run/metrics.h"
 
@@ -10,8 +11,11 @@ namespace superl {
 
 class CsvSink : public MetricsSink {
  public:
-  CsvSink(const std::string& folder, bool genetic);
+  // append: go on writing existing files (cut back to a checkpoint by truncate_csv), no header
+  CsvSink(const std::string& folder, bool genetic, bool append = false);
   ~CsvSink() override;
+  // fsyncs both files, so that every row written survives a power loss (before a checkpoint)
+  void sync();
   void episode(const EpisodeRecord& e) override;
   void genetic(const GeneticRecord& g) override;
   void end() override;
@@ -24,5 +28,14 @@ class CsvSink : public MetricsSink {
   std::FILE* genetic_ = nullptr;
   std::string folder_;
 };
+
+// the first `rows` complete rows of the CSV at `path` (the count a checkpoint recorded), and the
+// bytes they end at, header included. Throws superl::Error naming the file when its first line is
+// not `header` or it has fewer rows.
+struct CsvPrefix {
+  std::vector<std::string> rows;
+  long bytes = 0;
+};
+CsvPrefix read_csv_prefix(const std::string& path, const char* header, long rows);
 
 }  // namespace superl

@@ -1,5 +1,6 @@
 // `superl train`: one run, read top to bottom in train()
 #pragma once
+#include <atomic>
 #include <memory>
 #include <string>
 #include <vector>
@@ -14,6 +15,16 @@ struct TrainOptions {
   RunConfig config;             // resolved hyper-parameters (and task, algo, seed, episodes)
   std::string config_text;      // the resolved config.toml
   std::string out = "runs";     // parent folder of run folders
+  // resume: continue this run folder from its newest checkpoint, with the hyper-parameters of
+  // its config.toml (config, config_text and out are then not used), truncating its CSVs back
+  // to the checkpoint and appending; the result is the same as one uninterrupted run
+  std::string resume;
+  int episodes = 0;             // with resume: the new total of episodes; 0: the run's own
+  int checkpoint_every = 100;   // full-state checkpoints/epNNNNNN.ckpt every K episodes; 0: none
+  int keep_checkpoints = 3;     // periodic checkpoints kept, the newest (0: all)
+  // polled after every episode: once non-zero (a signal number), the run writes a checkpoint
+  // and returns with TrainResult::interrupted set
+  const std::atomic<int>* stop = nullptr;
   int threads = 0;              // genetic evaluation threads; 0: all cores
   bool quiet = false;           // no progress lines
   std::vector<MetricsSink*> sinks;  // extra sinks (LCM); CSVs are always written
@@ -33,9 +44,19 @@ struct TrainResult {
   int diverged = 0;
   int episode_at_threshold = -1;   // first episode with success_rate >= threshold
   double wall_at_threshold = -1.0;
+  int start_episode = 0;           // episodes done before this call (resume), else 0
+  int interrupted = 0;             // the stop value that ended the run early, else 0
+  std::string checkpoint;          // the last checkpoint written, relative to the folder
 };
 
 TrainResult train(const TrainOptions& opt);
+
+// the resolved config of a run folder (its config.toml); UsageError when the folder is not a run
+RunConfig read_run_config(const std::string& folder);
+// a hash of everything in the config but the episode target: a resumed run must match it
+uint64_t config_fingerprint(const RunConfig& config);
+// checkpoints/epNNNNNN.ckpt
+std::string checkpoint_name(int episode);
 
 // `superl eval`: the greedy policy on a fixed seeded set of episodes (paper Table 1)
 struct EvalResult {
