@@ -178,13 +178,19 @@ void load_physics(Reader& r, const mjModel* m, mjData* d) {
   }
   for (mjtNum v : buf)
     if (!std::isfinite(v)) r.fail("the physics state is not finite");
-  at = 0;
-  for (int i = 0; i < 11; ++i) {
-    if (sizes[i]) std::memcpy(dest[i], buf.data() + at, sizeof(mjtNum) * sizes[i]);
-    at += sizes[i];
-  }
-  // mj_forward reads the warm start but does not write it: the next mj_step sees the saved one
+  auto restore = [&] {
+    size_t off = 0;
+    for (int i = 0; i < 11; ++i) {
+      if (sizes[i]) std::memcpy(dest[i], buf.data() + off, sizeof(mjtNum) * sizes[i]);
+      off += sizes[i];
+    }
+  };
+  restore();
+  // derived quantities (poses, contacts, sensors) for the restored state; mj_forward
+  // normalises quaternions in qpos in place, so the saved inputs go back bit for bit after it
+  // (normalising twice is not always the identity in floating point)
   mj_forward(m, d);
+  restore();
   clear_warnings(d);
 }
 
