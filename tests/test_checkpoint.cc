@@ -3,7 +3,10 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "core/fs.h"
+#include "core/serial.h"
 #include "run/checkpoint.h"
+#include "run_helpers.h"
 
 using namespace superl;
 
@@ -63,4 +66,144 @@ TEST_CASE("damaged checkpoints are rejected", "[checkpoint]") {
   PolicyCheckpoint wrong = sample();
   wrong.genome.pop_back();
   CHECK_THAT(error_of(encode_checkpoint(wrong)), Catch::Contains("does not match"));
+}
+
+namespace {
+TrainingCheckpoint training_sample() {
+  TrainingCheckpoint t;
+  t.policy = sample();
+  t.episode = 1234;
+  Writer w;
+  w.begin("TRNR");
+  w.i64(1234);
+  w.floats(std::vector<float>{1.0f, -0.0f, 3.5f});
+  w.end();
+  t.state = w.take();
+  return t;
+}
+std::string training_error_of(const std::string& bytes) {
+  try {
+    decode_training_checkpoint(bytes, "t.ckpt");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "<accepted>";
+}
+}  // namespace
+
+TEST_CASE("training checkpoint round trip, and the policy reader on it", "[checkpoint]") {
+  const TrainingCheckpoint t = training_sample();
+  const std::string bytes = encode_checkpoint(t);
+  const TrainingCheckpoint back = decode_training_checkpoint(bytes, "t.ckpt");
+  CHECK(back.episode == 1234);
+  CHECK(back.state == t.state);
+  CHECK(back.policy.genome == t.policy.genome);
+  CHECK(encode_checkpoint(back) == bytes);  // byte-identical re-encoding
+  // eval, render and verify read the policy section of the same file
+  const PolicyCheckpoint p = decode_checkpoint(bytes, "t.ckpt");
+  CHECK(p.genome == t.policy.genome);
+  CHECK(p.sizes == t.policy.sizes);
+  const CheckpointHeader h = decode_checkpoint_header(bytes, "t.ckpt");
+  CHECK(h.episode == 1234);
+  CHECK(h.version == 2);
+  CHECK(h.header_bytes + h.payload == bytes.size());
+  // a bare policy cannot be resumed from
+  CHECK_THAT(training_error_of(encode_checkpoint(sample())), Catch::Contains("holds a policy only"));
+}
+
+TEST_CASE("format version 1 files are still read as policies", "[checkpoint]") {
+  // v1: magic, version 1, task, algo, shape, payload size, FNV-1a of the payload, the floats
+  const PolicyCheckpoint c = sample();
+  Writer w;
+  w.u64(0);
+  w.u32(1);
+  w.str(c.task);
+  w.str(c.algo);
+  w.u32(static_cast<uint32_t>(c.sizes.size()));
+  for (int s : c.sizes) w.u32(s);
+  for (Activation a : c.acts) w.u32(static_cast<uint32_t>(a));
+  const uint64_t payload = c.genome.size() * sizeof(float);
+  w.u64(payload);
+  w.u64(fnv1a64(c.genome.data(), payload));
+  std::string v1 = w.take();
+  std::memcpy(&v1[0], kCheckpointMagic, 8);
+  v1.append(reinterpret_cast<const char*>(c.genome.data()), payload);
+  const PolicyCheckpoint d = decode_checkpoint(v1, "v1.ckpt");
+  CHECK(d.genome == c.genome);
+  CHECK(d.task == "aquatic");
+  CHECK_THAT(training_error_of(v1), Catch::Contains("format version 1"));
+  v1[v1.size() - 2] ^= 1;
+  CHECK_THAT(error_of(v1), Catch::Contains("checksum"));
+}
+
+TEST_CASE("damaged training checkpoints are rejected, reads bounded by the header",
+          "[checkpoint]") {
+  const std::string good = encode_checkpoint(training_sample());
+  for (size_t n = 0; n < good.size(); ++n)
+    CHECK_THAT(training_error_of(good.substr(0, n)), Catch::Contains("t.ckpt"));
+  // any flipped byte after the magic and version: a clear error, never a crash
+  for (size_t i = 12; i < good.size(); ++i) {
+    std::string bad = good;
+    bad[i] ^= 0x04;
+    CHECK_THAT(training_error_of(bad), Catch::Contains("t.ckpt"));
+  }
+  // the episode field is covered by the checksum
+  std::string episode = good;
+  episode[decode_checkpoint_header(good, "t").header_bytes - 24] ^= 1;
+  CHECK_THAT(training_error_of(episode), Catch::Contains("checksum"));
+
+  // files: the header's sizes decide how much is read
+  test::TempRoot tmp;
+  const std::string path = tmp.path + "/t.ckpt";
+  write_file_atomic(path, good.substr(0, good.size() - 1));
+  CHECK_THROWS_WITH(load_training_checkpoint(path), Catch::Contains(path) &&
+                                                        Catch::Contains("truncated"));
+  write_file_atomic(path, good + std::string(1 << 20, 'x'));
+  CHECK_THROWS_WITH(load_checkpoint(path), Catch::Contains("1048576 unexpected bytes"));
+  write_file_atomic(path, "SUPERLC");
+  CHECK_THROWS_WITH(load_checkpoint(path), Catch::Contains("truncated"));
+  write_file_atomic(path, good);
+  CHECK(load_training_checkpoint(path).episode == 1234);
+}
+
+TEST_CASE("the state reader checks every count and tag against the remaining bytes",
+          "[checkpoint]") {
+  Writer w;
+  w.begin("ABCD");
+  w.floats(std::vector<float>(5, 1.0f));
+  w.i32(7);
+  w.end();
+  const std::string bytes = w.take();
+  {
+    Reader r(bytes, "f");
+    Reader s = r.section("ABCD", "abcd");
+    std::vector<float> v(4);
+    CHECK_THROWS_WITH(s.floats(v, "weights"),
+                      Catch::Contains("f, section abcd: weights: 5 elements where 4 are expected"));
+  }
+  {
+    Reader r(bytes, "f");
+    CHECK_THROWS_WITH(r.section("WXYZ", "wxyz"), Catch::Contains("found tag 'ABCD'"));
+  }
+  {
+    // a huge count is refused before any allocation or copy
+    Writer h;
+    h.u64(1ull << 60);
+    const std::string b = h.take();
+    Reader r(b, "f");
+    CHECK_THROWS_WITH(r.float_count(1000, "replay"), Catch::Contains("at most 1000"));
+    Reader r2(b, "f");
+    CHECK_THROWS_WITH(r2.float_count(1ull << 62, "replay"), Catch::Contains("truncated"));
+  }
+  {
+    Reader r(bytes, "f");
+    Reader s = r.section("ABCD", "abcd");
+    std::vector<float> v(5);
+    s.floats(v, "weights");
+    CHECK(s.i32("count") == 7);
+    s.finish();
+    r.finish();
+    Reader again(bytes, "f");
+    CHECK_THROWS_WITH(again.finish(), Catch::Contains("unexpected bytes"));
+  }
 }

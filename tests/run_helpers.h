@@ -1,0 +1,108 @@
+// helpers for tests that train: tiny runs, run folders, CSV rows without the wall-clock column
+#pragma once
+#include <catch2/catch.hpp>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "core/fs.h"
+#include "rl/algos.h"
+#include "run/trainer.h"
+#include "sim/registry.h"
+
+namespace superl {
+namespace test {
+
+// a fresh folder under /tmp, removed when the test ends
+struct TempRoot {
+  std::string path;
+  TempRoot() {
+    char tmpl[] = "/tmp/superl_test_XXXXXX";
+    const char* made = mkdtemp(tmpl);
+    REQUIRE(made != nullptr);
+    path = made;
+  }
+  ~TempRoot() { std::filesystem::remove_all(path); }
+};
+
+inline std::vector<std::string> lines_of(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> out;
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+// rows without their last column (wall_s of episodes.csv, eval_wall_s of genetic.csv)
+inline std::vector<std::string> without_wall(const std::vector<std::string>& rows) {
+  std::vector<std::string> out;
+  for (const auto& r : rows) out.push_back(r.substr(0, r.find_last_of(',')));
+  return out;
+}
+inline std::vector<std::string> csv_rows(const std::string& path) {
+  return without_wall(lines_of(path));
+}
+
+// the options of a tiny run: a genetic evaluation every 2 episodes of 3 children on 2
+// episodes, short PPO rollouts and Rainbow's warm-up (so that both update within a few
+// episodes); `scene` replaces the task's scene when not empty
+inline TrainOptions tiny_run(const std::string& task, const std::string& algo, int episodes,
+                             const std::string& out, int seed = 7, int threads = 1,
+                             const std::string& scene = "") {
+  TrainOptions opt;
+  const AlgoSpec& a = algo_spec(algo);
+  LoadedTask lt = load_task(task, scene);
+  opt.config.apply_algo_defaults(a, lt.task->info());
+  opt.config.run.scene = scene;
+  Config c;
+  opt.config.bind(c);
+  c.set("run.seed=" + std::to_string(seed));
+  c.set("run.episodes=" + std::to_string(episodes));
+  c.set("genetic.every=2");
+  c.set("genetic.population=3");
+  c.set("genetic.eval_episodes=2");
+  c.set("ppo.horizon=64");
+  c.set("ppo.minibatch=32");
+  c.set("rainbow.warmup_steps=50");
+  opt.config_text = c.to_toml();
+  opt.out = out;
+  opt.threads = threads;
+  opt.quiet = true;
+  return opt;
+}
+
+// a copy of a task's scene with some <custom><numeric> data replaced, written to `path`
+inline std::string edited_scene(const std::string& task,
+                                const std::vector<std::pair<std::string, std::string>>& values,
+                                const std::string& path) {
+  std::string xml = read_file(default_scene_path(task_spec(task)));
+  for (const auto& [name, data] : values) {
+    const std::string key = "name=\"" + name + "\" data=\"";
+    const size_t at = xml.find(key);
+    REQUIRE(at != std::string::npos);
+    const size_t begin = at + key.size();
+    xml.replace(begin, xml.find('"', begin) - begin, data);
+  }
+  write_file_atomic(path, xml);
+  return path;
+}
+
+// an aquatic scene where random actions often reach the target, and after a success often
+// the next one: episodes continue from the boat's pose across checkpoints
+inline std::string easy_aquatic_scene(const std::string& folder) {
+  return edited_scene("aquatic",
+                      {{"aquatic_success_radius", "1.45"}, {"aquatic_target_distance", "1.5 1.6"}},
+                      folder + "/easy_aquatic.xml");
+}
+
+// likewise for the indoor robot
+inline std::string easy_indoor_scene(const std::string& folder) {
+  return edited_scene("indoor", {{"indoor_success_radius", "0.45"}}, folder + "/easy_indoor.xml");
+}
+
+}  // namespace test
+}  // namespace superl

@@ -1,0 +1,510 @@
+// checkpoints and resume: a run stopped at episode K (cleanly, by a signal, or killed at any
+// moment) and resumed gives the same final checkpoint, byte for byte, and the same CSV rows as
+// one uninterrupted run; periodic checkpoints are pruned; every kind of bad input is refused
+// with a message naming the file or flag and the reason, before the run folder is touched.
+#include <signal.h>
+#include <sys/resource.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <cstring>
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/serial.h"
+#include "io/csv_sink.h"
+#include "run/checkpoint.h"
+#include "run/train_cli.h"
+#include "run_helpers.h"
+
+using namespace superl;
+using namespace superl::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string error_of_train(const TrainOptions& opt) {
+  try {
+    train(opt);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "<accepted>";
+}
+
+TrainOptions resume_of(const std::string& folder, int episodes, int threads = 1) {
+  TrainOptions opt;
+  opt.resume = folder;
+  opt.episodes = episodes;
+  opt.threads = threads;
+  opt.quiet = true;
+  return opt;
+}
+
+// the first episode in [lo, hi] whose row says `reason`, or -1
+int first_episode_with(const std::string& csv, const std::string& reason, int lo, int hi) {
+  const auto rows = lines_of(csv);
+  for (int e = lo; e <= hi && e < static_cast<int>(rows.size()); ++e)
+    if (rows[e].find("," + reason + ",") != std::string::npos) return e;
+  return -1;
+}
+
+void require_same_run(const std::string& a, const std::string& b) {
+  CHECK(read_file(a + "/checkpoints/final.ckpt") == read_file(b + "/checkpoints/final.ckpt"));
+  CHECK(csv_rows(a + "/episodes.csv") == csv_rows(b + "/episodes.csv"));
+  if (path_exists(b + "/genetic.csv"))
+    CHECK(csv_rows(a + "/genetic.csv") == csv_rows(b + "/genetic.csv"));
+  CHECK(read_file(a + "/config.toml") == read_file(b + "/config.toml"));
+}
+
+// a metrics sink that asks the run to stop at one episode, as SIGINT does
+class StopAt : public MetricsSink {
+ public:
+  StopAt(int episode, std::atomic<int>& flag) : episode_(episode), flag_(flag) {}
+  void episode(const EpisodeRecord& e) override {
+    if (e.episode == episode_) flag_.store(SIGINT);
+  }
+
+ private:
+  int episode_;
+  std::atomic<int>& flag_;
+};
+
+// RLIMIT_FSIZE for a scope: writes that would grow a file beyond `bytes` fail with EFBIG
+// (SIGXFSZ ignored meanwhile); both restored on exit
+struct FileSizeLimit {
+  rlimit saved{};
+  struct sigaction saved_action {};
+  explicit FileSizeLimit(rlim_t bytes) {
+    REQUIRE(getrlimit(RLIMIT_FSIZE, &saved) == 0);
+    struct sigaction ignore {};
+    ignore.sa_handler = SIG_IGN;
+    sigaction(SIGXFSZ, &ignore, &saved_action);
+    rlimit small = saved;
+    small.rlim_cur = bytes;
+    REQUIRE(setrlimit(RLIMIT_FSIZE, &small) == 0);
+  }
+  ~FileSizeLimit() {
+    setrlimit(RLIMIT_FSIZE, &saved);
+    sigaction(SIGXFSZ, &saved_action, nullptr);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("resume is exact: K episodes, stop, resume to 2K equals 2K straight", "[resume]") {
+  struct Case {
+    const char* task;
+    const char* algo;
+    bool easy;           // a scene with frequent successes: the checkpoint falls after one
+    const char* extra;   // one more --set
+  };
+  const Case cases[] = {
+      {"aquatic", "ppo", true, nullptr},
+      {"aquatic", "gppo", true, nullptr},
+      {"indoor", "rainbow", true, nullptr},
+      {"indoor", "sgrainbow", false, nullptr},
+      {"indoor", "grainbow", true, nullptr},
+      {"indoor", "rainbow", false, "rainbow.noisy=true,rainbow.c51=true,rainbow.n_step=3"},
+  };
+  const int total = 12;
+  for (const Case& c : cases) {
+    DYNAMIC_SECTION(c.task << " " << c.algo << (c.extra ? " " : "") << (c.extra ? c.extra : "")) {
+      TempRoot tmp;
+      const std::string scene =
+          !c.easy ? "" : std::string(c.task) == "aquatic" ? easy_aquatic_scene(tmp.path)
+                                                          : easy_indoor_scene(tmp.path);
+      auto options = [&](int episodes, const std::string& out, int threads) {
+        TrainOptions o = tiny_run(c.task, c.algo, episodes, tmp.path + out, 7, threads, scene);
+        if (c.extra) {
+          Config cfg;
+          o.config.bind(cfg);
+          std::stringstream ss(c.extra);
+          for (std::string kv; std::getline(ss, kv, ',');) cfg.set(kv);
+          o.config_text = cfg.to_toml();
+        }
+        o.checkpoint_every = 4;
+        return o;
+      };
+      const TrainResult straight = train(options(total, "/straight", 1));
+      // stop right after a success when the scene makes them likely, so that the resumed
+      // episode continues from the robot's pose
+      int stop = total / 2;
+      if (c.easy) {
+        stop = first_episode_with(straight.folder + "/episodes.csv", "success", 3, total - 2);
+        REQUIRE(stop > 0);
+      }
+      const TrainResult first = train(options(stop, "/stopped", 2));
+      CHECK(path_exists(first.folder + "/checkpoints/final.ckpt"));
+      TrainOptions more = resume_of(first.folder, total, 2);
+      more.checkpoint_every = 4;
+      const TrainResult resumed = train(more);
+      CHECK(resumed.start_episode == stop);
+      CHECK(resumed.episodes == total);
+      CHECK(resumed.env_steps == straight.env_steps);
+      CHECK(resumed.evaluations == straight.evaluations);
+      CHECK(resumed.genetic_updates == straight.genetic_updates);
+      CHECK(resumed.best_success_rate == straight.best_success_rate);
+      require_same_run(resumed.folder, straight.folder);
+    }
+  }
+}
+
+TEST_CASE("resume after a kill: CSV rows beyond the last checkpoint are cut, then identical",
+          "[resume]") {
+  TempRoot tmp;
+  const std::string scene = easy_aquatic_scene(tmp.path);
+  TrainOptions opt = tiny_run("aquatic", "gppo", 10, tmp.path + "/straight", 7, 2, scene);
+  opt.checkpoint_every = 4;
+  opt.keep_checkpoints = 0;
+  const TrainResult straight = train(opt);
+  // the state a kill -9 after episode 7 leaves: checkpoint 4 is the newest whole one, a later
+  // one was being written (its temporary), the CSVs ran on and their last line is cut short
+  const std::string killed = tmp.path + "/killed";
+  fs::create_directories(killed + "/checkpoints");
+  fs::copy_file(straight.folder + "/config.toml", killed + "/config.toml");
+  fs::copy_file(straight.folder + "/checkpoints/ep000004.ckpt",
+                killed + "/checkpoints/ep000004.ckpt");
+  const std::string partial = read_file(straight.folder + "/checkpoints/ep000008.ckpt");
+  write_file_atomic(killed + "/checkpoints/ep000008.ckpt.tmp.4242", partial.substr(0, 1000));
+  auto cut = [&](const std::string& name, int rows, const std::string& tail) {
+    const auto lines = lines_of(straight.folder + "/" + name);
+    std::string text;
+    for (int i = 0; i <= rows; ++i) text += lines[i] + "\n";
+    write_file_atomic(killed + "/" + name, text + tail);
+  };
+  cut("episodes.csv", 7, "8,1000,12");
+  cut("genetic.csv", 3, "");
+  // the config says 10 episodes: resume finishes the run
+  const TrainResult resumed = train(resume_of(killed, 0));
+  CHECK(resumed.start_episode == 4);
+  require_same_run(killed, straight.folder);
+  CHECK_FALSE(path_exists(killed + "/checkpoints/ep000008.ckpt.tmp.4242"));
+}
+
+TEST_CASE("a stop request finishes the episode, writes a checkpoint and resumes exactly",
+          "[resume]") {
+  TempRoot tmp;
+  std::atomic<int> flag{0};
+  StopAt stop_at(5, flag);
+  TrainOptions opt = tiny_run("indoor", "sgrainbow", 10, tmp.path + "/a");
+  opt.checkpoint_every = 0;
+  opt.stop = &flag;
+  opt.sinks.push_back(&stop_at);
+  const TrainResult stopped = train(opt);
+  CHECK(stopped.interrupted == SIGINT);
+  CHECK(stopped.episodes == 5);
+  CHECK(stopped.checkpoint == "checkpoints/ep000005.ckpt");
+  CHECK(path_exists(stopped.folder + "/checkpoints/ep000005.ckpt"));
+  // an interrupted run does not look finished
+  CHECK_FALSE(path_exists(stopped.folder + "/checkpoints/final.ckpt"));
+  CHECK_FALSE(path_exists(stopped.folder + "/summary.json"));
+  CHECK(lines_of(stopped.folder + "/episodes.csv").size() == 6);
+  // the checkpoint is a policy for eval/verify too
+  CHECK(load_checkpoint(stopped.folder + "/checkpoints/ep000005.ckpt").task == "indoor");
+
+  const TrainResult resumed = train(resume_of(stopped.folder, 0));
+  CHECK(resumed.interrupted == 0);
+  CHECK(path_exists(stopped.folder + "/summary.json"));
+  const TrainResult straight = train(tiny_run("indoor", "sgrainbow", 10, tmp.path + "/b"));
+  require_same_run(stopped.folder, straight.folder);
+}
+
+TEST_CASE("periodic checkpoints keep the newest M; final.ckpt always stays", "[resume]") {
+  TempRoot tmp;
+  auto names = [](const std::string& folder) { return list_folder(folder + "/checkpoints"); };
+  TrainOptions opt = tiny_run("aquatic", "ppo", 10, tmp.path);
+  opt.checkpoint_every = 2;
+  opt.keep_checkpoints = 2;
+  const TrainResult two = train(opt);
+  CHECK(names(two.folder) ==
+        std::vector<std::string>({"ep000006.ckpt", "ep000008.ckpt", "final.ckpt"}));
+  opt.keep_checkpoints = 0;  // all
+  const TrainResult all = train(opt);
+  CHECK(names(all.folder) == std::vector<std::string>({"ep000002.ckpt", "ep000004.ckpt",
+                                                       "ep000006.ckpt", "ep000008.ckpt",
+                                                       "final.ckpt"}));
+  // the same training state, whatever the file: checkpoint 8 of both runs is one file
+  CHECK(read_file(two.folder + "/checkpoints/ep000008.ckpt") ==
+        read_file(all.folder + "/checkpoints/ep000008.ckpt"));
+  const CheckpointHeader h = load_checkpoint_header(all.folder + "/checkpoints/ep000006.ckpt");
+  CHECK(h.episode == 6);
+  CHECK(h.version == kCheckpointVersion);
+  opt.checkpoint_every = 0;
+  const TrainResult none = train(opt);
+  CHECK(names(none.folder) == std::vector<std::string>({"final.ckpt"}));
+}
+
+TEST_CASE("full-state checkpoints re-encode byte for byte", "[resume][checkpoint]") {
+  // the training state of a real run read into a fresh task and learner and written again
+  TempRoot tmp;
+  for (const char* algo : {"gppo", "sgrainbow", "grainbow"}) {
+    DYNAMIC_SECTION(algo) {
+      const std::string task = std::string(algo) == "gppo" ? "aquatic" : "indoor";
+      const TrainResult r = train(tiny_run(task, algo, 5, tmp.path));
+      const std::string path = r.folder + "/checkpoints/final.ckpt";
+      const std::string bytes = read_file(path);
+      const TrainingCheckpoint ck = decode_training_checkpoint(bytes, path);
+      CHECK(encode_checkpoint(ck) == bytes);
+      CHECK(ck.episode == 5);
+
+      const RunConfig cfg = read_run_config(r.folder);
+      LoadedTask lt = load_task(cfg.run.task, cfg.run.scene);
+      auto learner = make_learner(algo_spec(cfg.run.algo), lt.task->info(), cfg);
+      lt.task->restart();
+      Reader all(ck.state, "state");
+      all.section("TRNR", "trainer");
+      all.section("GENE", "genetic");
+      Reader task_state = all.section("TASK", "task");
+      Reader learner_state = all.section("LRNR", "learner");
+      const std::string task_bytes(task_state.cursor(), task_state.left());
+      const std::string learner_bytes(learner_state.cursor(), learner_state.left());
+      lt.task->load_state(task_state);
+      task_state.finish();
+      learner->load_state(learner_state);
+      learner_state.finish();
+      Writer tw, lw;
+      lt.task->save_state(tw);
+      learner->save_state(lw);
+      CHECK(tw.data() == task_bytes);
+      CHECK(lw.data() == learner_bytes);
+      CHECK(std::equal(ck.policy.genome.begin(), ck.policy.genome.end(), learner->genome()));
+    }
+  }
+}
+
+TEST_CASE("a task restored between episodes continues bit for bit, also after a success",
+          "[resume]") {
+  TempRoot tmp;
+  for (const char* name : {"aquatic", "indoor"}) {
+    DYNAMIC_SECTION(name) {
+      const bool aquatic = std::string(name) == "aquatic";
+      const std::string scene = aquatic ? easy_aquatic_scene(tmp.path) : easy_indoor_scene(tmp.path);
+      LoadedTask a = load_task(name, scene), b = load_task(name, scene);
+      const TaskInfo& info = a.task->info();
+      Rng actions(3, Stream::kTest);
+      std::vector<float> values(info.nact), obs_a(info.nobs), obs_b(info.nobs);
+      auto random_action = [&]() {
+        if (info.discrete) return Action::discrete(static_cast<int>(actions.below(info.nact)));
+        for (float& v : values) v = static_cast<float>(actions.uniform(-1.0, 1.0));
+        return Action::continuous(values.data());
+      };
+      // episodes until one ends in a success: the next one keeps the pose
+      a.task->restart();
+      Terminal last = Terminal::kNone;
+      int episode = 0;
+      while (last != Terminal::kSuccess && episode < 200) {
+        Rng rng(5, Stream::kEpisode, ++episode);
+        a.task->reset(rng);
+        last = Terminal::kNone;
+        while (last == Terminal::kNone) last = a.task->step(random_action()).terminal;
+      }
+      REQUIRE(last == Terminal::kSuccess);
+      Writer w;
+      a.task->save_state(w);
+      b.task->restart();
+      Reader r(w.data(), "task state");
+      b.task->load_state(r);
+      r.finish();
+      // the next two episodes on both, the same actions: identical observations and rewards
+      const Rng::State action_state = actions.state();
+      std::vector<float> trace_a, trace_b;
+      for (LoadedTask* t : {&a, &b}) {
+        actions.set_state(action_state);
+        std::vector<float>& trace = t == &a ? trace_a : trace_b;
+        for (int e = 1; e <= 2; ++e) {
+          Rng rng(5, Stream::kEpisode, episode + e);
+          t->task->reset(rng);
+          StepResult s;
+          while (s.terminal == Terminal::kNone) {
+            s = t->task->step(random_action());
+            t->task->observe(obs_a.data());
+            trace.insert(trace.end(), obs_a.begin(), obs_a.end());
+            trace.push_back(static_cast<float>(s.reward));
+          }
+        }
+      }
+      REQUIRE(trace_a.size() == trace_b.size());
+      CHECK(std::memcmp(trace_a.data(), trace_b.data(), sizeof(float) * trace_a.size()) == 0);
+    }
+  }
+}
+
+TEST_CASE("resume refuses what it cannot continue exactly, naming the reason", "[resume]") {
+  TempRoot tmp;
+  const TrainResult run = train(tiny_run("aquatic", "ppo", 4, tmp.path + "/runs"));
+  const std::string folder = run.folder, final_ckpt = folder + "/checkpoints/final.ckpt";
+  const std::string good = read_file(final_ckpt);
+  const std::string episodes_csv = read_file(folder + "/episodes.csv");
+  auto copy_run = [&](const std::string& name) {
+    const std::string to = tmp.path + "/" + name;
+    fs::copy(folder, to, fs::copy_options::recursive);
+    return to;
+  };
+  auto usage_error = [](const TrainOptions& opt) {
+    try {
+      train(opt);
+    } catch (const UsageError& e) {
+      CHECK(e.exit_code() == kExitUsage);
+      return std::string(e.what());
+    } catch (const Error& e) {
+      return std::string("not a usage error: ") + e.what();
+    }
+    return std::string("<accepted>");
+  };
+
+  SECTION("not a run folder, no checkpoint yet, nothing left to train") {
+    CHECK_THAT(usage_error(resume_of(tmp.path, 8)), Catch::Contains("not a superl run folder"));
+    CHECK_THAT(usage_error(resume_of(tmp.path + "/nowhere", 8)), Catch::Contains("not a folder"));
+    const std::string empty = copy_run("empty");
+    fs::remove(empty + "/checkpoints/final.ckpt");
+    CHECK_THAT(usage_error(resume_of(empty, 8)), Catch::Contains("no checkpoint"));
+    CHECK_THAT(usage_error(resume_of(folder, 0)), Catch::Contains("has finished its 4 episodes"));
+    CHECK_THAT(usage_error(resume_of(folder, 3)), Catch::Contains("fewer than the 4 episodes"));
+  }
+  SECTION("damaged checkpoints: truncated, flipped byte, wrong magic, newer version") {
+    auto error_with = [&](const std::string& bytes) {
+      write_file_atomic(final_ckpt, bytes);
+      std::string e = error_of_train(resume_of(folder, 8));
+      write_file_atomic(final_ckpt, good);
+      CHECK_THAT(e, Catch::Contains(final_ckpt));
+      return e;
+    };
+    CHECK_THAT(error_with(good.substr(0, good.size() / 2)), Catch::Contains("truncated"));
+    CHECK_THAT(error_with(good.substr(0, 20)), Catch::Contains("truncated"));
+    CHECK_THAT(error_with(good + "junk"), Catch::Contains("unexpected bytes"));
+    // the last payload byte, one in the middle, the header's episode field
+    const size_t episode_at = decode_checkpoint_header(good, "final").header_bytes - 24;
+    for (size_t at : {good.size() - 1, good.size() / 2, episode_at}) {
+      std::string flipped = good;
+      flipped[at] ^= 0x01;
+      CHECK_THAT(error_with(flipped), Catch::Contains("checksum"));
+    }
+    std::string magic = good;
+    magic[1] = 'x';
+    CHECK_THAT(error_with(magic), Catch::Contains("wrong magic"));
+    std::string newer = good;
+    const uint32_t v = kCheckpointVersion + 1;
+    std::memcpy(&newer[8], &v, 4);
+    CHECK_THAT(error_with(newer), Catch::Contains("newer than this superl reads"));
+    CHECK_THAT(error_with(encode_checkpoint(load_checkpoint(final_ckpt))),
+               Catch::Contains("holds a policy only"));
+    // nothing was touched by the refusals
+    CHECK(read_file(folder + "/episodes.csv") == episodes_csv);
+  }
+  SECTION("a checkpoint of another task and algo, or of another network size") {
+    const TrainResult indoor = train(tiny_run("indoor", "rainbow", 2, tmp.path + "/indoor"));
+    const std::string other = copy_run("other");
+    fs::copy_file(indoor.folder + "/checkpoints/final.ckpt", other + "/checkpoints/final.ckpt",
+                  fs::copy_options::overwrite_existing);
+    CHECK_THAT(error_of_train(resume_of(other, 8)),
+               Catch::Contains("is indoor/rainbow but the run's config.toml says aquatic/ppo"));
+    const std::string resized = copy_run("resized");
+    std::string cfg = read_file(resized + "/config.toml");
+    const size_t at = cfg.find("actor_hidden = 32");
+    REQUIRE(at != std::string::npos);
+    cfg.replace(at, 17, "actor_hidden = 16");
+    write_file_atomic(resized + "/config.toml", cfg);
+    CHECK_THAT(error_of_train(resume_of(resized, 8)),
+               Catch::Contains("3-32-32-2") && Catch::Contains("does not match task aquatic"));
+  }
+  SECTION("an edited config.toml, missing CSV rows") {
+    const std::string edited = copy_run("edited");
+    std::string cfg = read_file(edited + "/config.toml");
+    const size_t at = cfg.find("clip = 0.2");
+    REQUIRE(at != std::string::npos);
+    cfg.replace(at, 10, "clip = 0.1");
+    write_file_atomic(edited + "/config.toml", cfg);
+    CHECK_THAT(error_of_train(resume_of(edited, 8)), Catch::Contains("config.toml has changed"));
+    const std::string lost = copy_run("lost");
+    const auto rows = lines_of(lost + "/episodes.csv");
+    write_file_atomic(lost + "/episodes.csv", rows[0] + "\n" + rows[1] + "\n");
+    CHECK_THAT(error_of_train(resume_of(lost, 8)),
+               Catch::Contains("episodes.csv has 1 complete rows") &&
+                   Catch::Contains("rows are missing"));
+  }
+  SECTION("flags that would change the run are refused (exit 2)") {
+    auto cli_error = [](std::vector<std::string> args) {
+      CLI::App app;
+      TrainFlags flags;
+      add_train_flags(&app, flags);
+      std::reverse(args.begin(), args.end());
+      app.parse(args);
+      try {
+        train_options(flags);
+      } catch (const UsageError& e) {
+        return std::string(e.what());
+      }
+      return std::string("<accepted>");
+    };
+    CHECK_THAT(cli_error({"--resume", folder, "--task", "indoor"}),
+               Catch::Contains("--task indoor") && Catch::Contains("has task aquatic"));
+    CHECK_THAT(cli_error({"--resume", folder, "--algo", "gppo"}), Catch::Contains("has algo ppo"));
+    CHECK_THAT(cli_error({"--resume", folder, "--seed", "8"}), Catch::Contains("has seed 7"));
+    CHECK_THAT(cli_error({"--resume", folder, "--set", "ppo.clip=0.1"}),
+               Catch::Contains("--set cannot be combined with --resume"));
+    CHECK_THAT(cli_error({"--resume", folder, "--out", "elsewhere"}),
+               Catch::Contains("--out cannot be combined"));
+    CHECK_THAT(cli_error({"--resume", tmp.path}), Catch::Contains("not a superl run folder"));
+    // the run's own values are fine
+    CHECK(cli_error({"--resume", folder, "--task", "aquatic", "--seed", "7", "--episodes", "9"}) ==
+          "<accepted>");
+  }
+}
+
+TEST_CASE("a checkpoint that cannot be written is a clear error; the previous one stays",
+          "[resume]") {
+  TempRoot tmp;
+  SECTION("a folder that is a file") {
+    write_file_atomic(tmp.path + "/file", "x");
+    try {
+      write_file_atomic(tmp.path + "/file/final.ckpt", "data");
+      FAIL("accepted");
+    } catch (const Error& e) {
+      CHECK_THAT(e.what(), Catch::Contains("cannot write " + tmp.path + "/file/final.ckpt") &&
+                               Catch::Contains("Not a directory"));
+    }
+  }
+  SECTION("the file system refuses the bytes (file size limit): old file intact, no temporary") {
+    const std::string path = tmp.path + "/old.ckpt";
+    write_file_atomic(path, "previous");
+    {
+      FileSizeLimit limit(4096);
+      try {
+        write_file_atomic(path, std::string(10000, 'n'));
+        FAIL("accepted");
+      } catch (const Error& e) {
+        CHECK_THAT(e.what(), Catch::Contains("cannot write " + path) &&
+                                 Catch::Contains("File too large"));
+      }
+    }
+    CHECK(read_file(path) == "previous");
+    CHECK(list_folder(tmp.path) == std::vector<std::string>({"old.ckpt"}));
+  }
+  SECTION("a training run: the error names both checkpoints, resume then continues exactly") {
+    TrainOptions opt = tiny_run("aquatic", "ppo", 4, tmp.path + "/a");
+    opt.checkpoint_every = 2;
+    const TrainResult first = train(opt);
+    const std::string previous = read_file(first.folder + "/checkpoints/final.ckpt");
+    REQUIRE(previous.size() > 40000);  // the limit below stops checkpoints, not CSV rows
+    TrainOptions more = resume_of(first.folder, 8);
+    more.checkpoint_every = 2;
+    std::string error;
+    {
+      FileSizeLimit limit(32768);
+      error = error_of_train(more);
+    }
+    CHECK_THAT(error, Catch::Contains("cannot write " + first.folder + "/checkpoints/ep000006.ckpt") &&
+                          Catch::Contains("the previous checkpoint checkpoints/final.ckpt is intact"));
+    CHECK(read_file(first.folder + "/checkpoints/final.ckpt") == previous);
+    CHECK_FALSE(path_exists(first.folder + "/checkpoints/ep000006.ckpt"));
+    // rows 5 and 6 were written before the failure; resume cuts them and runs them again
+    CHECK(lines_of(first.folder + "/episodes.csv").size() == 7);
+    const TrainResult resumed = train(more);
+    CHECK(resumed.start_episode == 4);
+    TrainOptions straight_opt = tiny_run("aquatic", "ppo", 8, tmp.path + "/b");
+    straight_opt.checkpoint_every = 2;
+    const TrainResult straight = train(straight_opt);
+    require_same_run(first.folder, straight.folder);
+  }
+}
