@@ -186,14 +186,18 @@ TEST_CASE("the state reader checks every count and tag against the remaining byt
     CHECK_THROWS_WITH(r.section("WXYZ", "wxyz"), Catch::Contains("found tag 'ABCD'"));
   }
   {
-    // a huge count is refused before any allocation or copy
+    // a huge count is refused before any copy: sizes come from the reader's own configuration
     Writer h;
     h.u64(1ull << 60);
     const std::string b = h.take();
     Reader r(b, "f");
-    CHECK_THROWS_WITH(r.float_count(1000, "replay"), Catch::Contains("at most 1000"));
-    Reader r2(b, "f");
-    CHECK_THROWS_WITH(r2.float_count(1ull << 62, "replay"), Catch::Contains("truncated"));
+    std::vector<float> v(3);
+    CHECK_THROWS_WITH(r.floats(v, "replay"), Catch::Contains("1152921504606846976 elements"));
+    Writer big;
+    big.u64(3);
+    const std::string b3 = big.take();
+    Reader r3(b3, "f");
+    CHECK_THROWS_WITH(r3.floats(v, "replay"), Catch::Contains("truncated (replay"));
   }
   {
     Reader r(bytes, "f");

@@ -87,16 +87,6 @@ std::string Reader::str(const char* what, size_t max_size) {
   return s;
 }
 
-size_t Reader::count(size_t max_n, size_t elem, const char* what) {
-  const uint64_t n = u64(what);
-  if (n > max_n)
-    fail(std::string(what) + ": " + std::to_string(n) + " elements, at most " +
-         std::to_string(max_n) + " expected");
-  // a count that the remaining bytes cannot hold is a truncation, found before any copy
-  need(static_cast<size_t>(n) * elem, what);
-  return static_cast<size_t>(n);
-}
-
 void Reader::array(void* out, size_t n, size_t elem, const char* what) {
   const uint64_t stored = u64(what);
   if (stored != n)

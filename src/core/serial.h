@@ -73,8 +73,6 @@ class Reader {
   void bytes(uint8_t* out, size_t n, const char* what) { array(out, n, 1, what); }
   template <class A>
   void floats(std::vector<float, A>& v, const char* what) { floats(v.data(), v.size(), what); }
-  // an array of at most max_n elements, whatever its count; returns the count
-  size_t float_count(size_t max_n, const char* what) { return count(max_n, sizeof(float), what); }
   void rng(Rng& r, const char* what);
 
   // the next section, which must carry `tag`: a reader over its content only, named
@@ -90,7 +88,6 @@ class Reader {
 
  private:
   void need(size_t n, const char* what) const;
-  size_t count(size_t max_n, size_t elem, const char* what);
   void array(void* out, size_t n, size_t elem, const char* what);
   const char* data_;
   size_t n_ = 0, pos_ = 0;

@@ -350,6 +350,7 @@ TrainResult train(const TrainOptions& opt) {
                   " does not match task " + rs.task + " with algo " + rs.algo + " (" +
                   net->describe() + ")");
     decode_state(ck.state, path, rs, fingerprint, ck.episode, st, task, *learner);
+    if (rs.episodes <= 0) rs.episodes = default_episodes(rs.task, rs.algo);
     const int target = opt.episodes > 0 ? opt.episodes : rs.episodes;
     if (target < st.episode)
       throw UsageError("--episodes " + std::to_string(target) + " is fewer than the " +
