@@ -101,7 +101,9 @@ inline std::string easy_aquatic_scene(const std::string& folder) {
 
 // likewise for the indoor robot
 inline std::string easy_indoor_scene(const std::string& folder) {
-  return edited_scene("indoor", {{"indoor_success_radius", "0.45"}}, folder + "/easy_indoor.xml");
+  // one start pose in the open corner, facing the room
+  return edited_scene("indoor", {{"indoor_success_radius", "0.45"}, {"indoor_start", "-1.5 -1.5 45"}},
+                      folder + "/easy_indoor.xml");
 }
 
 }  // namespace test
