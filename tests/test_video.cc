@@ -17,7 +17,9 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/fs.h"
 #include "io/video.h"
+#include "run_helpers.h"
 #include "sim/registry.h"
 
 using namespace superl;
@@ -401,4 +403,29 @@ TEST_CASE("video options beyond the scene's limits are usage errors", "[video]")
                     Catch::Contains("unknown camera 'nope'") && Catch::Contains("overview"));
   o.camera = "overview";
   CHECK_NOTHROW(validate_video_options(o, m));
+}
+
+TEST_CASE("train --video-every makes videos without changing the training's results", "[video]") {
+  test::TempRoot tmp;
+  // a tiny aquatic gppo run: rollouts, PPO updates and genetic evaluations all happen within
+  // the 6 episodes, and a video is rendered after episodes 3 and 6
+  TrainOptions plain = test::tiny_run("aquatic", "gppo", 6, tmp.path + "/plain");
+  TrainOptions filmed = test::tiny_run("aquatic", "gppo", 6, tmp.path + "/filmed");
+  filmed.video_every = 3;
+  filmed.video.width = 160;
+  filmed.video.height = 120;
+  filmed.video.fps = 10;
+  const TrainResult a = train(plain);
+  const TrainResult b = train(filmed);
+  CHECK(test::csv_rows(a.folder + "/episodes.csv") == test::csv_rows(b.folder + "/episodes.csv"));
+  CHECK(test::csv_rows(a.folder + "/genetic.csv") == test::csv_rows(b.folder + "/genetic.csv"));
+  CHECK(read_file(a.folder + "/checkpoints/final.ckpt") ==
+        read_file(b.folder + "/checkpoints/final.ckpt"));
+  CHECK_FALSE(path_exists(a.folder + "/videos"));
+  for (int k : {3, 6}) {
+    const std::string video = b.folder + "/videos/episode_" + std::to_string(k) + ".mp4";
+    INFO(video);
+    CHECK(path_exists(video));
+    CHECK(read_file(video).size() > 1000);
+  }
 }
