@@ -15,6 +15,8 @@ const std::vector<FlagRange>& flag_ranges() {
       {"", "--threads", 1, 4096, false},
       {"", "--seed", 0, 2147483647, false},  // as run.seed
       {"train", "--video-every", 0, 1e8, false},
+      {"train", "--checkpoint-every", 0, 1e8, false},
+      {"train", "--keep-checkpoints", 0, 1e6, false},
       {"bench", "--seconds", 1e-3, 3600, false},
       {"verify", "--depth", 0, 200, false},
       {"verify", "--max-boxes", 0, 1e15, false},
