@@ -68,18 +68,23 @@ put_le() {
   printf '%b' "$esc" | dd of="$f" bs=1 seek="$off" conv=notrunc status=none
 }
 # a v1 checkpoint: the offsets of its checksum and of its payload
-v1_offsets() {
+v2_offsets() {
+  # a format-2 checkpoint: magic, version, task, algo, layer count, sizes, activations, episode,
+  # payload size, checksum; the payload's first section is the policy (tag, u64 size, floats)
   local f=$1 l1 l2 n
   l1=$(u32_at "$f" 12)
   l2=$(u32_at "$f" $((16 + l1)))
   n=$(u32_at "$f" $((20 + l1 + l2)))
-  checksum_at=$((24 + l1 + l2 + 4 * n + 4 * (n - 1) + 8))
+  checksum_at=$((24 + l1 + l2 + 4 * n + 4 * (n - 1) + 16))
   payload_at=$((checksum_at + 8))
+  params_at=$((payload_at + 12))
 }
-# 64-bit FNV-1a of file $1 from offset $2 (bash arithmetic wraps at 64 bits)
+# 64-bit FNV-1a of file $1 from offset $2, $3 bytes (-1: to the end), starting from hash $4
+# (default the FNV offset basis); bash arithmetic wraps at 64 bits
 fnv1a64() {
-  local h=-3750763034362895579 b  # 0xcbf29ce484222325
-  for b in $(od -An -v -tu1 -j "$2" "$1"); do h=$(((h ^ b) * 1099511628211)); done
+  local h=${4:--3750763034362895579} b count=()  # 0xcbf29ce484222325
+  (($3 >= 0)) && count=(-N "$3")
+  for b in $(od -An -v -tu1 -j "$2" "${count[@]}" "$1"); do h=$(((h ^ b) * 1099511628211)); done
   printf '%s' "$h"
 }
 sed_escape() { printf '%s' "$1" | sed -e 's/[]\/$*.^&[]/\\&/g'; }
@@ -116,11 +121,13 @@ step() {
     append) printf '%b' "$arg" >>"$target" ;;
     remove) rm -f "$target" ;;
     param)
-      v1_offsets "$target"
-      put_le "$target" $((payload_at + 4 * ${arg%% *})) $((16#${arg#* })) 4 ;;
+      v2_offsets "$target"
+      put_le "$target" $((params_at + 4 * ${arg%% *})) $((16#${arg#* })) 4 ;;
     rechecksum)
-      v1_offsets "$target"
-      put_le "$target" "$checksum_at" "$(fnv1a64 "$target" "$payload_at")" 8 ;;
+      # the checksum covers the header up to itself, then the payload
+      v2_offsets "$target"
+      put_le "$target" "$checksum_at" \
+        "$(fnv1a64 "$target" "$payload_at" -1 "$(fnv1a64 "$target" 0 "$checksum_at")")" 8 ;;
     *) echo "fixture: unknown step '$op'"; return 1 ;;
   esac
 }

@@ -122,11 +122,16 @@ uint32_t u32_at(const std::string& b, size_t off) {
   return v;
 }
 
-// a v1 checkpoint's checksum and payload offsets
-std::pair<size_t, size_t> v1_offsets(const std::string& b) {
+// a format-2 checkpoint's checksum, payload and first parameter offsets: magic, version, task,
+// algo, layer count, sizes, activations, episode, payload size, checksum; then the policy
+// section (tag, u64 size, floats)
+struct V2Offsets {
+  size_t checksum_at, payload_at, params_at;
+};
+V2Offsets v2_offsets(const std::string& b) {
   const size_t l1 = u32_at(b, 12), l2 = u32_at(b, 16 + l1), n = u32_at(b, 20 + l1 + l2);
-  const size_t checksum_at = 24 + l1 + l2 + 4 * n + 4 * (n - 1) + 8;
-  return {checksum_at, checksum_at + 8};
+  const size_t checksum_at = 24 + l1 + l2 + 4 * n + 4 * (n - 1) + 16;
+  return {checksum_at, checksum_at + 8, checksum_at + 8 + 12};
 }
 
 // makes the case's fixture (the corpus header lists the steps); throws naming the bad step
@@ -187,13 +192,15 @@ void make_fixture(const std::string& steps, Places& p) {
     } else if (op == "param") {
       const size_t k = std::stoul(arg.substr(0, arg.find(' ')));
       const uint32_t bits = static_cast<uint32_t>(std::stoul(arg.substr(arg.find(' ') + 1), nullptr, 16));
-      const size_t off = v1_offsets(b).second + 4 * k;
+      const size_t off = v2_offsets(b).params_at + 4 * k;
       if (off + 4 > b.size()) throw std::runtime_error("fixture: param beyond the payload");
       std::memcpy(&b[off], &bits, 4);
     } else if (op == "rechecksum") {
-      const auto [checksum_at, payload_at] = v1_offsets(b);
-      const uint64_t h = fnv1a64(b.data() + payload_at, b.size() - payload_at);
-      std::memcpy(&b[checksum_at], &h, 8);
+      // the checksum covers the header up to itself, then the payload
+      const V2Offsets o = v2_offsets(b);
+      const uint64_t h = fnv1a64(b.data() + o.payload_at, b.size() - o.payload_at,
+                                 fnv1a64(b.data(), o.checksum_at));
+      std::memcpy(&b[o.checksum_at], &h, 8);
     } else {
       throw std::runtime_error("fixture: unknown step '" + op + "'");
     }
@@ -370,9 +377,9 @@ TEST_CASE("a diverging scene: every episode ends as diverged, is counted, and no
   // the indoor scene under a gravity no solver survives: MuJoCo resets mjData at the first step
   TempRoot tmp;
   std::string xml = read_file(model_dir() + "/indoor.xml");
-  const std::string option = "<option timestep=\"0.01\"";
+  const std::string option = "<option ";
   REQUIRE(xml.find(option) != std::string::npos);
-  xml.replace(xml.find(option), option.size(), "<option gravity=\"0 0 -1e6\" timestep=\"0.01\"");
+  xml.replace(xml.find(option), option.size(), "<option gravity=\"0 0 -1e6\" ");
   const std::string scene = tmp.path + "/diverging.xml";
   write_file_atomic(scene, xml);
 

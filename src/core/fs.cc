@@ -76,12 +76,20 @@ void write_file_atomic(const std::string& path, const std::string& data) {
   fsync_folder(parent_of(path), path);
 }
 
-std::string read_file(const std::string& path, size_t max_bytes, const std::string& kind) {
-  const std::string what = "cannot read " + (kind.empty() ? "" : kind + " ") + path + ": ";
+namespace {
+// stat, and the file kinds no reader accepts: a folder, a device or socket
+struct stat checked_stat(const std::string& path, const std::string& what) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0) throw Error(what + std::strerror(errno));
   if (S_ISDIR(st.st_mode)) throw Error(what + "it is a folder");
   if (!S_ISREG(st.st_mode) && !S_ISFIFO(st.st_mode)) throw Error(what + "not a regular file");
+  return st;
+}
+}  // namespace
+
+std::string read_file(const std::string& path, size_t max_bytes, const std::string& kind) {
+  const std::string what = "cannot read " + (kind.empty() ? "" : kind + " ") + path + ": ";
+  const struct stat st = checked_stat(path, what);
   if (S_ISREG(st.st_mode) && static_cast<uint64_t>(st.st_size) > max_bytes)
     throw Error(what + std::to_string(st.st_size) + " bytes, more than the " +
                 std::to_string(max_bytes) + " such a file may have");
@@ -101,7 +109,8 @@ std::string read_file(const std::string& path, size_t max_bytes, const std::stri
   return data;
 }
 
-std::string read_file_prefix(const std::string& path, size_t max_bytes) {
+std::string read_file_prefix(const std::string& path, size_t max_bytes, const std::string& kind) {
+  checked_stat(path, "cannot read " + (kind.empty() ? "" : kind + " ") + path + ": ");
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) throw Error("cannot read " + path + ": " + std::strerror(errno));
   std::string out(max_bytes, '\0');

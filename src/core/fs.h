@@ -15,7 +15,8 @@ void write_file_atomic(const std::string& path, const std::string& data);
 std::string read_file(const std::string& path, size_t max_bytes = size_t(1) << 30,
                       const std::string& kind = "");
 // at most max_bytes from the start of the file
-std::string read_file_prefix(const std::string& path, size_t max_bytes);
+std::string read_file_prefix(const std::string& path, size_t max_bytes,
+                             const std::string& kind = "");
 long file_size(const std::string& path);
 // cuts the file to `size` bytes and fsyncs it
 void truncate_file(const std::string& path, long size);

@@ -201,7 +201,7 @@ Decoded decode(const std::string& bytes, const std::string& label) {
 
 std::string read_checkpoint_file(const std::string& path) {
   // the header says how long the file must be: nothing beyond that is read
-  const CheckpointHeader h = parse_header(read_file_prefix(path, kMaxHeader), path);
+  const CheckpointHeader h = parse_header(read_file_prefix(path, kMaxHeader, "checkpoint"), path);
   const uint64_t expected = h.header_bytes + h.payload;
   const uint64_t size = static_cast<uint64_t>(file_size(path));
   if (size < expected)
@@ -260,7 +260,7 @@ TrainingCheckpoint load_training_checkpoint(const std::string& path) {
 }
 
 CheckpointHeader load_checkpoint_header(const std::string& path) {
-  return parse_header(read_file_prefix(path, kMaxHeader), path);
+  return parse_header(read_file_prefix(path, kMaxHeader, "checkpoint"), path);
 }
 
 }  // namespace superl
