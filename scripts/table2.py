@@ -25,12 +25,15 @@ def verify(folder, args):
     if args.reuse and os.path.exists(path):
         with open(path) as f:
             j = json.load(f)
-        if j.get("bounds") == args.bounds and j.get("depth") == args.depth:
+        if (j.get("bounds") == args.bounds and j.get("depth") == args.depth and
+                j.get("max_boxes", 0) == args.max_boxes):
             return j
     cmd = [os.path.join(ROOT, "superl"), "verify", "--run", folder, "--all",
            "--depth", str(args.depth), "--bounds", args.bounds, "--samples", str(args.samples)]
     if args.threads:
         cmd += ["--threads", str(args.threads)]
+    if args.max_boxes:
+        cmd += ["--max-boxes", str(args.max_boxes)]
     r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     if r.returncode != 0:
         sys.exit("table2: verify of %s failed: %s" % (folder, r.stderr.strip()))
@@ -49,6 +52,9 @@ def main():
     ap.add_argument("--depth", type=int, default=20)
     ap.add_argument("--bounds", default="symbolic", choices=["symbolic", "interval"])
     ap.add_argument("--threads", type=int, default=0, help="verifier threads (default: all)")
+    ap.add_argument("--max-boxes", type=int, default=0,
+                    help="stop each property after this many boxes (default 0: no limit); "
+                         "what is left is undecided")
     ap.add_argument("--samples", type=int, default=0,
                     help="random inputs per property for the sampled rate (default 0: none)")
     ap.add_argument("--reuse", action="store_true", help="reuse matching verify.json files")
@@ -70,10 +76,10 @@ def main():
             table[key].setdefault(p["name"], []).append(p)
 
     rows = []
-    print("%-8s %-10s %-9s %5s  %-15s %-13s %-15s %-12s %-9s" %
+    print("%-8s %-10s %-9s %5s  %-15s %-13s %-15s %-12s %-9s %-10s" %
           ("task", "algo", "property", "seeds", "violated %", "undecided %", "time (s)",
-           "memory (MB)", "boxes"))
-    print("-" * 108)
+           "memory (MB)", "boxes", "sampled %"))
+    print("-" * 119)
     for key in order:
         task, algo = key
         for name in sorted(table[key]):
@@ -83,16 +89,23 @@ def main():
             t = mean_sd([p["seconds"] for p in ps])
             mem = mean_sd([p["memory_mb"] for p in ps])
             boxes = statistics.fmean([p["boxes"] for p in ps])
-            print("%-8s %-10s %-9s %5d  %6.2f ± %-6.2f %5.2f ± %-5.2f %7.3f ± %-6.3f %5.2f ± %-5.2f %9.0f" %
+            sampled = [p["sampled_violation_pct"] for p in ps
+                       if p.get("samples", 0) > 0 and p.get("sampled_violation_pct") is not None]
+            sampled_col = "%.2f" % statistics.fmean(sampled) if sampled else "-"
+            print("%-8s %-10s %-9s %5d  %6.2f ± %-6.2f %5.2f ± %-5.2f %7.3f ± %-6.3f %5.2f ± %-5.2f %9.0f %-10s" %
                   (task, algo, name, len(ps), v[0], v[1], u[0], u[1], t[0], t[1], mem[0], mem[1],
-                   boxes))
+                   boxes, sampled_col))
             rows.append({"task": task, "algo": algo, "property": name, "seeds": len(ps),
                          "violated_pct_mean": v[0], "violated_pct_sd": v[1],
                          "undecided_pct_mean": u[0], "seconds_mean": t[0],
                          "memory_mb_mean": mem[0], "boxes_mean": boxes,
+                         "sampled_violation_pct_mean":
+                             statistics.fmean(sampled) if sampled else None,
                          "violated_pct": [p["violated_pct"] for p in ps]})
-    print("(mean ± std over seeds; bounds %s, depth %d; violated %% is proven, undecided %% is "
-          "what the depth limit left open)" % (args.bounds, args.depth))
+    print("(mean ± std over seeds; bounds %s, depth %d, box budget %s; violated %% is proven, "
+          "undecided %% is what the depth limit or the budget left open; sampled %% is the "
+          "violating share of uniform random inputs, an estimate, not a proof)" %
+          (args.bounds, args.depth, args.max_boxes or "none"))
     if args.json:
         with open(args.json, "w") as f:
             json.dump(rows, f, indent=2)
