@@ -14,57 +14,20 @@
 #include "rl/algos.h"
 #include "run/checkpoint.h"
 #include "run/trainer.h"
+#include "run_helpers.h"
 
 using namespace superl;
 
 namespace {
 
-std::vector<std::string> lines_of(const std::string& path) {
-  std::ifstream in(path);
-  std::vector<std::string> out;
-  for (std::string line; std::getline(in, line);) out.push_back(line);
-  return out;
-}
-
-// drops the wall-clock columns (the last of episodes.csv and genetic.csv)
-std::vector<std::string> without_wall(const std::vector<std::string>& rows) {
-  std::vector<std::string> out;
-  for (const auto& r : rows) out.push_back(r.substr(0, r.find_last_of(',')));
-  return out;
-}
+using test::lines_of;
+using test::TempRoot;
+using test::without_wall;
 
 TrainResult short_run(const std::string& task, const std::string& algo, int threads,
                       const std::string& out, int episodes, int seed = 7) {
-  TrainOptions opt;
-  const AlgoSpec& a = algo_spec(algo);
-  LoadedTask lt = load_task(task);
-  opt.config.apply_algo_defaults(a, lt.task->info());
-  Config c;
-  opt.config.bind(c);
-  c.set("run.seed=" + std::to_string(seed));
-  c.set("run.episodes=" + std::to_string(episodes));
-  c.set("genetic.every=2");
-  c.set("genetic.population=3");
-  c.set("genetic.eval_episodes=2");
-  c.set("ppo.horizon=64");
-  c.set("ppo.minibatch=32");
-  c.set("rainbow.warmup_steps=50");
-  opt.config_text = c.to_toml();
-  opt.out = out;
-  opt.threads = threads;
-  opt.quiet = true;
-  return train(opt);
+  return train(test::tiny_run(task, algo, episodes, out, seed, threads));
 }
-
-// a fresh folder under /tmp, removed when the test ends
-struct TempRoot {
-  std::string path;
-  TempRoot() {
-    char tmpl[] = "/tmp/superl_test_XXXXXX";
-    path = mkdtemp(tmpl);
-  }
-  ~TempRoot() { std::filesystem::remove_all(path); }
-};
 
 }  // namespace
 
