@@ -6,6 +6,8 @@
 
 #include "evo/genetic.h"
 #include "nn/mlp.h"
+#include "rl/ppo.h"
+#include "rl/rainbow.h"
 #include "sim/registry.h"
 
 using namespace superl;
@@ -111,6 +113,45 @@ TEST_CASE("a genetic evaluation gives identical fitness on 1 and 2 threads", "[e
         CHECK(r1[m].dense_reward == r2[m].dense_reward);
       }
       CHECK(members_differ);  // the children really are different policies
+    }
+  }
+}
+
+TEST_CASE("a NaN genome: every evaluation episode ends as diverged, no action reaches the physics",
+          "[evo]") {
+  // discrete policies (Rainbow's Q values, PPO's logits) and the continuous PPO mean alike
+  struct Case {
+    const char* task;
+    bool rainbow;
+  };
+  for (const Case& c : {Case{"indoor", true}, Case{"indoor", false}, Case{"aquatic", false}}) {
+    DYNAMIC_SECTION(c.task << (c.rainbow ? " rainbow" : " ppo")) {
+      const TaskSpec& spec = task_spec(c.task);
+      auto scene = Scene::load(default_scene_path(spec));
+      const TaskInfo info = spec.make(scene)->info();
+      std::unique_ptr<Learner> learner =
+          c.rainbow ? make_rainbow(info, RainbowConfig{}, 5) : make_ppo(info, PpoConfig{}, 5);
+      std::unique_ptr<Policy> policy = learner->make_policy();
+      const int n = policy->genome_size();
+      std::vector<float> genomes(policy->genome(), policy->genome() + n);
+      // the output layer's last bias (a ReLU hidden layer would swallow a NaN weight: max(0, NaN)
+      // is 0 there, and the output stays finite)
+      genomes[n - 1] = std::nanf("");
+      // the greedy action of the broken network is flagged, not a valid index or value
+      std::copy(genomes.begin(), genomes.end(), policy->genome());
+      std::vector<float> obs(info.nobs, 0.5f), values(info.nact, 0.0f);
+      int index = 0;
+      policy->act(obs.data(), &index, values.data());
+      CHECK_FALSE(action_finite(info.discrete, index, values.data(), info.nact));
+      GeneticConfig cfg;
+      cfg.eval_episodes = 3;
+      GeneticEvaluator ev(spec, scene, cfg, 99, 1);
+      auto r = ev.evaluate(*policy, genomes, 1, cfg.eval_episodes, 0, true);
+      REQUIRE(r.size() == 1);
+      CHECK(r[0].fitness == 0);
+      CHECK(r[0].diverged == cfg.eval_episodes);
+      CHECK(r[0].steps == cfg.eval_episodes);  // one step each: the first action is refused
+      CHECK(std::isfinite(r[0].reward));
     }
   }
 }

@@ -122,7 +122,7 @@ std::vector<MemberResult> GeneticEvaluator::evaluate(const Policy& prototype,
       int index = 0;
       w.policy->act(w.obs.data(), &index, w.values.data());
       Action a = info.discrete ? Action::discrete(index) : Action::continuous(w.values.data());
-      bool finite = info.discrete || all_finite(w.values.data(), info.nact);
+      const bool finite = action_finite(info.discrete, index, w.values.data(), info.nact);
       StepResult s;
       if (finite) {
         s = task.step(a);

@@ -690,7 +690,7 @@ std::vector<RenderedEpisode> render_episodes(const TaskSpec& spec,
       task->observe(obs.data());
       int index = 0;
       policy.act(obs.data(), &index, values.data());
-      if (!info.discrete && !all_finite(values.data(), info.nact)) {
+      if (!action_finite(info.discrete, index, values.data(), info.nact)) {
         terminal = Terminal::kDiverged;  // a NaN action never reaches the physics
         break;
       }

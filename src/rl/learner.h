@@ -24,7 +24,9 @@ class Policy {
   virtual int genome_size() const = 0;
   virtual float* genome() = 0;                 // (genome_size) writable flat parameters
   virtual const float* genome() const = 0;
-  // greedy action for obs (nobs): discrete tasks set *index, continuous tasks fill values (nact)
+  // greedy action for obs (nobs): discrete tasks set *index, continuous tasks fill values (nact).
+  // Non-finite network outputs: *index = -1 (discrete) or non-finite values (continuous); the
+  // caller ends the episode as diverged (see action_finite())
   virtual void act(const float* obs, int* index, float* values) = 0;
   virtual std::unique_ptr<Policy> clone() const = 0;
   // the acting network whose parameters are the genome (shape for checkpoints and the verifier)
@@ -41,6 +43,12 @@ struct Transition {
   bool terminal = false;            // s_{t+1} is terminal: do not bootstrap
   bool truncated = false;           // the episode was cut (timeout) without a terminal state
 };
+
+// whether act() gave an action that may reach the physics: a discrete index >= 0, or finite
+// continuous values (a NaN in a network's output ends the episode as diverged instead)
+inline bool action_finite(bool discrete, int index, const float* values, int nact) {
+  return discrete ? index >= 0 : all_finite(values, nact);
+}
 
 // how the agent moves towards the best child (paper 3.1.1, appendix C)
 enum class GeneticRule {
@@ -60,7 +68,8 @@ class Learner {
   virtual std::string name() const = 0;
 
   // training-time action for obs (nobs), exploring with the explicit rng: discrete tasks set
-  // *index, continuous tasks fill values (nact, the executed action in [-1,1])
+  // *index, continuous tasks fill values (nact, the executed action in [-1,1]); non-finite
+  // network outputs as for Policy::act
   virtual void act(const float* obs, Rng& rng, int* index, float* values) = 0;
   // the outcome of the last act(); the learner stores it and trains when its schedule says
   virtual void observe(const Transition& t) = 0;

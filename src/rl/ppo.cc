@@ -126,7 +126,7 @@ class PpoPolicy final : public Policy {
   void act(const float* obs, int* index, float* values) override {
     if (discrete_) {
       actor_.forward(obs, out_.data());
-      *index = argmax(out_.data(), actor_.nout());
+      *index = all_finite(out_.data(), actor_.nout()) ? argmax(out_.data(), actor_.nout()) : -1;
     } else {
       actor_.forward(obs, values);  // tanh outputs: the mean, already in [-1,1]
     }
@@ -246,6 +246,10 @@ void PpoLearner::act(const float* obs, Rng& rng, int* index, float* values) {
   float value = 0.0f;
   critic_.forward(obs, &value);
   actor_.forward(obs, act_out_.data());  // (nact) mean or logits
+  if (discrete_ && !all_finite(act_out_.data(), nact_)) {
+    *index = -1;  // NaN logits: the caller ends the episode as diverged, nothing is cached
+    return;
+  }
   if (discrete_) {
     log_softmax(act_out_.data(), nact_, act_logp_.data());
     pending_index_ = categorical_sample(act_logp_.data(), nact_, rng);

@@ -293,7 +293,7 @@ void RainbowPolicy::q_values(const float* obs, float* q) {
 
 void RainbowPolicy::act(const float* obs, int* index, float* values) {
   q_values(obs, q_.data());
-  *index = argmax(q_.data(), head_.nact);
+  *index = all_finite(q_.data(), head_.nact) ? argmax(q_.data(), head_.nact) : -1;
 }
 
 std::unique_ptr<Policy> RainbowPolicy::clone() const {
@@ -453,7 +453,7 @@ void RainbowLearner::act(const float* obs, Rng& rng, int* index, float* values) 
   net->forward(obs, act_head_.data());
   head_.combine(act_head_.data(), act_combined_.data());
   head_.q_values(act_combined_.data(), act_q_.data());
-  *index = argmax(act_q_.data(), nact_);
+  *index = all_finite(act_q_.data(), nact_) ? argmax(act_q_.data(), nact_) : -1;
 }
 
 void RainbowLearner::observe(const Transition& t) {

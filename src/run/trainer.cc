@@ -452,7 +452,7 @@ TrainResult train(const TrainOptions& opt) {
       int index = 0;
       learner->act(obs.data(), st.action_rng, &index, values.data());
       StepResult s;
-      if (!info.discrete && !all_finite(values.data(), info.nact)) {
+      if (!action_finite(info.discrete, index, values.data(), info.nact)) {
         s.terminal = Terminal::kDiverged;  // a NaN action never reaches the physics
       } else {
         s = task.step(info.discrete ? Action::discrete(index) : Action::continuous(values.data()));
