@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <sstream>
 #include <toml++/toml.h>
@@ -139,7 +140,51 @@ std::string where(const std::string& label, const toml::source_region& src) {
 }
 }  // namespace
 
+namespace {
+
+// the code point of the UTF-8 sequence at t[i] and its length; 0 bytes for a malformed one
+std::pair<char32_t, int> utf8_at(const std::string& t, size_t i) {
+  const unsigned char b = static_cast<unsigned char>(t[i]);
+  const int n = b < 0x80 ? 1 : (b >> 5) == 6 ? 2 : (b >> 4) == 14 ? 3 : (b >> 3) == 30 ? 4 : 0;
+  if (n == 0 || i + n > t.size()) return {0, 0};
+  char32_t c = n == 1 ? b : b & (0x7F >> n);
+  for (int k = 1; k < n; ++k) {
+    const unsigned char x = static_cast<unsigned char>(t[i + k]);
+    if ((x >> 6) != 2) return {0, 0};
+    c = (c << 6) | (x & 0x3F);
+  }
+  return {c, n};
+}
+
+// the code points for which toml++ 3.3's is_non_ascii_horizontal_whitespace() reaches
+// "unreachable" code (its table misses them): whatever the context, toml++ may test one of them
+// for white space (inside a malformed value it scans across quotes), so none may reach it
+bool toml_unsafe_code_point(char32_t c) {
+  return (c > 0xA0 && c < 0x49A) || (c >= 0xFC06 && c < 0xFEFF);
+}
+
+}  // namespace
+
 TomlSpot toml_unsafe_spot(const std::string& t) {
+  {
+    int line = 1;
+    size_t line_start = 0;
+    for (size_t i = 0; i < t.size(); ++i) {
+      if (t[i] == '\n') line = line + 1, line_start = i + 1;
+      if (static_cast<unsigned char>(t[i]) < 0x80) continue;
+      const auto [c, n] = utf8_at(t, i);
+      if (n == 0) continue;  // malformed UTF-8: toml++ reports it
+      if (toml_unsafe_code_point(c)) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf,
+                      "U+%04X cannot be read safely by the TOML library (toml++ 3.3); in a "
+                      "\"string\" write it as \\u%04X",
+                      static_cast<unsigned>(c), static_cast<unsigned>(c));
+        return {line, static_cast<int>(i - line_start) + 1, buf};
+      }
+      i += n - 1;
+    }
+  }
   auto key_start = [](unsigned char c) {
     return std::isalnum(c) || c == '_' || c == '-' || c == '"' || c == '\'';
   };
@@ -277,6 +322,34 @@ void Config::load_file(const std::string& path) {
   load_string(text, path);
 }
 
+namespace {
+// a TOML basic string; non-ASCII as \uXXXX escapes, which every reader (toml_unsafe_spot too)
+// takes, so that a resolved config.toml always loads again
+std::string toml_string(const std::string& s) {
+  std::string out = "\"";
+  for (size_t i = 0; i < s.size(); ++i) {
+    const unsigned char b = static_cast<unsigned char>(s[i]);
+    char buf[16];
+    if (b == '"' || b == '\\') {
+      out += '\\';
+      out += static_cast<char>(b);
+    } else if (b < 0x20 || b == 0x7F) {
+      std::snprintf(buf, sizeof buf, "\\u%04X", b);
+      out += buf;
+    } else if (b < 0x80) {
+      out += static_cast<char>(b);
+    } else if (const auto [c, n] = utf8_at(s, i); n > 0) {
+      std::snprintf(buf, sizeof buf, c > 0xFFFF ? "\\U%08X" : "\\u%04X", static_cast<unsigned>(c));
+      out += buf;
+      i += n - 1;
+    } else {
+      out += static_cast<char>(b);  // not UTF-8: kept, and the TOML reader will say so
+    }
+  }
+  return out + "\"";
+}
+}  // namespace
+
 std::string Config::to_toml() const {
   // group by table, in the order the fields were added
   std::vector<std::string> tables;
@@ -301,7 +374,7 @@ std::string Config::to_toml() const {
         os << s;
       } else if (auto p = std::get_if<int*>(&f.value)) os << **p;
       else if (auto p = std::get_if<bool*>(&f.value)) os << (**p ? "true" : "false");
-      else if (auto p = std::get_if<std::string*>(&f.value)) os << toml::value<std::string>(**p);
+      else if (auto p = std::get_if<std::string*>(&f.value)) os << toml_string(**p);
       os << "\n";
     }
     os << "\n";

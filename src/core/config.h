@@ -47,12 +47,13 @@ class Config {
   std::vector<Field> fields_;
 };
 
-// toml++ 3.3 (Debian 12) aborts, or runs into undefined behaviour, on some malformed text
-// (found by fuzz/fuzz_config.cc): a table header whose name starts with a character no key
-// starts with ("[\n", "[[[", "[=": an assertion, fixed after 3.3 by marzer/tomlplusplus#301), and
-// a non-ASCII character where it tests for white space (outside strings and comments, or after
-// a backslash in a multi-line basic string: "unreachable" code for U+00A1..U+0499). TOML allows
-// neither; every TOML text superl parses is checked first. No reason: nothing found.
+// toml++ 3.3 (Debian 12) aborts, or runs into undefined behaviour, on some text (found by
+// fuzz/fuzz_config.cc): a table header whose name starts with a character no key starts with
+// ("[\n", "[[[", "[=": an assertion; fixed after 3.3 by marzer/tomlplusplus#301), and any of
+// U+00A1..U+0499 and U+FC06..U+FEFE wherever it tests them for white space ("unreachable" code;
+// inside a malformed value it scans across quotes, so anywhere). Every TOML text superl parses is
+// checked first; such characters are written as \uXXXX escapes (Config::to_toml does). Also
+// reported: other non-ASCII outside strings and comments. No reason: nothing found.
 struct TomlSpot {
   int line = 0, column = 0;
   std::string reason;
