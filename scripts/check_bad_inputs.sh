@@ -29,6 +29,8 @@ only=${1:-}
 case $bin in /*) ;; *) bin=$repo/$bin ;; esac
 [ -x "$bin" ] || { echo "check_bad_inputs: no executable $bin (make superl)" >&2; exit 2; }
 export SUPERL_MODEL_DIR=${SUPERL_MODEL_DIR:-$repo/model}
+# for a sanitized binary: the known leaks of OSMesa (tools/lsan.supp) are not reports
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$repo/tools/lsan.supp:print_suppressions=0}
 timeout_s=${BAD_INPUT_TIMEOUT:-120}
 
 root=$(mktemp -d "${TMPDIR:-/tmp}/superl_bad_inputs_XXXXXX")
