@@ -75,11 +75,9 @@ inline TrainOptions tiny_run(const std::string& task, const std::string& algo, i
   return opt;
 }
 
-// a copy of a task's scene with some <custom><numeric> data replaced, written to `path`
-inline std::string edited_scene(const std::string& task,
-                                const std::vector<std::pair<std::string, std::string>>& values,
-                                const std::string& path) {
-  std::string xml = read_file(default_scene_path(task_spec(task)));
+// scene text with the data of some <custom><numeric> entries replaced (each must be there)
+inline std::string with_params(std::string xml,
+                               const std::vector<std::pair<std::string, std::string>>& values) {
   for (const auto& [name, data] : values) {
     const std::string key = "name=\"" + name + "\" data=\"";
     const size_t at = xml.find(key);
@@ -87,7 +85,14 @@ inline std::string edited_scene(const std::string& task,
     const size_t begin = at + key.size();
     xml.replace(begin, xml.find('"', begin) - begin, data);
   }
-  write_file_atomic(path, xml);
+  return xml;
+}
+
+// a copy of a task's scene with some <custom><numeric> data replaced, written to `path`
+inline std::string edited_scene(const std::string& task,
+                                const std::vector<std::pair<std::string, std::string>>& values,
+                                const std::string& path) {
+  write_file_atomic(path, with_params(read_file(default_scene_path(task_spec(task))), values));
   return path;
 }
 

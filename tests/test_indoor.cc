@@ -13,6 +13,7 @@
 
 #include "core/error.h"
 #include "core/rng.h"
+#include "run_helpers.h"
 #include "sim/indoor.h"
 #include "sim/registry.h"
 
@@ -32,18 +33,7 @@ std::string indoor_xml() {
   return ss.str();
 }
 
-// the scene with the data of some <numeric name=NAME data="..."> entries replaced
-std::string with_params(std::string xml,
-                        const std::vector<std::pair<std::string, std::string>>& values) {
-  for (const auto& [name, data] : values) {
-    const std::string key = "name=\"" + name + "\" data=\"";
-    const size_t at = xml.find(key);
-    REQUIRE(at != std::string::npos);
-    const size_t begin = at + key.size();
-    xml.replace(begin, xml.find('"', begin) - begin, data);
-  }
-  return xml;
-}
+using test::with_params;  // <custom><numeric> data replaced
 
 // the scene text without the first line containing `needle`
 std::string without_line(std::string xml, const std::string& needle) {
