@@ -13,7 +13,7 @@
 <mujoco model="superl_indoor">
   <compiler autolimits="true" angle="degree"/>
 
-  <!-- 20 ms steps, 5 per control period. Explicit Euler is stable with the wheel armature
+  <!-- 20 ms steps, 10 per control period. Explicit Euler is stable with the wheel armature
        below (kv*dt/armature = 1 < 2); 10 ms gives trajectories within a few mm over 2 s at twice
        the cost, and the genetic evaluation's thousands of episodes are most of a run's time.
        Newton with pyramidal cones was the fastest solver here. -->
@@ -28,14 +28,19 @@
          each discrete action (deg/s, counter-clockwise positive, paper 3.1.1) -->
     <numeric name="indoor_forward_speed" data="0.2"/>
     <numeric name="indoor_turn_rates" data="-90 -45 0 45 90"/>
-    <!-- seconds of simulation per action: 10 Hz, i.e. 5 physics steps -->
-    <numeric name="indoor_control_period" data="0.1"/>
+    <!-- seconds of simulation per action: 5 Hz, i.e. 10 physics steps. At 10 Hz the five
+         actions' one-step outcomes differ by half as much (a 9 deg turn, 2 cm of travel), and
+         Rainbow's greedy policy churned more. Rainbow, lr 5e-4, mean success over episodes
+         1000-2000 of 3 seeds: 0.82 at 5 Hz against 0.78 at 10 Hz with the 1 m laser below, 0.79
+         against 0.74 with a 3.5 m one (the paper gives no rate) -->
+    <numeric name="indoor_control_period" data="0.2"/>
     <!-- reward (paper 3.1.1): reach within mu, crash, dense omega*(d_prev - d) -->
     <numeric name="indoor_success_radius" data="0.05"/>
     <numeric name="indoor_reward_reach" data="1"/>
     <numeric name="indoor_reward_collision" data="-1"/>
     <numeric name="indoor_dense_weight" data="10"/>
-    <numeric name="indoor_max_steps" data="500"/>
+    <!-- 50 s: at 0.2 m/s a 10 m path, well over the room's longest detour -->
+    <numeric name="indoor_max_steps" data="250"/>
     <!-- targets: uniform in [xmin xmax ymin ymax], at least `clearance` m from any wall or
          obstacle surface and `min_distance` m from the robot. clearance - success_radius (0.15)
          exceeds the hull's reach from the robot origin (0.135), so a robot that has just reached
@@ -49,10 +54,15 @@
          than the first move out of one corner (restart() alone uses the first) -->
     <numeric name="indoor_start" data="-1.5 -1.5 45  1.6 -1.6 135  1.65 0.9 -90  -1.6 1.6 0
                                         0.5 -0.3 90  -1.65 0.25 0"/>
-    <!-- laser (LDS-01): rays evenly over [-fov/2, fov/2] deg, max range in m -->
+    <!-- laser (LDS-01): rays evenly over [-fov/2, fov/2] deg, and the range the policy sees
+         in m: each ray reads hit distance / range, 1 beyond it. The LDS-01 measures to 3.5 m;
+         we clip at 1 m (5 s of driving) so that the last 0.3 m, where collisions are decided,
+         spans 0.3 of the input rather than 0.09 (the target's polar coordinates carry the long
+         range). Rainbow, as above: 0.82 at 1 m against 0.79 at 3.5 m (5 Hz), 0.78 against 0.74
+         (10 Hz) -->
     <numeric name="indoor_laser_rays" data="19"/>
     <numeric name="indoor_laser_fov" data="180"/>
-    <numeric name="indoor_laser_range" data="3.5"/>
+    <numeric name="indoor_laser_range" data="1.0"/>
     <!-- the geom group the laser sees: walls and obstacles -->
     <numeric name="indoor_obstacle_group" data="1"/>
     <!-- the target distance is observed as d / scale clipped to [0, 1]: the room diagonal -->

@@ -98,8 +98,8 @@ TEST_CASE("indoor: registry task, 1000 random actions stay finite and in range",
   REQUIRE(info.action_names.size() == 5);
   CHECK(info.action_names[0] == "turn_-90");
   CHECK(info.action_names[4] == "turn_90");
-  CHECK(info.max_steps == 500);
-  CHECK(info.control_dt == Approx(0.1).margin(1e-12));
+  CHECK(info.max_steps == 250);
+  CHECK(info.control_dt == Approx(0.2).margin(1e-12));
 
   Rng actions(1, Stream::kTest);
   uint64_t episode = 0;
@@ -153,9 +153,10 @@ TEST_CASE("indoor: driving straight into a wall is a collision, then back to sta
   CHECK(r.reward == -1.0);
   // the hull's front is 0.04 m ahead of the robot origin: contact near y = -1.96
   CHECK(robot_qpos(*task)[1] == Approx(-1.96).margin(0.02));
-  // 0.32 m at 0.2 m/s is 1.6 s: about 16 control steps plus the wheels' spin-up
-  CHECK(steps >= 15);
-  CHECK(steps <= 20);
+  // 0.32 m at 0.2 m/s is 1.6 s: 1.6 / control_dt control steps plus the wheels' spin-up
+  const double dt = task->info().control_dt;
+  CHECK(steps >= static_cast<int>(1.5 / dt));
+  CHECK(steps <= static_cast<int>(2.0 / dt));
 
   Rng next(4, Stream::kEpisode);
   task->reset(next);
@@ -242,10 +243,12 @@ TEST_CASE("indoor: the scene carries what videos need", "[indoor]") {
 TEST_CASE("indoor: laser rays read the distance to a wall", "[indoor]") {
   // laser site 0.03 m behind the robot origin: facing south from (0.5, -1.6) it sits at
   // (0.5, -1.57), 0.43 m from the south wall, 2.5 m from the west one, 1.5 m from the east one
-  const std::string xml = with_params(indoor_xml(), {{"indoor_start", "0.5 -1.6 -90"},
-                                                     {"indoor_target_region", "-1.8 1.8 1.2 1.8"}});
-  const double tolerance = 1e-4;  // m: the robot is placed exactly, only float rounding remains
+  // (the scene's own range is 1 m: 3.5 m, the LDS-01's, reaches all three walls)
   const double range = 3.5;
+  const std::string xml = with_params(indoor_xml(), {{"indoor_start", "0.5 -1.6 -90"},
+                                                     {"indoor_target_region", "-1.8 1.8 1.2 1.8"},
+                                                     {"indoor_laser_range", "3.5"}});
+  const double tolerance = 1e-4;  // m: the robot is placed exactly, only float rounding remains
   auto task = make_task(xml);
   Rng rng(5, Stream::kEpisode);
   task->reset(rng);
@@ -292,9 +295,11 @@ TEST_CASE("indoor: reaching a target straight ahead gives +1", "[indoor]") {
 }
 
 TEST_CASE("indoor: after a success the robot continues from where it is", "[indoor]") {
-  // open corner of the room; a bearing-greedy driver reaches three targets in a row
+  // open corner of the room; a bearing-greedy driver reaches three targets in a row (at 10 Hz,
+  // the rate its gain was set for: at the scene's 5 Hz it ends in a collision)
   auto task = make_task(with_params(indoor_xml(), {{"indoor_target_region", "-1.8 -1.0 -1.8 -1.3"},
-                                                   {"indoor_start", "-1.5 -1.5 45"}}));
+                                                   {"indoor_start", "-1.5 -1.5 45"},
+                                                   {"indoor_control_period", "0.1"}}));
   Rng first(7, Stream::kEpisode, 0);
   task->reset(first);
   for (int episode = 1; episode <= 3; ++episode) {
@@ -346,9 +351,10 @@ TEST_CASE("indoor: the dense reward is 10*(d_prev - d)", "[indoor]") {
     }
   }
   CHECK(dense_steps > 100);
-  // at 0.2 m/s for 0.1 s the distance falls by up to 0.02 m: dense reward up to 0.2
-  CHECK(best > 0.1);
-  CHECK(best <= 0.2 + 1e-6);
+  // at 0.2 m/s for control_dt s the distance falls by up to 0.2 dt m: dense reward up to 2 dt
+  const double dt = task.info().control_dt;
+  CHECK(best > dt);
+  CHECK(best <= 2.0 * dt + 1e-6);
 }
 
 TEST_CASE("indoor: same seed gives the same episodes bit for bit, after restart() too", "[indoor]") {

@@ -514,8 +514,8 @@ TEST_CASE("the shipped property files are valid for their tasks", "[verify]") {
   LoadedTask indoor = load_task("indoor");
   const Property i0 = select_properties({"Theta_I0"}, dir, indoor.task->info()).front();
   CHECK(i0.allowed == std::vector<int>{3, 4});  // the left turns: +45 and +90 deg/s
-  CHECK(i0.hi[0] == Approx(0.1));                // laser_0, the rightmost ray, close
-  CHECK(i0.lo[18] == Approx(0.1));               // laser_18, the leftmost, open
+  CHECK(i0.hi[0] == Approx(0.35));               // laser_0, the rightmost ray, close
+  CHECK(i0.lo[18] == Approx(0.35));              // laser_18, the leftmost, open
   CHECK_THROWS_WITH(select_properties({"Theta_X9"}, dir, indoor.task->info()),
                     Catch::Contains("no such property"));
 }
