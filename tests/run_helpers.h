@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/config.h"
+#include "core/error.h"
 #include "core/fs.h"
 #include "rl/algos.h"
 #include "run/trainer.h"
@@ -29,6 +30,17 @@ struct TempRoot {
   }
   ~TempRoot() { std::filesystem::remove_all(path); }
 };
+
+// the message of the superl::Error that f() throws, or "<accepted>" when it returns
+template <class F>
+std::string error_message(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "<accepted>";
+}
 
 inline std::vector<std::string> lines_of(const std::string& path) {
   std::ifstream in(path);

@@ -22,12 +22,7 @@ PolicyCheckpoint sample() {
   return c;
 }
 std::string error_of(const std::string& bytes) {
-  try {
-    decode_checkpoint(bytes, "t.ckpt");
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "<accepted>";
+  return test::error_message([&] { decode_checkpoint(bytes, "t.ckpt"); });
 }
 }  // namespace
 
@@ -82,12 +77,7 @@ TrainingCheckpoint training_sample() {
   return t;
 }
 std::string training_error_of(const std::string& bytes) {
-  try {
-    decode_training_checkpoint(bytes, "t.ckpt");
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "<accepted>";
+  return test::error_message([&] { decode_training_checkpoint(bytes, "t.ckpt"); });
 }
 }  // namespace
 

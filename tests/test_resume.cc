@@ -24,12 +24,16 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string error_of_train(const TrainOptions& opt) {
-  try {
-    train(opt);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "<accepted>";
+  return test::error_message([&] { train(opt); });
+}
+
+// replace the first `from` in a run's config.toml by `to`
+void edit_config(const std::string& folder, const std::string& from, const std::string& to) {
+  std::string cfg = read_file(folder + "/config.toml");
+  const size_t at = cfg.find(from);
+  REQUIRE(at != std::string::npos);
+  cfg.replace(at, from.size(), to);
+  write_file_atomic(folder + "/config.toml", cfg);
 }
 
 TrainOptions resume_of(const std::string& folder, int episodes, int threads = 1) {
@@ -400,21 +404,13 @@ TEST_CASE("resume refuses what it cannot continue exactly, naming the reason", "
     CHECK_THAT(error_of_train(resume_of(other, 8)),
                Catch::Contains("is indoor/rainbow but the run's config.toml says aquatic/ppo"));
     const std::string resized = copy_run("resized");
-    std::string cfg = read_file(resized + "/config.toml");
-    const size_t at = cfg.find("actor_hidden = 32");
-    REQUIRE(at != std::string::npos);
-    cfg.replace(at, 17, "actor_hidden = 16");
-    write_file_atomic(resized + "/config.toml", cfg);
+    edit_config(resized, "actor_hidden = 32", "actor_hidden = 16");
     CHECK_THAT(error_of_train(resume_of(resized, 8)),
                Catch::Contains("3-32-32-2") && Catch::Contains("does not match task aquatic"));
   }
   SECTION("an edited config.toml, missing CSV rows") {
     const std::string edited = copy_run("edited");
-    std::string cfg = read_file(edited + "/config.toml");
-    const size_t at = cfg.find("clip = 0.2");
-    REQUIRE(at != std::string::npos);
-    cfg.replace(at, 10, "clip = 0.1");
-    write_file_atomic(edited + "/config.toml", cfg);
+    edit_config(edited, "clip = 0.2", "clip = 0.1");
     CHECK_THAT(error_of_train(resume_of(edited, 8)), Catch::Contains("config.toml has changed"));
     const std::string lost = copy_run("lost");
     const auto rows = lines_of(lost + "/episodes.csv");

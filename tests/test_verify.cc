@@ -21,6 +21,7 @@
 #include "verify/property.h"
 #include "verify/verifier.h"
 #include "verify/verify_cli.h"
+#include "run_helpers.h"
 
 using namespace superl;
 
@@ -113,12 +114,7 @@ TaskInfo box_task(const std::string& name, int nobs, int nact, bool discrete, do
 }
 
 std::string error_of(const std::string& toml, const TaskInfo& info) {
-  try {
-    parse_property(toml, "t.toml", info);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "<accepted>";
+  return test::error_message([&] { parse_property(toml, "t.toml", info); });
 }
 
 // the hand-built 2-input network: Q_0 = |x - 0.5| + |y - 0.5| (four ReLUs), Q_1 = 0.3.
