@@ -1,6 +1,7 @@
 # superl: one binary, one test binary. `make run` and `make test` install what is missing first.
 #
-#   make            build ./superl (release: -O3 -march=native; override ARCH= or OPT=)
+#   make            build ./superl (release: -O3 -march=x86-64-v3, the same numbers on every CPU
+#                   with AVX2 and FMA; ARCH=-march=native is faster here but machine-bound)
 #   make test       install deps, build, run the Catch2 suite
 #   make run        install deps, build, run the main job on its defaults
 #   make bench      ./superl bench
@@ -9,7 +10,7 @@
 #   make clean
 
 CXX      ?= g++
-ARCH     ?= -march=native
+ARCH     ?= -march=x86-64-v3
 OPT      ?= -O3
 CXXSTD   := -std=c++17
 WARN     := -Wall -Wextra -Wno-unused-parameter
@@ -30,8 +31,19 @@ TEST_OBJS:= $(TEST_SRCS:%.cc=$(BUILD)/%.o) $(CLI_OBJ)
 LIB      := $(BUILD)/libsuperl.a
 TEST_BIN := $(BUILD)/superl_tests
 
-.PHONY: all deps test run bench asan fuzz fuzz-build clean
+.PHONY: all deps test run bench asan fuzz fuzz-build clean FORCE
 all: superl
+
+# what a run records of its build (summary.json): the version and the compile flags. Written on
+# every make, replaced only when its text changes, so only src/core/build_info.o follows it
+BUILD_INFO := $(BUILD)/generated/superl_build.h
+INCS       += -I$(BUILD)/generated
+$(BUILD_INFO): FORCE
+	@mkdir -p $(dir $@)
+	@{ echo '#define SUPERL_VERSION "'"$$(git describe --always --dirty 2>/dev/null || echo unknown)"'"'; \
+	   echo '#define SUPERL_CXX_FLAGS "$(strip $(CXXFLAGS) $(EXTRA))"'; } > $@.tmp
+	@if cmp -s $@.tmp $@; then rm -f $@.tmp; else mv $@.tmp $@; fi
+$(BUILD)/src/core/build_info.o: $(BUILD_INFO)
 
 deps:
 	@scripts/install-deps.sh

@@ -11,6 +11,7 @@
 #include <deque>
 #include <sstream>
 
+#include "core/build_info.h"
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/log.h"
@@ -189,6 +190,24 @@ std::string format_duration(double s) {
   return buf;
 }
 
+// a JSON string literal: quotes, backslashes and control characters escaped
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (unsigned char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += static_cast<char>(c);
+    } else if (c < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out + "\"";
+}
+
 std::string json_summary(const TrainResult& r, const RunSettings& s) {
   std::ostringstream os;
   os.precision(6);
@@ -207,7 +226,17 @@ std::string json_summary(const TrainResult& r, const RunSettings& s) {
      << "  \"genetic_updates\": " << r.genetic_updates << ",\n"
      << "  \"diverged_episodes\": " << r.diverged << ",\n"
      << "  \"episode_at_threshold\": " << r.episode_at_threshold << ",\n"
-     << "  \"wall_seconds_at_threshold\": " << r.wall_at_threshold << "\n"
+     << "  \"wall_seconds_at_threshold\": " << r.wall_at_threshold << ",\n";
+  // what the numbers depend on besides the config: the build and the machine
+  const BuildInfo& b = build_info();
+  const MachineInfo m = machine_info();
+  os << "  \"build\": {\"version\": " << json_string(b.version)
+     << ", \"compiler\": " << json_string(b.compiler) << ", \"flags\": " << json_string(b.flags)
+     << ", \"isa\": " << json_string(b.isa) << ", \"eigen\": " << json_string(b.eigen)
+     << ", \"mujoco\": " << json_string(b.mujoco) << "},\n"
+     << "  \"machine\": {\"cpu\": " << json_string(m.cpu)
+     << ", \"extensions\": " << json_string(m.extensions) << ", \"cores\": " << m.cores
+     << "}\n"
      << "}\n";
   return os.str();
 }
