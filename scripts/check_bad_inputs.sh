@@ -2,7 +2,8 @@
 # Runs superl on every bad input of tests/bad_inputs.tsv (its header says the format) and checks,
 # for each: the exit code, that stderr holds the expected fragment, no crash, sanitizer report,
 # "terminate called" or internal error, and for a failing command one "superl: " line (a few
-# lines at most) and no file written or changed anywhere under the scratch folder.
+# lines at most) and no file or folder (an empty one too) made, changed or removed anywhere under
+# the scratch folder or the scene folder.
 #
 #   scripts/check_bad_inputs.sh [-v] [-b BINARY] [-c CORPUS] [NAME_SUBSTRING]
 #
@@ -146,8 +147,13 @@ fixture() {
   done
 }
 
-# every file under the scratch folder with its size and time: a failing command changes none
-snapshot() { find "$root/good" "$root/cases" -type f -printf '%P %s %T@\n' | sort; }
+# everything under the scratch folder and the scene folder: each folder (an empty one too) by
+# its path, each file with its size and time (a folder's own time is left out: its entries say
+# what changed). A failing command makes, changes or removes none of them.
+snapshot() {
+  find "$root/good" "$root/cases" "$SUPERL_MODEL_DIR" \( -type d -printf 'folder %p/\n' \) -o \
+    -printf 'file %p %s %T@\n' | sort
+}
 
 forbidden='AddressSanitizer|LeakSanitizer|UndefinedBehaviorSanitizer|runtime error:|terminate called|Segmentation fault|core dumped|internal error|what\(\)|Aborted'
 
@@ -183,7 +189,7 @@ while IFS=$'\t' read -r name want fragment fix args; do
       why="not one 'superl: ' line"
     elif [ "$want" != 0 ] && [ "$(wc -l <"$io/stderr")" -gt 4 ]; then why="more than 4 lines"
     elif [ "$want" != 0 ] && [ "$before" != "$after" ]; then
-      why="files written or changed: $(diff <(echo "$before") <(echo "$after") | grep '^[<>]' |
+      why="files or folders made, changed or removed: $(diff <(echo "$before") <(echo "$after") | grep '^[<>]' |
         head -3 | tr '\n' ' ')"
     fi
   fi

@@ -150,19 +150,28 @@ int cmd_render(const RenderFlags& f) {
   if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
   LoadedPolicy lp = load_policy("render", f.run, f.checkpoint, f.scene);
   validate_video_options(f.video, lp.loaded.scene->model());
+  find_ffmpeg();  // before anything is made: a missing ffmpeg leaves the run folder as it was
   std::string out = f.out;
+  // default: beside the run's other videos (a videos/ folder made here goes again if the
+  // render fails), or in the current folder
+  std::string made_folder;
   if (out.empty()) {
-    // default: beside the run's other videos, or in the current folder
     if (!f.run.empty()) {
+      if (!path_exists(f.run + "/videos")) made_folder = f.run + "/videos";
       make_dirs(f.run + "/videos");
       out = f.run + "/videos/render_seed" + std::to_string(f.seed) + ".mp4";
     } else {
       out = "render.mp4";
     }
   }
-  const std::vector<RenderedEpisode> episodes =
-      render_episodes(*lp.spec, lp.loaded.scene, *lp.policy, f.episodes,
-                      static_cast<uint64_t>(f.seed), out, f.video, lp.algo->name);
+  std::vector<RenderedEpisode> episodes;
+  try {
+    episodes = render_episodes(*lp.spec, lp.loaded.scene, *lp.policy, f.episodes,
+                               static_cast<uint64_t>(f.seed), out, f.video, lp.algo->name);
+  } catch (...) {
+    if (!made_folder.empty()) remove_empty_folder(made_folder);
+    throw;
+  }
   int successes = 0, frames = 0;
   for (const RenderedEpisode& e : episodes) {
     successes += e.success;

@@ -105,6 +105,14 @@ void steer(const float obs[3], float action[2]) {
   action[1] = static_cast<float>(std::max(-1.0, std::min(1.0, forward + turn)));
 }
 
+// boat-target distance computed here from the target and the body position, not by the task
+double distance_to_target(const AquaticTask& task) {
+  double target[2];
+  task.target_position(target);
+  const mjtNum* q = task.data()->qpos;
+  return std::hypot(target[0] - q[0], target[1] - q[1]);
+}
+
 struct Stats {
   double sum = 0, sum2 = 0;
   int n = 0;
@@ -237,8 +245,16 @@ TEST_CASE("aquatic: with zero thrust the boat floats for 120 s on the roughest s
   CHECK(worst_above < 0.05);
   CHECK(fastest < 2.0);
   CHECK(most_tilted < 0.6);
-  // on average it floats at its Archimedes draft (mass / (rho * waterplane area)), 2.9 cm
-  CHECK(keel.mean() == Approx(-task.rest_draft()).margin(0.2 * task.rest_draft()));
+  // on average it floats at its Archimedes draft mass / (rho * waterplane area): MuJoCo's mass
+  // of the boat (5.97 kg in model/aquatic.xml) over 1025 kg/m^3 times two 1.0 m x 0.1 m hulls,
+  // 2.9 cm
+  const mjModel* m = task.model();
+  const double mass = m->body_subtreemass[mj_name2id(m, mjOBJ_BODY, "drone")];
+  const double draft = mass / (1025.0 * 2 * 1.0 * 0.1);
+  CHECK(mass == Approx(5.97).margin(1e-9));
+  CHECK(draft == Approx(0.0291).margin(1e-4));
+  CHECK(task.rest_draft() == Approx(draft).epsilon(1e-9));
+  CHECK(keel.mean() == Approx(-draft).margin(0.2 * draft));
   // and the sea was rough: the crest height is the top of the amplitude range times K
   CHECK(crest == Approx(task.params().waves.amplitude_max * task.params().waves.ncomponents));
 }
@@ -520,7 +536,7 @@ TEST_CASE("aquatic: GPS and compass errors have the declared statistics and ente
   CHECK(exact_task.compass_error() == 0.0);
   float obs[3];
   exact_task.observe(obs);
-  CHECK(obs[0] == Approx(exact_task.target_distance() / p.target_distance_max).margin(1e-6));
+  CHECK(obs[0] == Approx(distance_to_target(exact_task) / p.target_distance_max).margin(1e-6));
 }
 
 TEST_CASE("aquatic: rewards, timeouts and continuation after a success", "[aquatic]") {
@@ -532,7 +548,7 @@ TEST_CASE("aquatic: rewards, timeouts and continuation after a success", "[aquat
   // the controller reaches the target: +1, dense reward sums to 10 (d0 - d_end)
   task.reset(episodes);
   const double start_x = task.data()->qpos[0], start_y = task.data()->qpos[1];
-  const double d0 = task.target_distance();
+  const double d0 = distance_to_target(task);
   CHECK(d0 >= p.target_distance_min);
   CHECK(d0 <= p.target_distance_max);
   double dense = 0.0;
@@ -547,8 +563,9 @@ TEST_CASE("aquatic: rewards, timeouts and continuation after a success", "[aquat
   }
   REQUIRE(r.terminal == Terminal::kSuccess);
   CHECK(r.reward == 1.0);
-  CHECK(task.target_distance() < p.success_radius);
-  CHECK(dense == Approx(10.0 * (d0 - task.target_distance())).margin(1e-9));
+  const double d_end = distance_to_target(task);
+  CHECK(d_end < p.success_radius);
+  CHECK(dense == Approx(10.0 * (d0 - d_end)).margin(1e-9));
 
   // after a success the next episode starts where the boat is, with a new target
   // and the new sea crossfades from the old one: the surface under it does not jump

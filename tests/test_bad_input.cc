@@ -1,7 +1,8 @@
 // the bad-input corpus (tests/bad_inputs.tsv, format in its header) run through the built binary
 // ($SUPERL_BIN, default ./superl): every case's exit code and message, one "superl: " line, no
-// crash or sanitizer text, and no file written or changed by a failing command. The same corpus
-// is run by scripts/check_bad_inputs.sh. Also: a diverging scene's episodes are counted.
+// crash or sanitizer text, and no file or folder (an empty one too) made, changed or removed by
+// a failing command. The same corpus is run by scripts/check_bad_inputs.sh. Also: a diverging
+// scene's episodes are counted.
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -25,6 +26,7 @@
 #include "rl/algos.h"
 #include "run/checkpoint.h"
 #include "run/trainer.h"
+#include "run_helpers.h"
 #include "sim/registry.h"
 
 extern char** environ;
@@ -220,9 +222,13 @@ struct Outcome {
 };
 
 // runs `argv` in folder `cwd` with no input, stdout and stderr to files; posix_spawn, not
-// system(), so that cases can run on several threads
-Outcome run(const std::string& cwd, const std::vector<std::string>& argv, const std::string& io) {
-  std::string cmd = "cd " + shell_quote(cwd) + " && exec timeout 120";
+// system(), so that cases can run on several threads. `path`, when given, is the command's PATH
+// (timeout is then called by its full name).
+Outcome run(const std::string& cwd, const std::vector<std::string>& argv, const std::string& io,
+            const std::string& path = "") {
+  std::string cmd = "cd " + shell_quote(cwd) + " && exec " +
+                    (path.empty() ? "" : "env PATH=" + shell_quote(path) + " /usr/bin/") +
+                    "timeout 120";
   for (const auto& a : argv) cmd += " " + shell_quote(a);
   cmd += " </dev/null >" + shell_quote(io + ".out") + " 2>" + shell_quote(io + ".err");
   const char* sh_argv[] = {"sh", "-c", cmd.c_str(), nullptr};
@@ -238,28 +244,50 @@ Outcome run(const std::string& cwd, const std::vector<std::string>& argv, const 
   return o;
 }
 
-// path -> (size, mtime) of every file below the folders
-std::map<std::string, std::pair<uintmax_t, long long>> snapshot(const std::vector<std::string>& dirs) {
-  std::map<std::string, std::pair<uintmax_t, long long>> files;
+// everything below the folders: path -> (size, mtime) of each file, and each folder (an empty
+// one too) as path + "/" -> (0, 0); a folder's own mtime is left out, its entries say what
+// changed. Links and other entries count as files of size 0.
+using Snapshot = std::map<std::string, std::pair<uintmax_t, long long>>;
+Snapshot snapshot(const std::vector<std::string>& dirs) {
+  Snapshot tree;
   for (const auto& d : dirs) {
     if (!fs::exists(d)) continue;
-    for (const auto& e : fs::recursive_directory_iterator(d))
-      if (e.is_regular_file())
-        files[e.path().string()] = {e.file_size(),
-                                    e.last_write_time().time_since_epoch().count()};
+    tree[d + "/"] = {0, 0};
+    for (const auto& e : fs::recursive_directory_iterator(d)) {
+      const std::string path = e.path().string();
+      if (e.is_directory() && !e.is_symlink())
+        tree[path + "/"] = {0, 0};
+      else
+        tree[path] = {e.is_regular_file() ? e.file_size() : 0,
+                      e.symlink_status().type() == fs::file_type::regular
+                          ? e.last_write_time().time_since_epoch().count()
+                          : 0};
+    }
   }
-  return files;
+  return tree;
 }
 
-// a fresh folder under /tmp, removed when the test ends
-struct TempRoot {
-  std::string path;
-  TempRoot() {
-    char tmpl[] = "/tmp/superl_bad_input_XXXXXX";
-    path = mkdtemp(tmpl);
+// what differs between two snapshots, "" when nothing: the first few entries made, changed
+// or removed (a folder's entry ends in '/')
+std::string tree_changes(const Snapshot& before, const Snapshot& after) {
+  std::string out;
+  int shown = 0;
+  auto note = [&](const std::string& what, const std::string& path) {
+    if (shown++ < 3) out += (out.empty() ? "" : "; ") + what + " " + path;
+  };
+  for (const auto& [path, stat] : after) {
+    const auto it = before.find(path);
+    if (it == before.end())
+      note(path.back() == '/' ? "made folder" : "wrote", path);
+    else if (it->second != stat)
+      note("changed", path);
   }
-  ~TempRoot() { fs::remove_all(path); }
-};
+  for (const auto& [path, stat] : before)
+    if (!after.count(path)) note("removed", path);
+  return out;
+}
+
+using superl::test::TempRoot;  // a fresh folder under /tmp, removed when the test ends
 
 std::string binary() {
   const char* env = std::getenv("SUPERL_BIN");
@@ -308,11 +336,8 @@ std::string check_case(const BadInput& c, const std::string& bin, Places p,
     }
     if (superl_lines != 1) return "not one 'superl: ' line" + tail;
     if (lines > 4) return "more than 4 lines" + tail;
-    if (before != after) {
-      for (const auto& [path, stat] : after)
-        if (!before.count(path) || before.at(path) != stat) return "wrote or changed " + path;
-      return "removed a file";
-    }
+    const std::string changes = tree_changes(before, after);
+    if (!changes.empty()) return changes + tail;
   }
   return "";
 }
@@ -334,7 +359,9 @@ TEST_CASE("every bad input of the corpus: its exit code and one clear message, n
   base.indoor = good_run(bin, root.path, {"--task", "indoor", "--algo", "rainbow"});
   base.aquatic16 = good_run(bin, root.path,
                             {"--task", "aquatic", "--algo", "gppo", "--set", "ppo.actor_hidden=16"});
-  const std::vector<std::string> watched = {root.path + "/good"};
+  // the finished runs the cases read and the scene folder: a failing command leaves both as
+  // they were (and each case's own folder, its working directory, is watched too)
+  const std::vector<std::string> watched = {root.path + "/good", base.model};
 
   // cases on a few threads, each in its own folder; the results checked here in order
   std::vector<std::string> problems(cases.size());
@@ -370,6 +397,48 @@ TEST_CASE("every bad input of the corpus: its exit code and one clear message, n
     failed += !problems[i].empty();
   }
   CHECK(failed == 0);
+}
+
+TEST_CASE("the corpus' before/after comparison sees new, changed and removed files and folders",
+          "[bad-input]") {
+  // the check that "nothing was written" must itself be able to fail: an empty folder left
+  // behind (e.g. a videos/ made before a render fails) counts as much as a file
+  TempRoot tmp;
+  const std::string d = tmp.path;
+  fs::create_directories(d + "/run/checkpoints");
+  write_bytes(d + "/run/config.toml", "a");
+  const Snapshot start = snapshot({d});
+  CHECK(tree_changes(start, snapshot({d})) == "");
+  fs::create_directory(d + "/run/videos");
+  CHECK(tree_changes(start, snapshot({d})) == "made folder " + d + "/run/videos/");
+  fs::remove(d + "/run/videos");
+  write_bytes(d + "/run/checkpoints/x.tmp", "");
+  CHECK(tree_changes(start, snapshot({d})) == "wrote " + d + "/run/checkpoints/x.tmp");
+  fs::remove(d + "/run/checkpoints/x.tmp");
+  write_bytes(d + "/run/config.toml", "ab");  // one byte more
+  CHECK(tree_changes(start, snapshot({d})) == "changed " + d + "/run/config.toml");
+  fs::remove_all(d + "/run/checkpoints");
+  CHECK(tree_changes(start, snapshot({d})) ==
+        "changed " + d + "/run/config.toml; removed " + d + "/run/checkpoints/");
+}
+
+TEST_CASE("a render that fails for want of ffmpeg leaves the run folder as it was",
+          "[bad-input]") {
+  // `render --run R` names its default output R/videos/render_seedS.mp4; without ffmpeg on the
+  // PATH the command fails, and R must not gain even an empty videos/ folder
+  const std::string bin = binary();
+  REQUIRE(access(bin.c_str(), X_OK) == 0);
+  TempRoot root;
+  const std::string folder = good_run(bin, root.path, {"--task", "aquatic", "--algo", "gppo"});
+  REQUIRE_FALSE(fs::exists(folder + "/videos"));
+  const Snapshot before = snapshot({root.path + "/good"});
+  const Outcome o = run(root.path, {bin, "render", "--run", folder, "--width", "160", "--height",
+                                    "120"},
+                        root.path + "/render", "/nonexistent-superl-path");
+  INFO("stderr: " << o.err);
+  CHECK(o.exit_code == 1);
+  CHECK_THAT(o.err, Catch::Contains("superl: ffmpeg not found"));
+  CHECK(tree_changes(before, snapshot({root.path + "/good"})) == "");
 }
 
 TEST_CASE("a diverging scene: every episode ends as diverged, is counted, and nothing is NaN",

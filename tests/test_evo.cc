@@ -78,10 +78,15 @@ TEST_CASE("mutation touches the expected fraction of weights with the expected s
 }
 
 TEST_CASE("mut_p follows the success-rate thresholds", "[evo]") {
+  // the paper's mut_p = {0.75, 0.4, 0.1}; our default thresholds at success rates 0.3 and 0.7
+  // (genetic.sr_mid, genetic.sr_high), each threshold belonging to the band above it
   GeneticConfig g;
   CHECK(g.mut_p(0.0) == 0.75);
-  CHECK(g.mut_p(g.sr_mid) == 0.4);
-  CHECK(g.mut_p(0.99) == 0.1);
+  CHECK(g.mut_p(0.29) == 0.75);
+  CHECK(g.mut_p(0.3) == 0.4);
+  CHECK(g.mut_p(0.69) == 0.4);
+  CHECK(g.mut_p(0.7) == 0.1);
+  CHECK(g.mut_p(1.0) == 0.1);
 }
 
 TEST_CASE("a genetic evaluation gives identical fitness on 1 and 2 threads", "[evo]") {

@@ -13,6 +13,7 @@
 #include "io/lcm_sink.h"
 #include "rl/algos.h"
 #include "run/trainer.h"
+#include "run_helpers.h"
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -406,8 +407,8 @@ TEST_CASE("lcm sink publishes one message per record over memq", "[lcm]") {
 }
 
 TEST_CASE("lcm sink writes a log that lcm::LogFile reads back", "[lcm]") {
-  const std::string path = "/tmp/superl_test_lcm_" + std::to_string(getpid()) + ".lcmlog";
-  std::remove(path.c_str());
+  const test::TempRoot tmp;  // removed with the log even when a check fails
+  const std::string path = tmp.path + "/run.lcmlog";
   {
     LcmOptions opt;
     opt.url = "file://" + path + "?mode=w";
@@ -451,7 +452,6 @@ TEST_CASE("lcm sink writes a log that lcm::LogFile reads back", "[lcm]") {
   CHECK(channels == std::vector<std::string>{"T/SUPERL_EPISODE", "T/SUPERL_EPISODE",
                                              "T/SUPERL_GENETIC", "T/SUPERL_LEARNER"});
   CHECK(decoded == 4);
-  std::remove(path.c_str());
 }
 
 TEST_CASE("lcm urls: malformed explicit ones are usage errors naming the url", "[lcm]") {
@@ -576,8 +576,8 @@ std::vector<std::vector<std::string>> csv_rows(const std::string& path) {
 
 TEST_CASE("a training run over memq publishes one episode message per episodes.csv row",
           "[lcm][train]") {
-  char tmpl[] = "/tmp/superl_lcm_train_XXXXXX";
-  const std::string root = mkdtemp(tmpl);
+  const test::TempRoot tmp;
+  const std::string root = tmp.path;
   lcm::LCM lcm("memq://");
   REQUIRE(lcm.good());
   Collector c;
@@ -616,5 +616,4 @@ TEST_CASE("a training run over memq publishes one episode message per episodes.c
     CHECK(m.run_id == r.folder.substr(r.folder.find_last_of('/') + 1));
   }
   CHECK(c.genetics.size() == 2);  // evaluations after episodes 4 and 8
-  std::filesystem::remove_all(root);
 }

@@ -115,6 +115,32 @@ int train_toy(Learner& learner, bool discrete, int steps, uint64_t seed) {
   return episode;
 }
 
+// the categorical policy's entropy over log(nact), by hand from the actor's logits (softmax
+// shifted by the largest logit), averaged over target offsets +-0.3 .. +-1.0 (where the toy's
+// targets start), 0.1 apart
+double normalised_entropy(PpoLearner& learner) {
+  Mlp& actor = learner.actor();
+  const int nact = actor.nout();
+  std::vector<float> logits(nact);
+  double sum = 0.0;
+  int n = 0;
+  for (int k = 3; k <= 10; ++k)
+    for (int side : {-1, 1}) {
+      const float obs[1] = {0.1f * side * k};
+      actor.forward(obs, logits.data());
+      const double top = *std::max_element(logits.begin(), logits.end());
+      double z = 0.0, h = 0.0;
+      for (float l : logits) z += std::exp(l - top);
+      for (float l : logits) {
+        const double p = std::exp(l - top) / z;
+        if (p > 0.0) h -= p * std::log(p);
+      }
+      sum += h / std::log(static_cast<double>(nact));
+      ++n;
+    }
+  return sum / n;
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -364,15 +390,25 @@ TEST_CASE("PPO learns the discrete toy with a categorical policy", "[ppo]") {
   PpoConfig cfg;
   PpoLearner learner(toy_info(true), cfg, 2);
   const double before = greedy_success(learner, true, 50);
+  const double entropy_before = normalised_entropy(learner);
   train_toy(learner, true, 12000, 2);
   const double after = greedy_success(learner, true, 50);
+  const double entropy_after = normalised_entropy(learner);
   const double secs = seconds_since(t0);
-  INFO("greedy success " << before << " -> " << after << ", normalised entropy "
-       << learner.exploration() << ", " << secs << " s");
+  INFO("greedy success " << before << " -> " << after << ", normalised entropy (by hand) "
+       << entropy_before << " -> " << entropy_after << ", last update's " << learner.exploration()
+       << ", " << secs << " s");
   // the near-uniform initial logits make the greedy action whatever argmax ties to: < 60%
   CHECK(before < 0.6);
   CHECK(after >= 0.9);
-  CHECK(learner.exploration() < 1.0);
+  // near-zero initial logits: entropy 1 - O(logit^2) of the uniform policy's (measured 0.999999)
+  CHECK(entropy_before == Approx(1.0).margin(0.01));
+  // trained, the policy moves the right way from every start offset with p > 0.98: below
+  // H(0.98, 0.01, 0.01) / log 3 = 0.102 (measured 0.0002); the learner's own metric, the last
+  // update's mean over its minibatch states, says the same
+  CHECK(entropy_after < 0.1);
+  CHECK(learner.exploration() >= 0.0);
+  CHECK(learner.exploration() < 0.1);
 }
 
 TEST_CASE("PPO is bit-identical for the same seed", "[ppo]") {

@@ -570,9 +570,13 @@ TEST_CASE("double dueling DQN solves a corridor", "[rainbow]") {
   CHECK(out.solved);
   CHECK(learner->updates() > 0);
   CHECK(as_rainbow(learner).skipped_updates() == 0);
-  // the schedules moved: beta annealed, epsilon decayed
-  CHECK(as_rainbow(learner).beta() > corridor_config().beta_start);
-  CHECK(learner->exploration() < 1.0);
+  // the schedules moved, by hand: beta = 0.4 + 0.0005 per update (to 1), and epsilon =
+  // 0.95^episodes from 1 (corridor_config's decay, floor 0.05); repeated products round
+  // differently from pow by ~1e-16 per step
+  CHECK(as_rainbow(learner).beta() ==
+        Approx(std::min(1.0, 0.4 + 0.0005 * learner->updates())).margin(1e-9));
+  CHECK(learner->exploration() ==
+        Approx(std::max(0.05, std::pow(0.95, out.episodes))).margin(1e-12));
 }
 
 TEST_CASE("C51 and noisy-net learners each solve the corridor", "[rainbow]") {
@@ -764,7 +768,10 @@ TEST_CASE("add_experience stores the evaluation's transitions", "[rainbow]") {
   CHECK(r.replay().action(2) == 2);
   CHECK(r.replay().done(2));
   CHECK(r.replay().nsteps(0) == 1);
-  CHECK(r.replay().priority(1) == Approx(std::pow(r.replay().max_priority(), 0.6)));
+  // no update has run (warm-up), so the largest priority is still the initial 1: every stored
+  // transition has priority 1^alpha = 1
+  CHECK(learner->updates() == 0);
+  for (int i = 0; i < 3; ++i) CHECK(r.replay().priority(i) == Approx(1.0).margin(1e-12));
 }
 
 TEST_CASE("rainbow rejects continuous tasks and bad configs; bind registers every field",

@@ -233,7 +233,7 @@ TEST_CASE("periodic checkpoints keep the newest M; final.ckpt always stays", "[r
         read_file(all.folder + "/checkpoints/ep000008.ckpt"));
   const CheckpointHeader h = load_checkpoint_header(all.folder + "/checkpoints/ep000006.ckpt");
   CHECK(h.episode == 6);
-  CHECK(h.version == kCheckpointVersion);
+  CHECK(h.version == 2);  // the format this superl writes (run/checkpoint.h)
   opt.checkpoint_every = 0;
   const TrainResult none = train(opt);
   CHECK(names(none.folder) == std::vector<std::string>({"final.ckpt"}));

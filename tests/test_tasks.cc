@@ -2,12 +2,12 @@
 // scene loading errors are messages, not exits
 #include <catch2/catch.hpp>
 #include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <string>
 #include <vector>
 
 #include "core/error.h"
+#include "run_helpers.h"
 #include "sim/registry.h"
 
 using namespace superl;
@@ -66,20 +66,24 @@ TEST_CASE("every registered task steps 1000 random actions within its declared r
 
 TEST_CASE("a malformed MJCF file gives a clear error naming the file and MuJoCo's message",
           "[tasks]") {
-  const std::string path = "superl_test_malformed.xml";
+  // in a folder of its own: the working directory is shared with other test runs
+  test::TempRoot tmp;
+  const std::string path = tmp.path + "/malformed.xml";
   {
     std::ofstream f(path);
     f << "<mujoco><worldbody><body name='a'><geom type='sphere' size='0.1'/></worldbody></mujoco>";
   }
+  REQUIRE(std::ifstream(path).good());
   std::string msg;
   try {
     Scene::load(path);
   } catch (const Error& e) {
     msg = e.what();
   }
-  std::remove(path.c_str());
-  CHECK_THAT(msg, Catch::Contains(path));
-  CHECK_THAT(msg, Catch::Contains("XML Error") || Catch::Contains("Error"));
+  // the file, and MuJoCo's own words for the unclosed <body> (tinyxml's error name, on one line)
+  CHECK_THAT(msg, Catch::StartsWith("cannot load scene " + path + ": XML parse error"));
+  CHECK_THAT(msg, Catch::Contains("XML_ERROR_MISMATCHED_ELEMENT"));
+  CHECK(msg.find('\n') == std::string::npos);
 
   try {
     Scene::load("no/such/scene.xml");

@@ -10,7 +10,6 @@
 #include <vector>
 
 #include "core/fs.h"
-#include "io/csv_sink.h"
 #include "rl/algos.h"
 #include "run/checkpoint.h"
 #include "run/trainer.h"
@@ -41,16 +40,16 @@ TEST_CASE("a short train run writes every file with the documented columns", "[t
   CHECK(path_exists(f + "/checkpoints/final.ckpt"));
   auto ep = lines_of(f + "/episodes.csv");
   REQUIRE(ep.size() == 7);  // header + 6 episodes
-  CHECK(ep[0] == CsvSink::episodes_header());
-  CHECK(ep[0].find("episode,env_steps") == 0);
-  for (const char* col : {"reward", "success", "reason", "success_rate", "wall_s"})
-    CHECK(ep[0].find(col) != std::string::npos);
+  // the documented columns (README, run folder table), spelled out here: a renamed or moved
+  // column breaks the scripts that read these files
+  CHECK(ep[0] == "episode,env_steps,steps,reward,dense_reward,success,reason,success_rate,"
+                 "exploration,wall_s");
+  for (int e = 1; e <= 6; ++e) CHECK(ep[e].rfind(std::to_string(e) + ",", 0) == 0);
   auto ge = lines_of(f + "/genetic.csv");
   REQUIRE(ge.size() == 4);  // header + evaluations after episodes 2, 4, 6
-  CHECK(ge[0] == CsvSink::genetic_header());
-  for (const char* col : {"mut_p", "agent_fitness", "best_fitness", "winner", "updated",
-                          "cumulative_updates"})
-    CHECK(ge[0].find(col) != std::string::npos);
+  for (int k = 1; k <= 3; ++k) CHECK(ge[k].rfind(std::to_string(2 * k) + ",", 0) == 0);
+  CHECK(ge[0] == "episode,generation,mut_p,agent_fitness,best_fitness,winner,updated,"
+                 "cumulative_updates,transitions_shared,eval_wall_s");
   const std::string summary = read_file(f + "/summary.json");
   for (const char* key : {"final_success_rate", "best_success_rate", "episodes", "env_steps",
                           "wall_seconds", "env_steps_per_second", "genetic_updates"})

@@ -96,13 +96,6 @@ bool file_exists(const std::string& path) {
   return stat(path.c_str(), &st) == 0;
 }
 
-std::string temp_dir() {
-  char tmpl[] = "/tmp/superl_test_video_XXXXXX";
-  const char* dir = mkdtemp(tmpl);
-  REQUIRE(dir != nullptr);
-  return dir;
-}
-
 // output of a shell command (ffprobe), trailing newlines removed
 std::string run(const std::string& command) {
   FILE* p = popen(command.c_str(), "r");
@@ -241,7 +234,8 @@ TEST_CASE("the drawn laser is the indoor task's own scan", "[video]") {
 }
 
 TEST_CASE("ffmpeg writes an H.264 MP4 of the right size and frame count, upright", "[video]") {
-  const std::string dir = temp_dir();
+  const test::TempRoot tmp;  // removed even when a check fails
+  const std::string dir = tmp.path;
   const std::string path = dir + "/frames.mp4";
   {
     VideoWriter writer(path, kWidth, kHeight, 30);
@@ -277,12 +271,11 @@ TEST_CASE("ffmpeg writes an H.264 MP4 of the right size and frame count, upright
   INFO("top " << top << ", bottom " << bottom);
   CHECK(tb > tr + 100);  // blue on top
   CHECK(br > bb + 100);  // red at the bottom
-  std::remove(path.c_str());
-  rmdir(dir.c_str());
 }
 
 TEST_CASE("a missing or failing ffmpeg is a clear error and leaves no file", "[video]") {
-  const std::string dir = temp_dir();
+  const test::TempRoot tmp;
+  const std::string dir = tmp.path;
   SECTION("missing") {
     const std::string path = dir + "/missing.mp4";
     {
@@ -320,11 +313,13 @@ TEST_CASE("a missing or failing ffmpeg is a clear error and leaves no file", "[v
     CHECK(!file_exists(path));
     CHECK(!file_exists(dir + "/no_such_folder/out.tmp.mp4"));
   }
-  rmdir(dir.c_str());
+  // neither failure left anything in the folder, not even an empty one
+  CHECK(list_folder(dir).empty());
 }
 
 TEST_CASE("render_episodes makes one video of the episodes its seed defines", "[video]") {
-  const std::string dir = temp_dir();
+  const test::TempRoot tmp;
+  const std::string dir = tmp.path;
   for (const TaskSpec& spec : task_specs()) {
     DYNAMIC_SECTION(spec.name) {
       LoadedTask lt = load_task(spec.name);
@@ -377,10 +372,8 @@ TEST_CASE("render_episodes makes one video of the episodes its seed defines", "[
         CHECK(rendered[e].reward == reward);
         CHECK(rendered[e].terminal == terminal);
       }
-      std::remove(path.c_str());
     }
   }
-  rmdir(dir.c_str());
 }
 
 TEST_CASE("video options beyond the scene's limits are usage errors", "[video]") {

@@ -166,6 +166,8 @@ void remove_file(const std::string& path) {
     throw Error("cannot remove " + path + ": " + std::strerror(errno));
 }
 
+void remove_empty_folder(const std::string& path) { ::rmdir(path.c_str()); }
+
 bool path_exists(const std::string& path) {
   struct stat st;
   return ::stat(path.c_str(), &st) == 0;

@@ -24,6 +24,8 @@ void truncate_file(const std::string& path, long size);
 std::vector<std::string> list_folder(const std::string& folder);
 // unlink; a missing file is not an error
 void remove_file(const std::string& path);
+// rmdir of an empty folder; a missing or non-empty one is left as it is (no error)
+void remove_empty_folder(const std::string& path);
 bool path_exists(const std::string& path);
 bool is_directory(const std::string& path);
 // mkdir -p; throws superl::Error naming the folder
