@@ -91,9 +91,7 @@ LoadedPolicy load_policy(const std::string& command, const std::string& run,
     ckpt_path = run + "/checkpoints/final.ckpt";
     if (!path_exists(ckpt_path))
       throw UsageError("--run " + run + ": no checkpoints/final.ckpt (not a finished run)");
-    Config c;
-    cfg.bind(c);
-    c.load_file(run + "/config.toml");
+    cfg = load_run_config_file(run + "/config.toml");
   }
   PolicyCheckpoint ck = load_checkpoint(ckpt_path);
   if (run.empty()) {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "core/build_info.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -59,6 +60,33 @@ inline std::vector<std::string> csv_rows(const std::string& path) {
   return without_wall(lines_of(path));
 }
 
+// what differs between this build and the one the recorded numbers (tests/test_golden.cc, the
+// format-2 run folders of tests/fixtures) were taken on: "" when nothing. Another compiler,
+// other flags (make asan's -O1, ARCH=-march=native) or another library gives other floats
+inline std::string golden_build_difference() {
+  const BuildInfo& b = build_info();
+  std::string d;
+  auto cmp = [&](const char* what, const std::string& have, const char* want) {
+    if (have != want)
+      d += std::string(d.empty() ? "" : "; ") + what + " '" + have + "' (golden: '" + want + "')";
+  };
+  cmp("compiler", b.compiler, "g++ 12.2.0");
+  cmp("flags", b.flags, "-O3 -march=x86-64-v3 -g1 -fno-math-errno");
+  cmp("Eigen", b.eigen, "3.4.0");
+  cmp("MuJoCo", b.mujoco, "2.2.2");
+  return d;
+}
+
+// the folder of test fixtures (tests/fixtures, beside the model folder)
+inline std::string fixtures_dir() { return model_dir() + "/../tests/fixtures"; }
+
+// sets each "key=value" whose key the config reads: a run binds only its algorithm's sections,
+// so one list serves every algorithm
+inline void set_read(Config& c, const std::vector<std::string>& assignments) {
+  for (const std::string& a : assignments)
+    if (c.has(a.substr(0, a.find('=')))) c.set(a);
+}
+
 // the options of a tiny run: a genetic evaluation every 2 episodes of 3 children on 2
 // episodes, short PPO rollouts and Rainbow's warm-up (so that both update within a few
 // episodes); `scene` replaces the task's scene when not empty
@@ -74,12 +102,8 @@ inline TrainOptions tiny_run(const std::string& task, const std::string& algo, i
   opt.config.bind(c);
   c.set("run.seed=" + std::to_string(seed));
   c.set("run.episodes=" + std::to_string(episodes));
-  c.set("genetic.every=2");
-  c.set("genetic.population=3");
-  c.set("genetic.eval_episodes=2");
-  c.set("ppo.horizon=64");
-  c.set("ppo.minibatch=32");
-  c.set("rainbow.warmup_steps=50");
+  set_read(c, {"genetic.every=2", "genetic.population=3", "genetic.eval_episodes=2",
+               "ppo.horizon=64", "ppo.minibatch=32", "rainbow.warmup_steps=50"});
   opt.config_text = c.to_toml();
   opt.out = out;
   opt.threads = threads;

@@ -21,7 +21,6 @@
 #include <string>
 #include <vector>
 
-#include "core/build_info.h"
 #include "core/config.h"
 #include "core/fs.h"
 #include "rl/algos.h"
@@ -33,12 +32,6 @@
 using namespace superl;
 
 namespace {
-
-// the build the table was recorded on
-constexpr const char* kGoldenCompiler = "g++ 12.2.0";
-constexpr const char* kGoldenFlags = "-O3 -march=x86-64-v3 -g1 -fno-math-errno";
-constexpr const char* kGoldenEigen = "3.4.0";
-constexpr const char* kGoldenMujoco = "2.2.2";
 
 struct Golden {
   const char* task;
@@ -59,20 +52,6 @@ const Golden kGolden[] = {
     {"indoor", "grainbow", 30, 0x39a32b6f66ddc4ccull, 0x9cb4fe41a99adaafull, 0x4dcf2f33565406b3ull},  // 3/10
     {"indoor", "sgrainbow", 30, 0x91c8e3e27a518b95ull, 0xbc0b6c2143195e76ull, 0xfd9e20b04d81ea61ull},  // 2/10
 };
-
-// what differs between this build and the golden one ("" when nothing)
-std::string build_difference() {
-  const BuildInfo& b = build_info();
-  std::string d;
-  auto cmp = [&](const char* what, const std::string& have, const char* want) {
-    if (have != want) d += std::string(d.empty() ? "" : "; ") + what + " '" + have + "' (golden: '" + want + "')";
-  };
-  cmp("compiler", b.compiler, kGoldenCompiler);
-  cmp("flags", b.flags, kGoldenFlags);
-  cmp("Eigen", b.eigen, kGoldenEigen);
-  cmp("MuJoCo", b.mujoco, kGoldenMujoco);
-  return d;
-}
 
 uint64_t hash_lines(const std::vector<std::string>& lines) {
   uint64_t h = fnv1a64("", 0);
@@ -103,12 +82,9 @@ TrainResult golden_run(const Golden& g, int threads, const std::string& out) {
   opt.config.run.scene = scene;
   Config c;
   opt.config.bind(c);
-  for (const std::string& kv :
-       {std::string("run.seed=5"), "run.episodes=" + std::to_string(g.episodes),
-        std::string("genetic.every=3"), std::string("genetic.population=6"),
-        std::string("genetic.eval_episodes=2"), std::string("ppo.horizon=64"),
-        std::string("ppo.minibatch=32"), std::string("rainbow.warmup_steps=100")})
-    c.set(kv);
+  test::set_read(c, {"run.seed=5", "run.episodes=" + std::to_string(g.episodes),
+                     "genetic.every=3", "genetic.population=6", "genetic.eval_episodes=2",
+                     "ppo.horizon=64", "ppo.minibatch=32", "rainbow.warmup_steps=100"});
   opt.config_text = c.to_toml();
   opt.out = out;
   opt.threads = threads;
@@ -121,7 +97,7 @@ TrainResult golden_run(const Golden& g, int threads, const std::string& out) {
 TEST_CASE("golden values: short runs of every algorithm give the recorded numbers",
           "[golden]") {
   const bool print = std::getenv("SUPERL_GOLDEN_PRINT") != nullptr;
-  const std::string diff = build_difference();
+  const std::string diff = test::golden_build_difference();
   if (!diff.empty() && !print) {
     WARN("golden values skipped: this build differs from the one they were recorded on: " + diff);
     return;

@@ -233,7 +233,7 @@ TEST_CASE("periodic checkpoints keep the newest M; final.ckpt always stays", "[r
         read_file(all.folder + "/checkpoints/ep000008.ckpt"));
   const CheckpointHeader h = load_checkpoint_header(all.folder + "/checkpoints/ep000006.ckpt");
   CHECK(h.episode == 6);
-  CHECK(h.version == 2);  // the format this superl writes (run/checkpoint.h)
+  CHECK(h.version == 3);  // the format this superl writes (run/checkpoint.h)
   opt.checkpoint_every = 0;
   const TrainResult none = train(opt);
   CHECK(names(none.folder) == std::vector<std::string>({"final.ckpt"}));
@@ -411,7 +411,14 @@ TEST_CASE("resume refuses what it cannot continue exactly, naming the reason", "
   SECTION("an edited config.toml, missing CSV rows") {
     const std::string edited = copy_run("edited");
     edit_config(edited, "clip = 0.2", "clip = 0.1");
-    CHECK_THAT(error_of_train(resume_of(edited, 8)), Catch::Contains("config.toml has changed"));
+    CHECK_THAT(error_of_train(resume_of(edited, 8)),
+               Catch::Contains("the run's config differs from the one this checkpoint was "
+                               "written with (ppo.clip was 0.2, now 0.1)"));
+    // comments, key order and the number's spelling are not the config: the run goes on
+    const std::string reworded = copy_run("reworded");
+    edit_config(reworded, "clip = 0.2", "clip = 2e-1");
+    edit_config(reworded, "# surrogate clip", "# edited by hand: surrogate clip");
+    CHECK(error_of_train(resume_of(reworded, 8)) == "<accepted>");
     const std::string lost = copy_run("lost");
     const auto rows = lines_of(lost + "/episodes.csv");
     write_file_atomic(lost + "/episodes.csv", rows[0] + "\n" + rows[1] + "\n");
@@ -502,5 +509,61 @@ TEST_CASE("a checkpoint that cannot be written is a clear error; the previous on
     straight_opt.checkpoint_every = 2;
     const TrainResult straight = train(straight_opt);
     require_same_run(first.folder, straight.folder);
+  }
+}
+
+TEST_CASE("run folders of checkpoint format 2 resume and go on as one uninterrupted run",
+          "[resume]") {
+  // tests/fixtures/v2/<task>_<algo>: 6-episode runs made by superl before the architecture
+  // refactor (checkpoint format 2, config.toml with every algorithm's section and 17-digit
+  // floats); superl train --resume takes them to 9 episodes
+  TempRoot tmp;
+  for (const char* name : {"indoor_sgrainbow", "aquatic_gppo"}) {
+    DYNAMIC_SECTION(name) {
+      const std::string fixture = fixtures_dir() + "/v2/" + name;
+      REQUIRE(is_directory(fixture));
+      REQUIRE(load_checkpoint_header(fixture + "/checkpoints/final.ckpt").version == 2);
+      const std::string folder = tmp.path + "/" + name;
+      fs::copy(fixture, folder, fs::copy_options::recursive);
+      const auto old_rows = csv_rows(folder + "/episodes.csv");
+      REQUIRE(old_rows.size() == 7);
+      const std::string old_toml = read_file(folder + "/config.toml");
+      const TrainResult r = train(resume_of(folder, 9));
+      CHECK(r.start_episode == 6);
+      CHECK(r.episodes == 9);
+      const auto rows = csv_rows(folder + "/episodes.csv");
+      REQUIRE(rows.size() == 10);
+      CHECK(std::vector<std::string>(rows.begin(), rows.begin() + 7) == old_rows);
+      // the folder is now this version's: format 3, and only the algorithm's own sections
+      CHECK(load_checkpoint_header(folder + "/checkpoints/final.ckpt").version == 3);
+      const std::string toml = read_file(folder + "/config.toml");
+      const bool indoor = std::string(name) == "indoor_sgrainbow";
+      CHECK(old_toml.find(indoor ? "[ppo]" : "[rainbow]") != std::string::npos);
+      CHECK(toml.find(indoor ? "[ppo]" : "[rainbow]") == std::string::npos);
+      CHECK(toml.find("[genetic]") != std::string::npos);
+      CHECK(toml.find("99999999") == std::string::npos);  // shortest round-trip floats now
+      // the same numbers as a fresh 9-episode run of the same config, on the build the
+      // fixtures were made with
+      const std::string diff = golden_build_difference();
+      if (!diff.empty()) {
+        WARN("the fixtures' numbers are not compared: " + diff);
+      } else {
+        TrainOptions fresh;
+        fresh.config = read_run_config(fixture);
+        fresh.config.run.episodes = 9;
+        fresh.out = tmp.path + "/fresh";
+        fresh.threads = 2;
+        fresh.quiet = true;
+        const TrainResult f = train(fresh);
+        require_same_run(folder, f.folder);
+      }
+      // a format-2 checkpoint whose config.toml was edited since is refused
+      const std::string edited = tmp.path + "/edited_" + name;
+      fs::copy(fixture, edited, fs::copy_options::recursive);
+      edit_config(edited, "seed of every random stream", "seed of all random streams");
+      CHECK_THAT(error_of_train(resume_of(edited, 9)),
+                 Catch::Contains("the run's config.toml has changed since this checkpoint was "
+                                 "written"));
+    }
   }
 }

@@ -1,6 +1,7 @@
 #include "core/config.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -72,7 +73,20 @@ std::vector<std::string> Config::keys() const {
   return k;
 }
 
+void Config::ignore_tables(const std::vector<std::string>& tables, const std::string& note) {
+  ignored_tables_ = tables;
+  ignored_note_ = note;
+}
+
+bool Config::ignored(const std::string& key) const {
+  const std::string table = key.substr(0, key.find('.'));
+  return !is_table(table) &&
+         std::find(ignored_tables_.begin(), ignored_tables_.end(), table) != ignored_tables_.end();
+}
+
 std::string Config::unknown_key_message(const std::string& key) const {
+  if (ignored(key))
+    return "config key '" + key + "' is not read by this run (" + ignored_note_ + ")";
   std::string msg = "unknown config key '" + key + "'";
   std::string hint = closest(key, keys());
   if (!hint.empty()) msg += " (did you mean '" + hint + "'?)";
@@ -278,6 +292,7 @@ void Config::load_string(const std::string& text, const std::string& label) {
     stack.pop_back();
     for (const auto& [k, node] : *table) {
       std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+      if (prefix.empty() && node.is_table() && ignored(key)) continue;
       Field* f = find(key);
       const std::string at = where(label, node.source());
       // a table is walked unless it sits where a value belongs (then its type is wrong below);
@@ -348,7 +363,23 @@ std::string toml_string(const std::string& s) {
   }
   return out + "\"";
 }
+
+// the shortest decimal that reads back to v (std::to_chars), kept a TOML float
+std::string toml_float(double v) {
+  char buf[64];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  std::string s(buf, res.ptr);
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
 }  // namespace
+
+std::string Config::value_text(const Field& f) {
+  if (auto p = std::get_if<double*>(&f.value)) return toml_float(**p);
+  if (auto p = std::get_if<int*>(&f.value)) return std::to_string(**p);
+  if (auto p = std::get_if<bool*>(&f.value)) return **p ? "true" : "false";
+  return toml_string(**std::get_if<std::string*>(&f.value));
+}
 
 std::string Config::to_toml() const {
   // group by table, in the order the fields were added
@@ -357,29 +388,27 @@ std::string Config::to_toml() const {
     std::string t = f.key.substr(0, f.key.find('.'));
     if (std::find(tables.begin(), tables.end(), t) == tables.end()) tables.push_back(t);
   }
-  std::ostringstream os;
-  os.precision(17);
+  std::string out;
   for (const auto& t : tables) {
-    os << "[" << t << "]\n";
+    out += "[" + t + "]\n";
     for (const auto& f : fields_) {
       if (f.key.substr(0, f.key.find('.')) != t) continue;
-      os << "# " << f.doc << "\n" << f.key.substr(t.size() + 1) << " = ";
-      if (auto p = std::get_if<double*>(&f.value)) {
-        std::ostringstream v;
-        v.precision(17);
-        v << **p;
-        std::string s = v.str();
-        // keep it a TOML float
-        if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
-        os << s;
-      } else if (auto p = std::get_if<int*>(&f.value)) os << **p;
-      else if (auto p = std::get_if<bool*>(&f.value)) os << (**p ? "true" : "false");
-      else if (auto p = std::get_if<std::string*>(&f.value)) os << toml_string(**p);
-      os << "\n";
+      out += "# " + f.doc + "\n" + f.key.substr(t.size() + 1) + " = " + value_text(f) + "\n";
     }
-    os << "\n";
+    out += "\n";
   }
-  return os.str();
+  return out;
+}
+
+std::string Config::values_text(const std::vector<std::string>& exclude) const {
+  std::vector<std::string> lines;
+  for (const auto& f : fields_)
+    if (std::find(exclude.begin(), exclude.end(), f.key) == exclude.end())
+      lines.push_back(f.key + " = " + value_text(f) + "\n");
+  std::sort(lines.begin(), lines.end());
+  std::string out;
+  for (const auto& l : lines) out += l;
+  return out;
 }
 
 }  // namespace superl

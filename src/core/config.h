@@ -26,12 +26,21 @@ class Config {
   // "key=value"; the value is parsed by the field's type
   void set(const std::string& assignment);
 
+  // tables that belong to another part of the program (another algorithm's section in a
+  // config file written for several): load_file() and load_string() skip their keys, set()
+  // refuses them, naming `owner_note` ("algo ppo reads run, ppo, genetic")
+  void ignore_tables(const std::vector<std::string>& tables, const std::string& owner_note);
+
   bool has(const std::string& key) const;
   // true when some key lives under "prefix."
   bool is_table(const std::string& prefix) const;
   std::vector<std::string> keys() const;
-  // TOML text with every field and its doc line
+  // TOML text with every field and its doc line; floats in the shortest form that reads back
+  // to the same double (0.99, not 0.98999999999999999)
   std::string to_toml() const;
+  // every field but `exclude` as "key = value" lines sorted by key, values as to_toml() writes
+  // them: what a run's numbers depend on, free of doc strings and field order
+  std::string values_text(const std::vector<std::string>& exclude = {}) const;
 
  private:
   struct Field {
@@ -43,8 +52,12 @@ class Config {
   Field* find(const std::string& key);
   const Field* find(const std::string& key) const;
   std::string unknown_key_message(const std::string& key) const;
+  static std::string value_text(const Field& f);
   void assign_text(Field& f, const std::string& text, const std::string& where);
+  bool ignored(const std::string& key) const;
   std::vector<Field> fields_;
+  std::vector<std::string> ignored_tables_;
+  std::string ignored_note_;
 };
 
 // toml++ 3.3 (Debian 12) aborts, or runs into undefined behaviour, on some text (found by

@@ -1,5 +1,7 @@
 #include "rl/algos.h"
 
+#include <algorithm>
+
 #include "core/error.h"
 
 namespace superl {
@@ -48,16 +50,68 @@ void RunConfig::apply_algo_defaults(const AlgoSpec& algo, const TaskInfo& info) 
   genetic.share_experience = algo.base == "rainbow";
 }
 
-void RunConfig::bind(Config& c) {
+namespace {
+// every algorithm's own section, beside [run]
+const std::vector<std::string> kSections = {"ppo", "rainbow", "genetic"};
+
+const AlgoSpec* find_algo(const std::string& name) {
+  for (const auto& a : algo_specs())
+    if (a.name == name) return &a;
+  return nullptr;
+}
+}  // namespace
+
+std::vector<std::string> algo_sections(const AlgoSpec& algo) {
+  std::vector<std::string> out = {"run", algo.base};
+  if (algo.genetic) out.push_back("genetic");
+  return out;
+}
+
+void RunConfig::bind_run(Config& c) {
+  std::vector<std::string> algos;
+  for (const auto& a : algo_specs()) algos.push_back(a.name);
   c.add("run.task", &run.task, "task", {"indoor", "aquatic"});
-  c.add("run.algo", &run.algo, "algorithm", {"ppo", "gppo", "rainbow", "grainbow", "sgrainbow"});
+  c.add("run.algo", &run.algo, "algorithm", algos);
   c.add("run.scene", &run.scene, "MJCF scene file; empty: the task's own");
   c.add("run.seed", &run.seed, "seed of every random stream", 0, 2147483647);
   c.add("run.episodes", &run.episodes, "training episodes (0: the default for task and algo)", 0,
         100000000);
-  ppo.bind(c);
-  rainbow.bind(c);
-  genetic.bind(c);
+  c.ignore_tables(kSections, "run.algo decides which sections are read");
+}
+
+void RunConfig::bind(Config& c) {
+  bind_run(c);
+  // an unknown run.algo binds no section: algo_spec() reports it where the algo is used
+  const AlgoSpec* algo = find_algo(run.algo);
+  if (!algo) return;
+  const std::vector<std::string> mine = algo_sections(*algo);
+  auto reads = [&](const char* section) {
+    return std::find(mine.begin(), mine.end(), section) != mine.end();
+  };
+  if (reads("ppo")) ppo.bind(c);
+  if (reads("rainbow")) rainbow.bind(c);
+  if (reads("genetic")) genetic.bind(c);
+  std::vector<std::string> others;
+  std::string list;
+  for (const std::string& s : kSections)
+    if (!reads(s.c_str())) others.push_back(s);
+  for (const std::string& s : mine) list += (list.empty() ? "[" : ", [") + s + "]";
+  c.ignore_tables(others, "algo " + algo->name + " reads " + list);
+}
+
+RunConfig load_run_config_file(const std::string& path) {
+  RunConfig probe;
+  {
+    Config c;
+    probe.bind_run(c);
+    c.load_file(path);  // [run] only: the other tables are looked at below
+  }
+  RunConfig cfg;
+  cfg.run.algo = probe.run.algo;
+  Config c;
+  cfg.bind(c);
+  c.load_file(path);
+  return cfg;
 }
 
 int default_episodes(const std::string& task, const std::string& algo) {

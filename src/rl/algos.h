@@ -41,8 +41,21 @@ struct RunConfig {
   GeneticConfig genetic;
   // the defaults of an algorithm on a task (GRainbow's SGD, tau'=0.1, ...)
   void apply_algo_defaults(const AlgoSpec& algo, const TaskInfo& info);
+  // the [run] keys and the sections run.algo reads (its learner's, and [genetic] for a genetic
+  // algo); the other algorithms' sections are ignored by files and refused by --set
   void bind(Config& c);
+  // the [run] keys alone, every algorithm's section ignored: to read run.algo from a file
+  // before knowing which sections it has
+  void bind_run(Config& c);
 };
+
+// the config sections of an algorithm, "run" first
+std::vector<std::string> algo_sections(const AlgoSpec& algo);
+
+// a config file (config.toml of a run folder, --config) read for the algo it names: its
+// [run] table first, then the sections of that algo; sections of other algorithms, which
+// config.toml files of earlier versions wrote for every run, are skipped. Throws UsageError.
+RunConfig load_run_config_file(const std::string& path);
 
 // default training episodes of an algorithm on a task: enough to reach the thresholds
 int default_episodes(const std::string& task, const std::string& algo);

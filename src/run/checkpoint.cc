@@ -235,6 +235,7 @@ TrainingCheckpoint decode_training_checkpoint(const std::string& bytes,
   TrainingCheckpoint c;
   c.policy = std::move(d.policy);
   c.episode = d.header.episode;
+  c.version = d.header.version;
   c.state = std::move(d.state);
   return c;
 }

@@ -3,9 +3,9 @@
 // bounded by the header's sizes and every field is checked before anything is used: a
 // truncated, corrupt, foreign or mismatched file is a clear error naming the file.
 //
-// format version 2 (all numbers in the machine's byte order, little-endian on x86 and arm):
+// format version 3 (all numbers in the machine's byte order, little-endian on x86 and arm):
 //   char[8]  magic "SUPERLCK"
-//   u32      version (2)
+//   u32      version (3)
 //   u32+str  task, algo                              (each at most 256 bytes)
 //   u32      nsizes; u32 sizes[nsizes]               acting network widths, input first
 //   u32      acts[nsizes - 1]                        Activation after each layer
@@ -16,7 +16,9 @@
 //     "PLCY" the acting network's flat parameters, float[nparams]   (always, first)
 //     "TRAN" the training state (run/trainer.cc)                     (training checkpoints)
 // eval, render and verify read the policy section only; `train --resume` needs both.
-// Version 1 files (the same header without `episode`, the payload the bare parameters) are
+// Version 2 is the same file with another trainer section inside TRAN (a hash of config.toml's
+// text instead of the numerics version and the config values, run/trainer.cc): read as it is,
+// and resumed when the run's config.toml is the one it was written with. Version 1 files (the same header without `episode`, the payload the bare parameters) are
 // still read as policies.
 #pragma once
 #include <cstdint>
@@ -28,7 +30,7 @@
 namespace superl {
 
 constexpr char kCheckpointMagic[8] = {'S', 'U', 'P', 'E', 'R', 'L', 'C', 'K'};
-constexpr uint32_t kCheckpointVersion = 2;
+constexpr uint32_t kCheckpointVersion = 3;
 
 struct PolicyCheckpoint {
   std::string task;                 // registry name
@@ -42,6 +44,7 @@ struct PolicyCheckpoint {
 struct TrainingCheckpoint {
   PolicyCheckpoint policy;
   int64_t episode = 0;   // training episodes done
+  uint32_t version = 0;  // the file's format version (set when read; written as the current)
   std::string state;     // the content of the "TRAN" section
 };
 

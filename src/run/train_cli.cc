@@ -20,9 +20,11 @@ RunConfig resolve_config(const TrainFlags& f, std::string* toml_out) {
   RunConfig probe;
   {
     Config c;
-    probe.bind(c);
+    probe.bind_run(c);
     if (!f.config_file.empty()) c.load_file(f.config_file);
-    for (const auto& s : f.sets) c.set(s);  // --set run.task=... counts too
+    // --set run.task=... counts too; the other keys are checked once the algo is known
+    for (const auto& s : f.sets)
+      if (s.compare(0, 4, "run.") == 0) c.set(s);
   }
   RunConfig cfg;
   cfg.run.task = f.task_opt->count() ? f.task : probe.run.task;

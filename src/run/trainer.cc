@@ -78,15 +78,70 @@ struct RunState {
   long episode_rows = 0, genetic_rows = 0;
 };
 
+// "key = value" lines of run_config_values() by key
+std::vector<std::pair<std::string, std::string>> value_lines(const std::string& text) {
+  std::vector<std::pair<std::string, std::string>> out;
+  size_t at = 0;
+  while (at < text.size()) {
+    size_t end = text.find('\n', at);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(at, end - at);
+    const size_t eq = line.find(" = ");
+    if (eq != std::string::npos) out.push_back({line.substr(0, eq), line.substr(eq + 3)});
+    at = end + 1;
+  }
+  return out;
+}
+
+// how the config values a checkpoint was written with (`then`) differ from the config's now,
+// "" when the run may go on: every key of then has the same value now. A key only now is one
+// this superl added since; the run's config.toml did not have it, so it holds the default,
+// and a new key's default keeps the old behaviour (when it does not, the numerics version
+// says so). A key only then is one this superl no longer reads: the run cannot go on.
+std::string config_change(const std::string& then, const std::string& now) {
+  const auto before = value_lines(then), after = value_lines(now);
+  std::string out;
+  int shown = 0, differing = 0;
+  for (const auto& [key, value] : before) {
+    auto it = std::find_if(after.begin(), after.end(), [&](const auto& kv) { return kv.first == key; });
+    std::string what;
+    if (it == after.end()) what = key + " = " + value + " is no longer a key of this superl";
+    else if (it->second != value) what = key + " was " + value + ", now " + it->second;
+    if (what.empty()) continue;
+    ++differing;
+    if (shown++ < 3) out += (out.empty() ? "" : "; ") + what;
+  }
+  if (differing > shown) out += "; " + std::to_string(differing - shown) + " more";
+  return out;
+}
+
+// format 2's fingerprint: FNV-1a 64 of the config.toml text with the [run] table's episodes
+// set to 0, as the superl of that format wrote config.toml (so a run folder of that version
+// whose config.toml is unchanged gives the stored value)
+uint64_t legacy_fingerprint(const std::string& toml) {
+  std::string text = toml;
+  const size_t run = text.find("[run]\n");
+  const size_t key = run == std::string::npos ? run : text.find("\nepisodes = ", run);
+  if (key != std::string::npos) {
+    const size_t begin = key + 12, end = text.find('\n', begin);
+    text.replace(begin, end - begin, "0");
+  }
+  return fnv1a64(text.data(), text.size());
+}
+
 // "TRAN": trainer ("TRNR"), genetic counters ("GENE"), task ("TASK"), learner ("LRNR")
-std::string encode_state(const RunSettings& rs, uint64_t fingerprint, const RunState& st,
+// the trainer section, format 3: task, algo, seed, the numerics version and the config values
+// (run_config_values) the run depends on, then the counters. Format 2 had a u64 hash of the
+// config.toml text (comments and all) where the numerics version and the values now are.
+std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,
                          const Task& task, const Learner& learner) {
   Writer w;
   w.begin("TRNR");
   w.str(rs.task);
   w.str(rs.algo);
   w.i32(rs.seed);
-  w.u64(fingerprint);
+  w.u32(kNumericsVersion);
+  w.str(values);
   w.i64(st.episode);
   w.i64(st.env_steps);
   w.i32(st.diverged);
@@ -111,8 +166,15 @@ std::string encode_state(const RunSettings& rs, uint64_t fingerprint, const RunS
   return w.take();
 }
 
+// what a resumed run checks of the config it continues with (see encode_state)
+struct ResumeCheck {
+  uint32_t format = 0;        // the checkpoint's format version
+  std::string values;         // run_config_values() of the config now
+  std::string legacy_toml;    // format 2: the run folder's config.toml as it is on disk
+};
+
 void decode_state(const std::string& bytes, const std::string& path, const RunSettings& rs,
-                  uint64_t fingerprint, int64_t header_episode, RunState& st, Task& task,
+                  const ResumeCheck& check, int64_t header_episode, RunState& st, Task& task,
                   Learner& learner) {
   Reader all(bytes, "checkpoint " + path);
   Reader r = all.section("TRNR", "trainer");
@@ -121,9 +183,22 @@ void decode_state(const std::string& bytes, const std::string& path, const RunSe
   if (task_name != rs.task || algo != rs.algo || seed != rs.seed)
     r.fail("written by a " + task_name + "/" + algo + " run with seed " + std::to_string(seed) +
            ", not this " + rs.task + "/" + rs.algo + " run with seed " + std::to_string(rs.seed));
-  if (r.u64("config fingerprint") != fingerprint)
+  if (check.format >= 3) {
+    const uint32_t numerics = r.u32("numerics version");
+    if (numerics != kNumericsVersion)
+      r.fail("written by a superl whose numbers are version " + std::to_string(numerics) +
+             "; this superl computes version " + std::to_string(kNumericsVersion) +
+             " (CHANGES.md says what changed), so the run cannot go on exactly: finish it with "
+             "the superl that started it, or start a new run");
+    const std::string then = r.str("config values", size_t(1) << 20);
+    const std::string why = config_change(then, check.values);
+    if (!why.empty())
+      r.fail("the run's config differs from the one this checkpoint was written with (" + why +
+             "); a run continues only with the config it started with");
+  } else if (r.u64("config fingerprint") != legacy_fingerprint(check.legacy_toml)) {
     r.fail("the run's config.toml has changed since this checkpoint was written (hyper-"
            "parameters differ); a run continues only with the config it started with");
+  }
   st.episode = static_cast<int>(r.i64("episode"));
   if (st.episode != header_episode || st.episode < 0)
     r.fail("episode " + std::to_string(st.episode) + " differs from the header's " +
@@ -297,18 +372,14 @@ RunConfig read_run_config(const std::string& folder) {
   if (!path_exists(folder + "/config.toml") || !is_directory(folder + "/checkpoints"))
     throw UsageError("--resume " + folder + ": not a superl run folder (it lacks config.toml or "
                      "checkpoints/)");
-  RunConfig cfg;
-  Config c;
-  cfg.bind(c);
-  c.load_file(folder + "/config.toml");
-  return cfg;
+  return load_run_config_file(folder + "/config.toml");
 }
 
-uint64_t config_fingerprint(const RunConfig& config) {
+std::string run_config_values(const RunConfig& config) {
   RunConfig c = config;
-  c.run.episodes = 0;
-  const std::string text = config_text(c);
-  return fnv1a64(text.data(), text.size());
+  Config bound;
+  c.bind(bound);
+  return bound.values_text({"run.episodes"});
 }
 
 PolicyCheckpoint policy_checkpoint(const RunSettings& s, const Policy& policy) {
@@ -353,13 +424,14 @@ TrainResult train(const TrainOptions& opt) {
     evaluator = std::make_unique<GeneticEvaluator>(task_spec(rs.task), loaded.scene, cfg.genetic,
                                                    static_cast<uint64_t>(rs.seed), threads);
   const uint64_t seed = static_cast<uint64_t>(rs.seed);
-  const uint64_t fingerprint = config_fingerprint(cfg);
+  const std::string config_values = run_config_values(cfg);
   RunState st;
   st.action_rng = Rng(seed, Stream::kAction);
   task.restart();
 
   TrainResult result;
   double wall_offset = 0.0;  // wall seconds of the sessions before this one (resume)
+  bool upgrade_checkpoint = false;
   if (resuming) {
     // everything is read and checked before the folder is touched
     const std::string& folder = opt.resume;
@@ -378,7 +450,14 @@ TrainResult train(const TrainOptions& opt) {
       throw Error("checkpoint " + path + ": network " + Mlp(ck.policy.sizes, ck.policy.acts).describe() +
                   " does not match task " + rs.task + " with algo " + rs.algo + " (" +
                   net->describe() + ")");
-    decode_state(ck.state, path, rs, fingerprint, ck.episode, st, task, *learner);
+    ResumeCheck check;
+    check.format = ck.version;
+    check.values = config_values;
+    if (ck.version < 3) check.legacy_toml = read_file(folder + "/config.toml", size_t(4) << 20);
+    decode_state(ck.state, path, rs, check, ck.episode, st, task, *learner);
+    // config.toml is rewritten below in this version's form, which a format-2 checkpoint's
+    // hash no longer matches: that checkpoint is written again in format 3 (the same state)
+    upgrade_checkpoint = ck.version < 3;
     if (rs.episodes <= 0) rs.episodes = default_episodes(rs.task, rs.algo);
     const int target = opt.episodes > 0 ? opt.episodes : rs.episodes;
     if (target < st.episode)
@@ -441,7 +520,7 @@ TrainResult train(const TrainOptions& opt) {
     TrainingCheckpoint ck;
     ck.policy = policy_checkpoint(rs, *learner->make_policy());
     ck.episode = st.episode;
-    ck.state = encode_state(rs, fingerprint, st, task, *learner);
+    ck.state = encode_state(rs, config_values, st, task, *learner);
     try {
       save_checkpoint(folder + "/" + rel, ck);
     } catch (const Error& e) {
@@ -459,6 +538,7 @@ TrainResult train(const TrainOptions& opt) {
     for (size_t i = 0; i + opt.keep_checkpoints < all.size(); ++i)
       remove_file(folder + "/" + all[i].second);
   };
+  if (upgrade_checkpoint) write_checkpoint(result.checkpoint);
 
   std::vector<float> obs(info.nobs), next_obs(info.nobs), values(std::max(1, info.nact));
   const double threshold = info.discrete ? 0.90 : 0.95;  // the paper's levels

@@ -154,9 +154,7 @@ int run_verify(const VerifyOptions& opt) {
   RunConfig cfg;
   const bool have_config = !folder.empty() && path_exists(folder + "/config.toml");
   if (have_config) {
-    Config c;
-    cfg.bind(c);
-    c.load_file(folder + "/config.toml");
+    cfg = load_run_config_file(folder + "/config.toml");
     if (cfg.run.task != ck.task || cfg.run.algo != ck.algo)
       throw Error("checkpoint " + ckpt + " is " + ck.task + "/" + ck.algo + " but " + folder +
                   "/config.toml says " + cfg.run.task + "/" + cfg.run.algo);
