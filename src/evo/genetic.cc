@@ -1,7 +1,5 @@
 #include "evo/genetic.h"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -46,122 +44,23 @@ GeneticRule GeneticConfig::genetic_rule() const {
   return GeneticRule::kSoftBoth;
 }
 
-void mutate(const float* parent, float* child, int n, double mut_p, double mut_v, Rng& rng) {
-  std::copy(parent, parent + n, child);
-  const int k = static_cast<int>(std::lround(mut_p * n));
-  if (k <= 0) return;
-  // partial Fisher-Yates: the first k entries of a random permutation are the mutated indices
-  thread_local std::vector<int> order;
-  order.resize(n);
-  std::iota(order.begin(), order.end(), 0);
-  for (int i = 0; i < k; ++i) {
-    const int j = i + static_cast<int>(rng.below(static_cast<uint64_t>(n - i)));
-    std::swap(order[i], order[j]);
-    child[order[i]] += static_cast<float>(rng.normal(0.0, mut_v));
-  }
-}
-
-struct GeneticEvaluator::Worker {
-  std::unique_ptr<Task> task;
-  std::unique_ptr<Policy> policy;
-  std::vector<float> obs, next_obs, values;
-};
-
 GeneticEvaluator::GeneticEvaluator(const TaskSpec& spec, std::shared_ptr<const Scene> scene,
                                    const GeneticConfig& cfg, uint64_t seed, int threads)
-    : spec_(spec), scene_(std::move(scene)), cfg_(cfg), seed_(seed), threads_(std::max(1, threads)) {
-  for (int t = 0; t < threads_; ++t) {
-    auto w = std::make_unique<Worker>();
-    w->task = spec_.make(scene_);
-    const TaskInfo& info = w->task->info();
-    w->obs.resize(info.nobs);
-    w->next_obs.resize(info.nobs);
-    w->values.resize(std::max(1, info.discrete ? 1 : info.nact));
-    workers_.push_back(std::move(w));
-  }
-}
-
-GeneticEvaluator::~GeneticEvaluator() = default;
+    : cfg_(cfg), seed_(seed), evaluator_(spec, std::move(scene), threads) {}
 
 std::vector<MemberResult> GeneticEvaluator::evaluate(const Policy& prototype,
                                                      const std::vector<float>& genomes,
                                                      int nmembers, int nepisodes,
                                                      uint64_t episode_key, bool record) {
-  const int nitems = nmembers * nepisodes;
   const int gsize = prototype.genome_size();
   SUPERL_CHECK(static_cast<int>(genomes.size()) == nmembers * gsize, "genome buffer size");
-  for (auto& w : workers_)
-    if (!w->policy) w->policy = prototype.clone();
-  if (record) recorded_.resize(nitems);
-
-  // one item = (member, episode); every item is independent: the task restarts, then the
-  // episode seed (the same for every member) sets target, start and waves
-  struct ItemResult {
-    bool success = false;
-    double reward = 0, dense = 0;
-    long steps = 0;
-    bool diverged = false;
-  };
-  std::vector<ItemResult> items(nitems);
-#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
-  for (int item = 0; item < nitems; ++item) {
-    Worker& w = *workers_[omp_get_thread_num()];
-    const int member = item / nepisodes, episode = item % nepisodes;
-    std::copy(genomes.begin() + static_cast<long>(member) * gsize,
-              genomes.begin() + static_cast<long>(member + 1) * gsize, w.policy->genome());
-    Task& task = *w.task;
-    const TaskInfo& info = task.info();
-    Rng episode_rng(seed_, Stream::kEvaluation, episode_key, episode);
-    task.restart();
-    task.reset(episode_rng);
-    Recorded* rec = record ? &recorded_[item] : nullptr;
-    if (rec) rec->clear();  // keeps capacity: later generations do not allocate
-    ItemResult& r = items[item];
-    task.observe(w.obs.data());
-    for (;;) {
-      int index = 0;
-      w.policy->act(w.obs.data(), &index, w.values.data());
-      Action a = info.discrete ? Action::discrete(index) : Action::continuous(w.values.data());
-      const bool finite = action_finite(info.discrete, index, w.values.data(), info.nact);
-      StepResult s;
-      if (finite) {
-        s = task.step(a);
-      } else {
-        s.terminal = Terminal::kDiverged;  // a NaN action never reaches the physics
-      }
-      task.observe(w.next_obs.data());
-      r.reward += s.reward;
-      r.dense += s.dense_reward;
-      ++r.steps;
-      if (rec && finite && s.terminal != Terminal::kDiverged) {
-        rec->obs.insert(rec->obs.end(), w.obs.begin(), w.obs.end());
-        rec->next_obs.insert(rec->next_obs.end(), w.next_obs.begin(), w.next_obs.end());
-        if (!info.discrete) rec->values.insert(rec->values.end(), w.values.begin(), w.values.begin() + info.nact);
-        rec->actions.push_back(index);
-        rec->rewards.push_back(static_cast<float>(s.reward));
-        rec->terminal.push_back(ends_mdp(s.terminal));
-        rec->truncated.push_back(s.terminal == Terminal::kTimeout);
-      }
-      if (s.terminal != Terminal::kNone) {
-        r.success = s.terminal == Terminal::kSuccess;
-        r.diverged = s.terminal == Terminal::kDiverged;
-        break;
-      }
-      std::swap(w.obs, w.next_obs);
-    }
-  }
-  // combine in a fixed order
-  std::vector<MemberResult> out(nmembers);
-  for (int item = 0; item < nitems; ++item) {
-    MemberResult& m = out[item / nepisodes];
-    const ItemResult& r = items[item];
-    m.fitness += r.success ? 1 : 0;
-    m.reward += r.reward;
-    m.dense_reward += r.dense;
-    m.steps += r.steps;
-    m.diverged += r.diverged ? 1 : 0;
-  }
-  return out;
+  std::vector<Member> members;
+  for (int m = 0; m < nmembers; ++m)
+    members.push_back(Member::explicit_genome(
+        std::vector<float>(genomes.begin() + static_cast<long>(m) * gsize,
+                           genomes.begin() + static_cast<long>(m + 1) * gsize)));
+  return evaluator_.evaluate(prototype, {}, members, {seed_, episode_key, nepisodes}, record)
+      .members;
 }
 
 GeneticOutcome GeneticEvaluator::run(Learner& learner, double success_rate, int generation) {
@@ -171,18 +70,18 @@ GeneticOutcome GeneticEvaluator::run(Learner& learner, double success_rate, int 
   out.mut_p = cfg_.mut_p(success_rate);
   const int n = learner.genome_size();
   const int nmembers = cfg_.population + 1;
-  // members[0] = the agent, members[1..N] = children (Algorithm 2)
-  std::vector<float> genomes(static_cast<size_t>(nmembers) * n);
-  std::copy(learner.genome(), learner.genome() + n, genomes.begin());
-  for (int c = 1; c < nmembers; ++c) {
-    Rng rng(seed_, Stream::kMutation, generation, c);
-    mutate(learner.genome(), genomes.data() + static_cast<size_t>(c) * n, n, out.mut_p, cfg_.mut_v,
-           rng);
-  }
+  // members[0] = the agent, members[1..N] = children of it (Algorithm 2)
+  std::vector<Member> members;
+  members.push_back(Member::explicit_genome(std::vector<float>(learner.genome(), learner.genome() + n)));
+  for (int c = 1; c < nmembers; ++c)
+    members.push_back(Member::mutated(
+        0, Mutation{seed_, static_cast<uint64_t>(generation), static_cast<uint64_t>(c), out.mut_p,
+                    cfg_.mut_v}));
   auto prototype = learner.make_policy();
   const bool want_experience = cfg_.share_experience && cfg_.trans_p > 0.0;
-  out.members = evaluate(*prototype, genomes, nmembers, cfg_.eval_episodes, generation,
-                         want_experience);
+  const EpisodeSet set{seed_, static_cast<uint64_t>(generation), cfg_.eval_episodes};
+  out.members =
+      evaluator_.evaluate(*prototype, {learner.genome()}, members, set, want_experience).members;
 
   // selection: the most targets; ties keep the agent; among children ties go to the higher
   // summed reward, then the lower index
@@ -195,7 +94,7 @@ GeneticOutcome GeneticEvaluator::run(Learner& learner, double success_rate, int 
   }
   out.winner = best;
   if (best != 0) {
-    const float* theta_best = genomes.data() + static_cast<size_t>(best) * n;
+    const float* theta_best = evaluator_.genome(best);
     if (all_finite(theta_best, n)) {
       learner.genetic_update(theta_best, cfg_.genetic_rule(), cfg_.tau);
       out.updated = true;
@@ -204,23 +103,9 @@ GeneticOutcome GeneticEvaluator::run(Learner& learner, double success_rate, int 
       // a random trans_p of the winner's transitions, drawn from a keyed stream
       Rng pick(seed_, Stream::kEvaluation, generation, 0xE1u);
       std::vector<Transition> batch;
-      for (int e = 0; e < cfg_.eval_episodes; ++e) {
-        const Recorded& rec = recorded_[static_cast<size_t>(best) * cfg_.eval_episodes + e];
-        const int nobs = workers_[0]->task->info().nobs;
-        const int nact = workers_[0]->task->info().nact;
-        for (size_t t = 0; t < rec.actions.size(); ++t) {
-          if (pick.uniform() >= cfg_.trans_p) continue;
-          Transition tr;
-          tr.obs = rec.obs.data() + t * nobs;
-          tr.next_obs = rec.next_obs.data() + t * nobs;
-          tr.action = rec.actions[t];
-          tr.values = rec.values.empty() ? nullptr : rec.values.data() + t * nact;
-          tr.reward = rec.rewards[t];
-          tr.terminal = rec.terminal[t] != 0;
-          tr.truncated = rec.truncated[t] != 0;
-          batch.push_back(tr);
-        }
-      }
+      for (int e = 0; e < cfg_.eval_episodes; ++e)
+        for (const Transition& t : evaluator_.transitions(best, e))
+          if (pick.uniform() < cfg_.trans_p) batch.push_back(t);
       if (learner.add_experience(batch)) out.transitions_shared = static_cast<int>(batch.size());
     }
   }

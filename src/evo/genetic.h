@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/config.h"
+#include "evo/evaluator.h"
 #include "rl/learner.h"
 #include "sim/registry.h"
 
@@ -33,20 +34,6 @@ struct GeneticConfig {
   GeneticRule genetic_rule() const;
 };
 
-// Algorithm 2: child = parent with round(mut_p * n) distinct weights each += N(0, mut_v).
-// (The paper samples indices with replacement; distinct indices make "a fraction mut_p of the
-// weights" exact.) Draws come only from `rng`.
-void mutate(const float* parent, float* child, int n, double mut_p, double mut_v, Rng& rng);
-
-// one member's result over the evaluation episodes
-struct MemberResult {
-  int fitness = 0;            // targets reached
-  double reward = 0.0;        // summed training reward
-  double dense_reward = 0.0;  // summed dense term (Table 1)
-  long steps = 0;             // control steps
-  int diverged = 0;           // episodes ended by physics divergence or a non-finite action
-};
-
 struct GeneticOutcome {
   int generation = 0;
   double mut_p = 0.0;
@@ -57,42 +44,25 @@ struct GeneticOutcome {
   double wall_seconds = 0.0;
 };
 
-// the evaluation machinery: per-thread tasks and policies made once, reused every generation
+// Supe-RL's periodical genetic evaluation over the shared population evaluator: members are
+// the agent (an explicit genome) and N children (the agent plus a keyed mutation each)
 class GeneticEvaluator {
  public:
   GeneticEvaluator(const TaskSpec& spec, std::shared_ptr<const Scene> scene,
                    const GeneticConfig& cfg, uint64_t seed, int threads);
-  ~GeneticEvaluator();
   // the whole step: children, parallel evaluation, selection, genetic update of `learner`
   GeneticOutcome run(Learner& learner, double success_rate, int generation);
-  // evaluates nmembers genomes (each genome_size floats, back to back) on the same episode set:
-  // episode e starts from the task's restart state and is seeded by
-  // Rng(seed, kEvaluation, episode_key, e). The result is independent of the thread count.
+  // nmembers explicit genomes (each genome_size floats, back to back) on the episode set
+  // Rng(seed, kEvaluation, episode_key, e), e < nepisodes
   std::vector<MemberResult> evaluate(const Policy& prototype, const std::vector<float>& genomes,
                                      int nmembers, int nepisodes, uint64_t episode_key,
                                      bool record);
-  int threads() const { return threads_; }
+  int threads() const { return evaluator_.threads(); }
 
  private:
-  struct Worker;
-  const TaskSpec& spec_;
-  std::shared_ptr<const Scene> scene_;
   GeneticConfig cfg_;
   uint64_t seed_;
-  int threads_;
-  std::vector<std::unique_ptr<Worker>> workers_;
-  // recorded transitions per (member, episode) item, kept for the winner's experience
-  struct Recorded {
-    std::vector<float> obs, next_obs, values;  // (steps, nobs), (steps, nobs), (steps, nact)
-    std::vector<int> actions;
-    std::vector<float> rewards;
-    std::vector<uint8_t> terminal, truncated;
-    void clear() {
-      obs.clear(), next_obs.clear(), values.clear(), actions.clear(), rewards.clear();
-      terminal.clear(), truncated.clear();
-    }
-  };
-  std::vector<Recorded> recorded_;
+  PopulationEvaluator evaluator_;
 };
 
 }  // namespace superl

@@ -664,7 +664,7 @@ std::vector<RenderedEpisode> render_episodes(const TaskSpec& spec,
   VideoWriter writer(out_mp4, options.width, options.height, options.fps);
 
   std::vector<unsigned char> rgb(static_cast<size_t>(options.width) * options.height * 3);
-  std::vector<float> obs(info.nobs), values(std::max(1, info.nact));
+  RolloutScratch scratch(info);
   const double frame_dt = options.speed / options.fps;  // simulated seconds per frame
   const double dt = info.control_dt;
   const int hold_frames = static_cast<int>(std::lround(kEndHoldSeconds * options.fps));
@@ -685,32 +685,24 @@ std::vector<RenderedEpisode> render_episodes(const TaskSpec& spec,
     renderer.render(1.0, 0.0, options.overlay ? &text : nullptr, rgb.data());
     writer.write(rgb.data());
     ++frame;
-    Terminal terminal = Terminal::kNone;
-    while (terminal == Terminal::kNone) {
-      task->observe(obs.data());
-      int index = 0;
-      policy.act(obs.data(), &index, values.data());
-      if (!action_finite(info.discrete, index, values.data(), info.nact)) {
-        terminal = Terminal::kDiverged;  // a NaN action never reaches the physics
-        break;
-      }
-      const StepResult s =
-          task->step(info.discrete ? Action::discrete(index) : Action::continuous(values.data()));
-      ++result.steps;
-      result.reward += s.reward;
-      terminal = s.terminal;
-      // MuJoCo resets a diverged mjData: its state is not worth showing
-      if (terminal == Terminal::kDiverged) break;
-      renderer.capture(*task, false);
-      const double t0 = (result.steps - 1) * dt;
-      text.step = result.steps;
-      text.reward = result.reward;
-      for (; frame * frame_dt <= result.steps * dt + 1e-9; ++frame) {
-        renderer.render((frame * frame_dt - t0) / dt, frame_dt, options.overlay ? &text : nullptr,
-                        rgb.data());
-        writer.write(rgb.data());
-      }
-    }
+    // a diverged step (MuJoCo reset its mjData) is not shown: its state is not worth showing
+    const EpisodeStats played = run_episode(
+        *task, scratch,
+        [&](const float* obs, int* index, float* values) { policy.act(obs, index, values); },
+        [&](const Transition&, const StepResult& s) {
+          ++result.steps;
+          result.reward += s.reward;
+          renderer.capture(*task, false);
+          const double t0 = (result.steps - 1) * dt;
+          text.step = result.steps;
+          text.reward = result.reward;
+          for (; frame * frame_dt <= result.steps * dt + 1e-9; ++frame) {
+            renderer.render((frame * frame_dt - t0) / dt, frame_dt,
+                            options.overlay ? &text : nullptr, rgb.data());
+            writer.write(rgb.data());
+          }
+        });
+    const Terminal terminal = played.terminal;
     text.outcome = terminal_name(terminal);
     for (int k = 0; k < hold_frames; ++k) {
       renderer.render(1.0, frame_dt, options.overlay ? &text : nullptr, rgb.data());

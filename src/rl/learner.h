@@ -9,6 +9,7 @@
 #include "core/config.h"
 #include "core/rng.h"
 #include "nn/mlp.h"
+#include "sim/rollout.h"
 #include "sim/task.h"
 
 namespace superl {
@@ -32,23 +33,6 @@ class Policy {
   // the acting network whose parameters are the genome (shape for checkpoints and the verifier)
   virtual const Mlp* network() const { return nullptr; }
 };
-
-// one environment step as the learner sees it
-struct Transition {
-  const float* obs = nullptr;       // (nobs) s_t
-  int action = 0;                   // discrete action index
-  const float* values = nullptr;    // (nact) continuous action actually executed, or null
-  float reward = 0.0f;              // r_t
-  const float* next_obs = nullptr;  // (nobs) s_{t+1}
-  bool terminal = false;            // s_{t+1} is terminal: do not bootstrap
-  bool truncated = false;           // the episode was cut (timeout) without a terminal state
-};
-
-// whether act() gave an action that may reach the physics: a discrete index >= 0, or finite
-// continuous values (a NaN in a network's output ends the episode as diverged instead)
-inline bool action_finite(bool discrete, int index, const float* values, int nact) {
-  return discrete ? index >= 0 : all_finite(values, nact);
-}
 
 // how the agent moves towards the best child (paper 3.1.1, appendix C)
 enum class GeneticRule {

@@ -12,6 +12,7 @@
 #include "evo/genetic.h"
 #include "nn/mlp.h"
 #include "rl/algos.h"
+#include "sim/rollout.h"
 #include "sim/registry.h"
 
 namespace superl {
@@ -41,18 +42,20 @@ double control_steps_per_second(const std::shared_ptr<const Scene>& scene, const
     Task& task = *tasks[t];
     Rng rng(1, Stream::kBench, t);
     Rng episode_rng(1, Stream::kEpisode, t);
-    float values[16];
-    Action a;
+    RolloutScratch scratch(task.info());
+    const TaskInfo& info = task.info();
+    // random actions through the rollout, as training runs them: sensing, reward and all
+    auto random_act = [&](const float*, int* index, float* values) {
+      if (info.discrete) *index = static_cast<int>(rng.below(info.nact));
+      else
+        for (int i = 0; i < info.nact; ++i) values[i] = static_cast<float>(rng.uniform(-1, 1));
+    };
     task.restart();
-    task.reset(episode_rng);
     Timer timer;
     long n = 0;
     while (timer.seconds() < seconds) {
-      for (int k = 0; k < 100; ++k) {
-        random_action(task.info(), rng, a, values);
-        if (task.step(a).terminal != Terminal::kNone) task.reset(episode_rng);
-        ++n;
-      }
+      task.reset(episode_rng);
+      n += run_episode(task, scratch, random_act).steps;
     }
     counts[t] = n;
     walls[t] = timer.seconds();

@@ -540,7 +540,7 @@ TrainResult train(const TrainOptions& opt) {
   };
   if (upgrade_checkpoint) write_checkpoint(result.checkpoint);
 
-  std::vector<float> obs(info.nobs), next_obs(info.nobs), values(std::max(1, info.nact));
+  RolloutScratch scratch(info);
   const double threshold = info.discrete ? 0.90 : 0.95;  // the paper's levels
   const bool tty = isatty(STDERR_FILENO);
   Timer wall;
@@ -553,37 +553,18 @@ TrainResult train(const TrainOptions& opt) {
     // Algorithm 1, lines 3-9: one training episode
     Rng episode_rng(seed, Stream::kEpisode, static_cast<uint64_t>(episode));
     task.reset(episode_rng);
-    task.observe(obs.data());
+    const EpisodeStats played = run_episode(
+        task, scratch,
+        [&](const float* obs, int* index, float* values) {
+          learner->act(obs, st.action_rng, index, values);
+        },
+        [&](const Transition& t, const StepResult&) { learner->observe(t); });
     EpisodeRecord rec;
     rec.episode = episode;
-    Terminal reason = Terminal::kNone;
-    while (reason == Terminal::kNone) {
-      int index = 0;
-      learner->act(obs.data(), st.action_rng, &index, values.data());
-      StepResult s;
-      if (!action_finite(info.discrete, index, values.data(), info.nact)) {
-        s.terminal = Terminal::kDiverged;  // a NaN action never reaches the physics
-      } else {
-        s = task.step(info.discrete ? Action::discrete(index) : Action::continuous(values.data()));
-      }
-      task.observe(next_obs.data());
-      if (s.terminal != Terminal::kDiverged) {
-        Transition t;
-        t.obs = obs.data();
-        t.action = index;
-        t.values = info.discrete ? nullptr : values.data();
-        t.reward = static_cast<float>(s.reward);
-        t.next_obs = next_obs.data();
-        t.terminal = ends_mdp(s.terminal);
-        t.truncated = s.terminal == Terminal::kTimeout;
-        learner->observe(t);
-      }
-      rec.reward += s.reward;
-      rec.dense_reward += s.dense_reward;
-      ++rec.steps;
-      reason = s.terminal;
-      std::swap(obs, next_obs);
-    }
+    rec.steps = played.steps;
+    rec.reward = played.reward;
+    rec.dense_reward = played.dense_reward;
+    const Terminal reason = played.terminal;
     rec.success = reason == Terminal::kSuccess;
     st.window.push(rec.success);
     learner->end_episode(rec.success, st.window.rate());
@@ -709,20 +690,19 @@ TrainResult train(const TrainOptions& opt) {
 
 EvalResult evaluate_policy(const TaskSpec& spec, std::shared_ptr<const Scene> scene,
                            const Policy& policy, int episodes, uint64_t seed, int threads) {
-  GeneticConfig gc;
-  GeneticEvaluator ev(spec, scene, gc, seed, threads);
-  std::vector<float> genome(policy.genome(), policy.genome() + policy.genome_size());
+  PopulationEvaluator ev(spec, scene, threads);
+  const std::vector<Member> members = {Member::explicit_genome(
+      std::vector<float>(policy.genome(), policy.genome() + policy.genome_size()))};
   // a key no training generation uses: evaluation sets differ from genetic ones
-  const uint64_t key = 1ull << 40;
-  MemberResult m = ev.evaluate(policy, genome, 1, episodes, key, false)[0];
-  auto task = spec.make(scene);
+  const EpisodeSet set{seed, 1ull << 40, episodes};
+  const MemberResult m = ev.evaluate(policy, {}, members, set, false).members[0];
   EvalResult r;
   r.episodes = episodes;
   r.success_rate = static_cast<double>(m.fitness) / episodes;
   r.mean_reward = m.reward / episodes;
   r.mean_dense_reward = m.dense_reward / episodes;
   r.mean_steps = static_cast<double>(m.steps) / episodes;
-  r.mean_sim_seconds = r.mean_steps * task->info().control_dt;
+  r.mean_sim_seconds = r.mean_steps * ev.info().control_dt;
   r.diverged = m.diverged;
   return r;
 }
