@@ -21,12 +21,12 @@ ALLFLAGS  = $(CXXSTD) $(WARN) $(DEFS) $(INCS) -fopenmp $(CXXFLAGS) $(EXTRA)
 LDLIBS   := -lmujoco -lOSMesa -lpthread
 BUILD    ?= build
 
-SRCS     := $(shell find src -name '*.cc' ! -name main.cc | sort)
+SRCS     := $(shell find src -name '*.cc' ! -path src/cli/main.cc | sort)
 OBJS     := $(SRCS:%.cc=$(BUILD)/%.o)
-MAIN_OBJ := $(BUILD)/src/main.o
-TEST_SRCS:= $(shell find tests -name '*.cc' | sort) fuzz/fuzz_inputs.cc
-# main.cc once more, parsing and validating without running a command (fuzz/fuzz_inputs.h)
-CLI_OBJ  := $(BUILD)/fuzz/main_cli.o
+MAIN_OBJ := $(BUILD)/src/cli/main.o
+TEST_SRCS:= $(shell find tests -name '*.cc' ! -name 'fuzz_*.cc' | sort) tests/fuzz/fuzz_inputs.cc
+# main.cc once more, parsing and validating without running a command (tests/fuzz/fuzz_inputs.h)
+CLI_OBJ  := $(BUILD)/tests/fuzz/main_cli.o
 TEST_OBJS:= $(TEST_SRCS:%.cc=$(BUILD)/%.o) $(CLI_OBJ)
 LIB      := $(BUILD)/libsuperl.a
 TEST_BIN := $(BUILD)/superl_tests
@@ -66,7 +66,7 @@ $(BUILD)/%.o: %.cc
 	@mkdir -p $(dir $@)
 	$(CXX) $(ALLFLAGS) -MMD -MP -c $< -o $@
 
-$(CLI_OBJ): src/main.cc
+$(CLI_OBJ): src/cli/main.cc
 	@mkdir -p $(dir $@)
 	$(CXX) $(ALLFLAGS) -DSUPERL_FUZZ_CLI -Dmain=superl_cli_main -MMD -MP -c $< -o $@
 
@@ -96,9 +96,9 @@ clean:
 	rm -rf build build-asan build-fuzz superl
 
 # --- fuzzing ---
-# libFuzzer targets fuzz/fuzz_{checkpoint,config,cli}.cc, built with clang, ASan and UBSan in
+# libFuzzer targets tests/fuzz/fuzz_{checkpoint,config,cli}.cc, built with clang, ASan and UBSan in
 # build-fuzz/ (every superl source compiled again there). `make fuzz` runs each target for
-# FUZZ_SECONDS from the seeds in fuzz/corpus/<target>/ plus what earlier runs found
+# FUZZ_SECONDS from the seeds in tests/fuzz/corpus/<target>/ plus what earlier runs found
 # (build-fuzz/corpus/<target>/); a crashing input is written to build-fuzz/crashes/<target>/ and
 # the run stops. Keep such inputs in tests/regressions/<target>/: tests/test_regressions.cc
 # replays them. FUZZ_TARGETS picks targets, FUZZ_ARGS adds libFuzzer flags.
@@ -111,24 +111,24 @@ FUZZ_FLAGS   := -timeout=20 -rss_limit_mb=2048 -print_final_stats=1
 FUZZ_FLAGS_cli := -close_fd_mask=3
 
 # the targets' own objects are kept (make would delete them as intermediate)
-.SECONDARY: $(FUZZ_TARGETS:%=$(FUZZ_BUILD)/fuzz/fuzz_%.o)
+.SECONDARY: $(FUZZ_TARGETS:%=$(FUZZ_BUILD)/tests/fuzz/fuzz_%.o)
 
 fuzz-build:
 	@$(MAKE) --no-print-directory BUILD=$(FUZZ_BUILD) CXX=clang++ OPT=-O1 \
 	  EXTRA="-fsanitize=fuzzer-no-link $(SAN_FLAGS)" $(FUZZ_BINS)
 
-$(FUZZ_BUILD)/fuzz_%: $(FUZZ_BUILD)/fuzz/fuzz_%.o $(FUZZ_BUILD)/fuzz/fuzz_inputs.o $(CLI_OBJ) $(LIB)
+$(FUZZ_BUILD)/fuzz_%: $(FUZZ_BUILD)/tests/fuzz/fuzz_%.o $(FUZZ_BUILD)/tests/fuzz/fuzz_inputs.o $(CLI_OBJ) $(LIB)
 	$(CXX) $(ALLFLAGS) -fsanitize=fuzzer -o $@ $^ $(LDLIBS)
 
 fuzz: fuzz-build
 	@for t in $(FUZZ_TARGETS); do \
 	  mkdir -p $(FUZZ_BUILD)/corpus/$$t $(FUZZ_BUILD)/crashes/$$t; \
-	  dict=""; [ -f fuzz/$$t.dict ] && dict=-dict=fuzz/$$t.dict; \
+	  dict=""; [ -f tests/fuzz/$$t.dict ] && dict=-dict=tests/fuzz/$$t.dict; \
 	  echo "fuzz: $$t for $(FUZZ_SECONDS) s"; \
 	  $(SAN_ENV) $(FUZZ_BUILD)/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) $(FUZZ_FLAGS) \
 	    $$( [ $$t = cli ] && echo "$(FUZZ_FLAGS_cli)") $$dict \
 	    -artifact_prefix=$(FUZZ_BUILD)/crashes/$$t/ $(FUZZ_ARGS) \
-	    $(FUZZ_BUILD)/corpus/$$t fuzz/corpus/$$t || exit 1; \
+	    $(FUZZ_BUILD)/corpus/$$t tests/fuzz/corpus/$$t || exit 1; \
 	done
 
 # --- lcm types ---

@@ -13,7 +13,7 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/fs.h"
-#include "rl/algos.h"
+#include "run/algorithms.h"
 #include "run/trainer.h"
 #include "sim/registry.h"
 

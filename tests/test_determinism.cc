@@ -12,7 +12,7 @@ TEST_CASE("every algorithm: 1, 2 and 4 threads give byte-identical runs, seeds d
   TempRoot tmp;
   for (const AlgoSpec& algo : algo_specs()) {
     DYNAMIC_SECTION(algo.name) {
-      const std::string task = algo.needs_discrete ? "indoor" : "aquatic";
+      const std::string task = !algo.learner_spec().continuous ? "indoor" : "aquatic";
       std::vector<TrainResult> runs;
       for (int threads : {1, 2, 4}) {
         TrainOptions opt = tiny_run(task, algo.name, 6, tmp.path, 7, threads);
@@ -23,14 +23,14 @@ TEST_CASE("every algorithm: 1, 2 and 4 threads give byte-identical runs, seeds d
       other.checkpoint_every = 3;
       const TrainResult seed8 = train(other);
       const std::string& one = runs[0].folder;
-      if (algo.genetic) REQUIRE(runs[0].evaluations == 3);
+      if (algo.genetic()) REQUIRE(runs[0].evaluations == 3);
       for (size_t i = 1; i < runs.size(); ++i) {
         const std::string& f = runs[i].folder;
         CHECK(read_file(f + "/checkpoints/final.ckpt") == read_file(one + "/checkpoints/final.ckpt"));
         CHECK(read_file(f + "/checkpoints/ep000003.ckpt") ==
               read_file(one + "/checkpoints/ep000003.ckpt"));
         CHECK(csv_rows(f + "/episodes.csv") == csv_rows(one + "/episodes.csv"));
-        if (algo.genetic) CHECK(csv_rows(f + "/genetic.csv") == csv_rows(one + "/genetic.csv"));
+        if (algo.genetic()) CHECK(csv_rows(f + "/genetic.csv") == csv_rows(one + "/genetic.csv"));
       }
       CHECK(read_file(seed8.folder + "/checkpoints/final.ckpt") !=
             read_file(one + "/checkpoints/final.ckpt"));

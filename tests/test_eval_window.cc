@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "core/fs.h"
-#include "io/csv_sink.h"
+#include "run/csv_sink.h"
 #include "run/checkpoint.h"
 #include "run/trainer.h"
 #include "run_helpers.h"

@@ -4,10 +4,10 @@
 #include <memory>
 #include <vector>
 
-#include "evo/genetic.h"
+#include "evo/supe_rl/supe_rl.h"
 #include "nn/mlp.h"
-#include "rl/ppo.h"
-#include "rl/rainbow.h"
+#include "rl/ppo/ppo.h"
+#include "rl/rainbow/rainbow.h"
 #include "sim/registry.h"
 
 using namespace superl;
@@ -105,7 +105,7 @@ TEST_CASE("a genetic evaluation gives identical fitness on 1 and 2 threads", "[e
         Rng rng(3, Stream::kMutation, 0, c);
         mutate(policy.genome(), genomes.data() + c * n, n, 0.75, 0.5, rng);
       }
-      GeneticEvaluator one(spec, scene, cfg, 99, 1), two(spec, scene, cfg, 99, 2);
+      SupeRl one(spec, scene, cfg, 99, 1), two(spec, scene, cfg, 99, 2);
       auto r1 = one.evaluate(policy, genomes, nmembers, cfg.eval_episodes, 0, true);
       auto r2 = two.evaluate(policy, genomes, nmembers, cfg.eval_episodes, 0, true);
       REQUIRE(r1.size() == r2.size());
@@ -150,7 +150,7 @@ TEST_CASE("a NaN genome: every evaluation episode ends as diverged, no action re
       CHECK_FALSE(action_finite(info.discrete, index, values.data(), info.nact));
       GeneticConfig cfg;
       cfg.eval_episodes = 3;
-      GeneticEvaluator ev(spec, scene, cfg, 99, 1);
+      SupeRl ev(spec, scene, cfg, 99, 1);
       auto r = ev.evaluate(*policy, genomes, 1, cfg.eval_episodes, 0, true);
       REQUIRE(r.size() == 1);
       CHECK(r[0].fitness == 0);

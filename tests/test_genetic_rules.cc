@@ -18,10 +18,10 @@
 #include <utility>
 #include <vector>
 
-#include "evo/genetic.h"
-#include "rl/algos.h"
-#include "rl/ppo.h"
-#include "rl/rainbow.h"
+#include "evo/supe_rl/supe_rl.h"
+#include "run/algorithms.h"
+#include "rl/ppo/ppo.h"
+#include "rl/rainbow/rainbow.h"
 #include "sim/registry.h"
 
 using namespace superl;
@@ -241,10 +241,10 @@ GeneticConfig scripted_config() {
 constexpr uint64_t kSeed = 77;
 
 // one generation with the script's successes and rewards
-GeneticOutcome run_scripted(GeneticEvaluator& ev, StubLearner& learner, Script& script,
+GeneticOutcome run_scripted(SupeRl& ev, StubLearner& learner, Script& script,
                             const GeneticConfig& cfg, int generation) {
   script.new_generation(member_genomes(agent_genome(), cfg, kSeed, generation, 0.0));
-  GeneticOutcome out = ev.run(learner, 0.0, generation);
+  GeneticOutcome out = ev.generation(learner, 0.0, generation);
   INFO("stub errors: a genome not found (mutation key changed?) or a bad action");
   REQUIRE(script.errors.load() == 0);
   REQUIRE(static_cast<int>(out.members.size()) == cfg.population + 1);
@@ -276,7 +276,7 @@ TEST_CASE("genetic selection: a tie with the agent keeps the agent", "[genetic-r
       script->last_reward = c.last_reward;
       const TaskSpec spec = stub_spec(script);
       const GeneticConfig cfg = scripted_config();
-      GeneticEvaluator ev(spec, nullptr, cfg, kSeed, 1);
+      SupeRl ev(spec, nullptr, cfg, kSeed, 1);
       StubLearner learner(agent_genome(), script, true);
       GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 3);
       // the bookkeeping: targets, summed reward (4 episodes x last_reward), 4 x 2 steps
@@ -325,7 +325,7 @@ TEST_CASE("genetic selection among children: most targets, then higher reward, t
       script->last_reward = c.last_reward;
       const TaskSpec spec = stub_spec(script);
       const GeneticConfig cfg = scripted_config();
-      GeneticEvaluator ev(spec, nullptr, cfg, kSeed, 1);
+      SupeRl ev(spec, nullptr, cfg, kSeed, 1);
       StubLearner learner(agent_genome(), script, true);
       GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 5);
       for (int m = 0; m <= cfg.population; ++m) {
@@ -353,12 +353,12 @@ TEST_CASE("the genetic update gets the preset's rule and tau' (grainbow)", "[gen
   TaskInfo info;
   info.name = "indoor";
   run.apply_algo_defaults(algo_spec("grainbow"), info);
-  GeneticConfig cfg = run.genetic;
+  GeneticConfig cfg = run.strategy_as<SupeRlSettings>().values;
   cfg.population = 5;
   cfg.eval_episodes = 4;
   cfg.mut_p_low = 0.5;
   const TaskSpec spec = stub_spec(script);
-  GeneticEvaluator ev(spec, nullptr, cfg, kSeed, 1);
+  SupeRl ev(spec, nullptr, cfg, kSeed, 1);
   StubLearner learner(agent_genome(), script, true);
   GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 0);
   CHECK(out.winner == 2);
@@ -380,7 +380,7 @@ TEST_CASE("a non-finite winner is never applied", "[genetic-rules]") {
       cfg.mut_p_low = 0.125;
       cfg.mut_v = mut_v;
       const TaskSpec spec = stub_spec(script);
-      GeneticEvaluator ev(spec, nullptr, cfg, kSeed, 1);
+      SupeRl ev(spec, nullptr, cfg, kSeed, 1);
       StubLearner learner(agent_genome(), script, true);
       GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 2);
       // the precondition: the winner really carries one non-finite weight
@@ -412,7 +412,7 @@ TEST_CASE("trans_p = 1 shares every transition of the winner and none of the oth
   cfg.eval_episodes = 3;
   cfg.trans_p = 1.0;
   const TaskSpec spec = stub_spec(script);
-  GeneticEvaluator ev(spec, nullptr, cfg, kSeed, 2);
+  SupeRl ev(spec, nullptr, cfg, kSeed, 2);
   StubLearner learner(agent_genome(), script, true);
   GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 4);
   REQUIRE(out.winner == 2);
@@ -452,7 +452,7 @@ TEST_CASE("trans_p = 0.1 shares about a tenth of the winner's transitions, only 
   cfg.eval_episodes = 5;
   cfg.trans_p = 0.1;
   const TaskSpec spec = stub_spec(script);
-  GeneticEvaluator ev(spec, nullptr, cfg, kSeed, 1);
+  SupeRl ev(spec, nullptr, cfg, kSeed, 1);
   StubLearner learner(agent_genome(), script, true);
   long total = 0;
   for (int g = 0; g < 10; ++g) {
@@ -489,7 +489,7 @@ TEST_CASE("no sharing when share_experience is off or the learner is on-policy",
   const TaskSpec spec = stub_spec(script);
   SECTION("share_experience = false") {
     cfg.share_experience = false;
-    GeneticEvaluator ev(spec, nullptr, cfg, kSeed, 1);
+    SupeRl ev(spec, nullptr, cfg, kSeed, 1);
     StubLearner learner(agent_genome(), script, true);
     GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 1);
     CHECK(out.winner == 3);
@@ -499,7 +499,7 @@ TEST_CASE("no sharing when share_experience is off or the learner is on-policy",
   }
   SECTION("trans_p = 0") {
     cfg.trans_p = 0.0;
-    GeneticEvaluator ev(spec, nullptr, cfg, kSeed, 1);
+    SupeRl ev(spec, nullptr, cfg, kSeed, 1);
     StubLearner learner(agent_genome(), script, true);
     GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 1);
     CHECK(out.updated);
@@ -507,7 +507,7 @@ TEST_CASE("no sharing when share_experience is off or the learner is on-policy",
     CHECK(out.transitions_shared == 0);
   }
   SECTION("add_experience refuses (on-policy)") {
-    GeneticEvaluator ev(spec, nullptr, cfg, kSeed, 1);
+    SupeRl ev(spec, nullptr, cfg, kSeed, 1);
     StubLearner learner(agent_genome(), script, false);
     GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 1);
     CHECK(out.updated);
@@ -550,28 +550,31 @@ TEST_CASE("each algorithm's genetic preset", "[genetic-rules]") {
     INFO("algo " << p.algo);
     RunConfig rc;
     rc.apply_algo_defaults(algo_spec(p.algo), info);
-    CHECK(rc.genetic.share_experience == p.share);
-    CHECK(algo_spec(p.algo).genetic == (p.rule != nullptr));
-    if (!p.rule) continue;
-    CHECK(rc.genetic.rule == p.rule);
-    CHECK(rc.genetic.tau == p.tau);
+    CHECK(algo_spec(p.algo).genetic() == (p.rule != nullptr));
+    if (!p.rule) {
+      CHECK(rc.strategy() == nullptr);  // no population strategy, no [genetic] section
+      continue;
+    }
+    CHECK(rc.strategy_as<SupeRlSettings>().values.share_experience == p.share);
+    CHECK(rc.strategy_as<SupeRlSettings>().values.rule == p.rule);
+    CHECK(rc.strategy_as<SupeRlSettings>().values.tau == p.tau);
   }
   RunConfig g, s;
   g.apply_algo_defaults(algo_spec("grainbow"), info);
   s.apply_algo_defaults(algo_spec("sgrainbow"), info);
-  CHECK(g.genetic.genetic_rule() == GeneticRule::kCopyAgentSoftTarget);
-  CHECK(s.genetic.genetic_rule() == GeneticRule::kSoftBoth);
+  CHECK(g.strategy_as<SupeRlSettings>().values.genetic_rule() == GeneticRule::kCopyAgentSoftTarget);
+  CHECK(s.strategy_as<SupeRlSettings>().values.genetic_rule() == GeneticRule::kSoftBoth);
   // GRainbow's SGD with lr decayed by the success rate, 0.1 -> 0.001 (paper 3.1.1)
-  CHECK(g.rainbow.optimizer == "sgd");
-  CHECK(g.rainbow.sgd_lr_by_success);
-  CHECK(g.rainbow.sgd_lr_max == 0.1);
-  CHECK(g.rainbow.sgd_lr_min == 0.001);
+  CHECK(g.learner_values<RainbowConfig>().optimizer == "sgd");
+  CHECK(g.learner_values<RainbowConfig>().sgd_lr_by_success);
+  CHECK(g.learner_values<RainbowConfig>().sgd_lr_max == 0.1);
+  CHECK(g.learner_values<RainbowConfig>().sgd_lr_min == 0.001);
   // SGRainbow keeps Adam
-  CHECK(s.rainbow.optimizer == "adam");
+  CHECK(s.learner_values<RainbowConfig>().optimizer == "adam");
   // the paper's shares: trans_p 10%, mutation std 0.1, N = 10
-  CHECK(s.genetic.trans_p == 0.1);
-  CHECK(s.genetic.mut_v == 0.1);
-  CHECK(s.genetic.population == 10);
+  CHECK(s.strategy_as<SupeRlSettings>().values.trans_p == 0.1);
+  CHECK(s.strategy_as<SupeRlSettings>().values.mut_v == 0.1);
+  CHECK(s.strategy_as<SupeRlSettings>().values.population == 10);
 }
 
 namespace {

@@ -23,7 +23,7 @@
 
 #include "core/config.h"
 #include "core/fs.h"
-#include "rl/algos.h"
+#include "run/algorithms.h"
 #include "run/checkpoint.h"
 #include "run/trainer.h"
 #include "run_helpers.h"

@@ -11,7 +11,7 @@
 
 #include "core/error.h"
 #include "io/lcm_sink.h"
-#include "rl/algos.h"
+#include "run/algorithms.h"
 #include "run/trainer.h"
 #include "run_helpers.h"
 #include <filesystem>

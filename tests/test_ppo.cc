@@ -11,7 +11,7 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "rl/distributions.h"
-#include "rl/ppo.h"
+#include "rl/ppo/ppo.h"
 
 using namespace superl;
 

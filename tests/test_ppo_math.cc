@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "rl/ppo.h"
+#include "rl/ppo/ppo.h"
 
 using namespace superl;
 

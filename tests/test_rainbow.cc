@@ -9,7 +9,7 @@
 
 #include "core/config.h"
 #include "core/error.h"
-#include "rl/rainbow.h"
+#include "rl/rainbow/rainbow.h"
 #include "rl/replay.h"
 
 using namespace superl;

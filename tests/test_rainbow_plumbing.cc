@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "nn/mlp.h"
-#include "rl/rainbow.h"
+#include "rl/rainbow/rainbow.h"
 #include "rl/replay.h"
 
 using namespace superl;

@@ -1,5 +1,5 @@
 // inputs that once crashed superl or the fuzz targets (tests/regressions/<target>/*, one file an
-// input, format as the target's: fuzz/fuzz_inputs.h) replayed through the same code the
+// input, format as the target's: tests/fuzz/fuzz_inputs.h) replayed through the same code the
 // libFuzzer targets run: each must be handled without a crash, an internal error or a leak
 #include <catch2/catch.hpp>
 #include <algorithm>
@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "../fuzz/fuzz_inputs.h"
+#include "fuzz/fuzz_inputs.h"
 #include "core/fs.h"
 
 namespace fs = std::filesystem;

@@ -12,9 +12,9 @@
 
 #include "core/error.h"
 #include "core/serial.h"
-#include "io/csv_sink.h"
+#include "run/csv_sink.h"
 #include "run/checkpoint.h"
-#include "run/train_cli.h"
+#include "cli/train.h"
 #include "run_helpers.h"
 
 using namespace superl;

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "core/fs.h"
-#include "rl/algos.h"
+#include "run/algorithms.h"
 #include "run/checkpoint.h"
 #include "run/trainer.h"
 #include "run_helpers.h"
@@ -64,7 +64,7 @@ TEST_CASE("a short train run writes every file with the documented columns", "[t
   back.bind(c);
   c.load_file(f + "/config.toml");
   CHECK(back.run.seed == 7);
-  CHECK(back.genetic.every == 2);
+  CHECK(back.strategy_as<SupeRlSettings>().values.every == 2);
 }
 
 TEST_CASE("same seed, any thread count: identical rows and checkpoint", "[train]") {

@@ -13,14 +13,14 @@
 #include "core/error.h"
 #include "core/rng.h"
 #include "nn/mlp.h"
-#include "rl/algos.h"
-#include "rl/rainbow.h"
+#include "run/algorithms.h"
+#include "rl/rainbow/rainbow.h"
 #include "sim/registry.h"
 #include "verify/bounds.h"
 #include "verify/network.h"
 #include "verify/property.h"
 #include "verify/verifier.h"
-#include "verify/verify_cli.h"
+#include "cli/verify.h"
 #include "run_helpers.h"
 
 using namespace superl;
@@ -560,11 +560,13 @@ TEST_CASE("the dueling head folds into one exact linear layer", "[verify]") {
   CHECK(t.dueling);
   CHECK(t.net.nout() == nact);
   RunConfig cfg;
-  cfg.rainbow.dueling = false;
+  cfg.apply_algo_defaults(algo_spec("sgrainbow"), info);
+  cfg.learner_values<RainbowConfig>().dueling = false;
   CHECK_THROWS_WITH(make_verify_target(ck, &cfg, info, "t.ckpt"),
-                    Catch::Contains("rainbow.dueling"));
-  cfg.rainbow.dueling = true;
-  cfg.rainbow.c51 = true;
+                    Catch::Contains("the network has 6 outputs; Q values on task indoor are 5 "
+                                    "(is the run's config right?)"));
+  cfg.learner_values<RainbowConfig>().dueling = true;
+  cfg.learner_values<RainbowConfig>().c51 = true;
   CHECK_THROWS_WITH(make_verify_target(ck, &cfg, info, "t.ckpt"), Catch::Contains("C51"));
   std::vector<float> yf(nact);
   t.float_outputs(x.data(), yf.data());

@@ -405,9 +405,12 @@ TEST_CASE("train --video-every makes videos without changing the training's resu
   TrainOptions plain = test::tiny_run("aquatic", "gppo", 6, tmp.path + "/plain");
   TrainOptions filmed = test::tiny_run("aquatic", "gppo", 6, tmp.path + "/filmed");
   filmed.video_every = 3;
-  filmed.video.width = 160;
-  filmed.video.height = 120;
-  filmed.video.fps = 10;
+  VideoOptions small;
+  small.width = 160;
+  small.height = 120;
+  small.fps = 10;
+  const std::unique_ptr<EpisodeVideos> videos = make_episode_videos(small);
+  filmed.videos = videos.get();
   const TrainResult a = train(plain);
   const TrainResult b = train(filmed);
   CHECK(test::csv_rows(a.folder + "/episodes.csv") == test::csv_rows(b.folder + "/episodes.csv"));

@@ -61,7 +61,7 @@ class Config {
 };
 
 // toml++ 3.3 (Debian 12) aborts, or runs into undefined behaviour, on some text (found by
-// fuzz/fuzz_config.cc): a table header whose name starts with a character no key starts with
+// tests/fuzz/fuzz_config.cc): a table header whose name starts with a character no key starts with
 // ("[\n", "[[[", "[=": an assertion; fixed after 3.3 by marzer/tomlplusplus#301), and any of
 // U+00A1..U+0499 and U+FC06..U+FEFE wherever it tests them for white space ("unreachable" code;
 // inside a malformed value it scans across quotes, so anywhere). Every TOML text superl parses is

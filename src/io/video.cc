@@ -717,4 +717,26 @@ std::vector<RenderedEpisode> render_episodes(const TaskSpec& spec,
   return out;
 }
 
+namespace {
+class Mp4EpisodeVideos : public EpisodeVideos {
+ public:
+  explicit Mp4EpisodeVideos(const VideoOptions& o) : options_(o) {}
+  void check(const Scene& scene) const override {
+    validate_video_options(options_, scene.model());
+    find_ffmpeg();
+  }
+  void render(const TaskSpec& spec, std::shared_ptr<const Scene> scene, Policy& policy,
+              uint64_t seed, const std::string& path, const std::string& label) override {
+    render_episodes(spec, std::move(scene), policy, 1, seed, path, options_, label);
+  }
+
+ private:
+  VideoOptions options_;
+};
+}  // namespace
+
+std::unique_ptr<EpisodeVideos> make_episode_videos(const VideoOptions& options) {
+  return std::make_unique<Mp4EpisodeVideos>(options);
+}
+
 }  // namespace superl

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "rl/learner.h"
+#include "run/trainer.h"
 #include "sim/registry.h"
 
 namespace superl {
@@ -203,5 +204,8 @@ std::vector<RenderedEpisode> render_episodes(const TaskSpec& spec,
                                              const std::string& out_mp4,
                                              const VideoOptions& options,
                                              const std::string& label);
+
+// the trainer's --video-every videos (run/trainer.h): one episode each, with `options`
+std::unique_ptr<EpisodeVideos> make_episode_videos(const VideoOptions& options);
 
 }  // namespace superl

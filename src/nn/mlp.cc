@@ -7,8 +7,14 @@
 
 namespace superl {
 
+void check_layer_width(const std::string& what, long width) {
+  if (width > kMaxLayerWidth)
+    throw UsageError(what + " makes a network layer " + std::to_string(width) + " wide; at most " +
+                     std::to_string(kMaxLayerWidth) + " is supported");
+}
+
 namespace {
-constexpr int kMaxWidth = 1024;  // single-input forward keeps two layers on the stack
+constexpr int kMaxWidth = kMaxLayerWidth;  // single-input forward keeps two layers on the stack
 }
 
 const char* activation_name(Activation a) {

@@ -14,6 +14,11 @@
 
 namespace superl {
 
+// the widest layer an Mlp takes; settings refuse a wider one first, as a UsageError naming
+// `what` (the key or size that makes it), instead of failing an internal check
+constexpr int kMaxLayerWidth = 1024;
+void check_layer_width(const std::string& what, long width);
+
 enum class Activation { kLinear = 0, kRelu = 1, kTanh = 2 };
 const char* activation_name(Activation a);
 

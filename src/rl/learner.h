@@ -41,6 +41,15 @@ enum class GeneticRule {
   kSoftAgentCopyTarget, // GRainbow (Adam, appendix C): agent soft-updated; target = best
 };
 
+// how the acting network's outputs become action scores, for `verify` (and, with the network's
+// shape, all a checkpoint's reader needs to know of the policy)
+struct PolicyHead {
+  enum class Kind { kDirect, kDueling, kDistributional };
+  Kind kind = Kind::kDirect;  // direct: the outputs are the scores; dueling: V + A - mean A;
+                              // distributional: C51 softmaxes over atoms (no linear form)
+  std::string scores;         // what the scores are: "Q values", "logits", "mean actions"
+};
+
 // diagnostics of the last update, for metrics (names are namespaced as in CleanRL)
 struct LearnerStats {
   std::vector<std::pair<std::string, double>> values;  // e.g. {"losses/value_loss", 0.3}

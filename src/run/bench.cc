@@ -9,9 +9,9 @@
 
 #include "core/error.h"
 #include "core/timer.h"
-#include "evo/genetic.h"
+#include "evo/supe_rl/supe_rl.h"
 #include "nn/mlp.h"
-#include "rl/algos.h"
+#include "run/algorithms.h"
 #include "sim/rollout.h"
 #include "sim/registry.h"
 
@@ -132,20 +132,21 @@ void bench_genetic(const TaskSpec& spec, const std::shared_ptr<const Scene>& sce
   cfg.apply_algo_defaults(algo, info);
   auto learner = make_learner(algo, info, cfg);
   auto policy = learner->make_policy();
-  const int n = policy->genome_size(), nmembers = cfg.genetic.population + 1;
+  const GeneticConfig& genetic = cfg.strategy_as<SupeRlSettings>().values;
+  const int n = policy->genome_size(), nmembers = genetic.population + 1;
   std::vector<float> genomes(static_cast<size_t>(n) * nmembers);
   for (int c = 0; c < nmembers; ++c) {
     Rng rng(4, Stream::kBench, c);
     mutate(policy->genome(), genomes.data() + static_cast<size_t>(c) * n, n, c ? 0.75 : 0.0,
-           cfg.genetic.mut_v, rng);
+           genetic.mut_v, rng);
   }
   auto median_wall = [&](int nthreads) {
-    GeneticEvaluator ev(spec, scene, cfg.genetic, 5, nthreads);
+    SupeRl ev(spec, scene, genetic, 5, nthreads);
     std::vector<double> walls;
     long steps = 0;
     for (int r = 0; r < repeats; ++r) {
       Timer t;
-      auto res = ev.evaluate(*policy, genomes, nmembers, cfg.genetic.eval_episodes, r, false);
+      auto res = ev.evaluate(*policy, genomes, nmembers, genetic.eval_episodes, r, false);
       walls.push_back(t.seconds());
       steps = 0;
       for (const auto& m : res) steps += m.steps;
@@ -158,7 +159,7 @@ void bench_genetic(const TaskSpec& spec, const std::shared_ptr<const Scene>& sce
   (void)steps_many;
   std::printf("%-8s genetic evaluation (%d members x %d episodes, %ld steps): %.3f s on 1 thread, "
               "%.3f s on %d, speed-up %.2fx\n",
-              spec.name.c_str(), nmembers, cfg.genetic.eval_episodes, steps, one, many, threads,
+              spec.name.c_str(), nmembers, genetic.eval_episodes, steps, one, many, threads,
               one / many);
 }
 

@@ -7,7 +7,7 @@
 #include "core/error.h"
 #include "core/fs.h"
 #include "core/serial.h"
-#include "rl/algos.h"
+#include "run/algorithms.h"
 #include "sim/registry.h"
 
 namespace superl {

@@ -2,7 +2,7 @@
 #pragma once
 #include <string>
 
-#include "evo/genetic.h"
+#include "evo/supe_rl/supe_rl.h"
 #include "rl/learner.h"
 
 namespace superl {

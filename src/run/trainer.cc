@@ -17,7 +17,7 @@
 #include "core/log.h"
 #include "core/serial.h"
 #include "core/timer.h"
-#include "io/csv_sink.h"
+#include "run/csv_sink.h"
 #include "run/checkpoint.h"
 
 namespace superl {
@@ -129,12 +129,14 @@ uint64_t legacy_fingerprint(const std::string& toml) {
   return fnv1a64(text.data(), text.size());
 }
 
-// "TRAN": trainer ("TRNR"), genetic counters ("GENE"), task ("TASK"), learner ("LRNR")
+// "TRAN": trainer ("TRNR"), the population strategy's counters and state ("GENE"), task
+// ("TASK"), learner ("LRNR")
 // the trainer section, format 3: task, algo, seed, the numerics version and the config values
 // (run_config_values) the run depends on, then the counters. Format 2 had a u64 hash of the
 // config.toml text (comments and all) where the numerics version and the values now are.
 std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,
-                         const Task& task, const Learner& learner) {
+                         const PopulationStrategy* strategy, const Task& task,
+                         const Learner& learner) {
   Writer w;
   w.begin("TRNR");
   w.str(rs.task);
@@ -156,6 +158,7 @@ std::string encode_state(const RunSettings& rs, const std::string& values, const
   w.i32(st.generation);
   w.i32(st.evaluations);
   w.i32(st.genetic_updates);
+  if (strategy) strategy->save_state(w);
   w.end();
   w.begin("TASK");
   task.save_state(w);
@@ -174,8 +177,8 @@ struct ResumeCheck {
 };
 
 void decode_state(const std::string& bytes, const std::string& path, const RunSettings& rs,
-                  const ResumeCheck& check, int64_t header_episode, RunState& st, Task& task,
-                  Learner& learner) {
+                  const ResumeCheck& check, int64_t header_episode, RunState& st,
+                  PopulationStrategy* strategy, Task& task, Learner& learner) {
   Reader all(bytes, "checkpoint " + path);
   Reader r = all.section("TRNR", "trainer");
   const std::string task_name = r.str("task"), algo = r.str("algo");
@@ -219,6 +222,7 @@ void decode_state(const std::string& bytes, const std::string& path, const RunSe
   st.generation = g.i32("generation");
   st.evaluations = g.i32("evaluations");
   st.genetic_updates = g.i32("genetic updates");
+  if (strategy) strategy->load_state(g);
   g.finish();
   if (st.generation < 0 || st.evaluations != st.genetic_rows || st.genetic_updates < 0 ||
       st.genetic_updates > st.evaluations)
@@ -414,15 +418,15 @@ TrainResult train(const TrainOptions& opt) {
   if (opt.video_every < 0)
     throw UsageError("--video-every must be >= 0 (got " + std::to_string(opt.video_every) + ")");
   if (opt.video_every > 0) {
-    validate_video_options(opt.video, loaded.scene->model());
-    find_ffmpeg();
+    SUPERL_CHECK(opt.videos != nullptr, "--video-every without a renderer");
+    opt.videos->check(*loaded.scene);
   }
 
   std::unique_ptr<Learner> learner = make_learner(algo, info, cfg);
-  std::unique_ptr<GeneticEvaluator> evaluator;
-  if (algo.genetic)
-    evaluator = std::make_unique<GeneticEvaluator>(task_spec(rs.task), loaded.scene, cfg.genetic,
-                                                   static_cast<uint64_t>(rs.seed), threads);
+  const TaskSpec& spec = task_spec(rs.task);
+  std::unique_ptr<PopulationStrategy> strategy;
+  if (const StrategySettings* s = cfg.strategy())
+    strategy = s->make(spec, loaded.scene, static_cast<uint64_t>(rs.seed), threads);
   const uint64_t seed = static_cast<uint64_t>(rs.seed);
   const std::string config_values = run_config_values(cfg);
   RunState st;
@@ -454,11 +458,11 @@ TrainResult train(const TrainOptions& opt) {
     check.format = ck.version;
     check.values = config_values;
     if (ck.version < 3) check.legacy_toml = read_file(folder + "/config.toml", size_t(4) << 20);
-    decode_state(ck.state, path, rs, check, ck.episode, st, task, *learner);
+    decode_state(ck.state, path, rs, check, ck.episode, st, strategy.get(), task, *learner);
     // config.toml is rewritten below in this version's form, which a format-2 checkpoint's
     // hash no longer matches: that checkpoint is written again in format 3 (the same state)
     upgrade_checkpoint = ck.version < 3;
-    if (rs.episodes <= 0) rs.episodes = default_episodes(rs.task, rs.algo);
+    if (rs.episodes <= 0) rs.episodes = spec.default_episodes;
     const int target = opt.episodes > 0 ? opt.episodes : rs.episodes;
     if (target < st.episode)
       throw UsageError("--episodes " + std::to_string(target) + " is fewer than the " +
@@ -471,13 +475,13 @@ TrainResult train(const TrainOptions& opt) {
     const CsvPrefix episodes_csv =
         read_csv_prefix(folder + "/episodes.csv", CsvSink::episodes_header(), st.episode_rows);
     CsvPrefix genetic_csv;
-    if (algo.genetic)
+    if (algo.genetic())
       genetic_csv =
           read_csv_prefix(folder + "/genetic.csv", CsvSink::genetic_header(), st.genetic_rows);
 
     // now the folder: CSVs back to the checkpoint, stale temporaries out, the new target in
     truncate_file(folder + "/episodes.csv", episodes_csv.bytes);
-    if (algo.genetic) truncate_file(folder + "/genetic.csv", genetic_csv.bytes);
+    if (algo.genetic()) truncate_file(folder + "/genetic.csv", genetic_csv.bytes);
     for (const std::string& name : list_folder(folder + "/checkpoints"))
       if (name.find(".tmp.") != std::string::npos) remove_file(folder + "/checkpoints/" + name);
     write_file_atomic(folder + "/config.toml", config_text(cfg));
@@ -490,7 +494,7 @@ TrainResult train(const TrainOptions& opt) {
     std::printf("run: %s (resumed at episode %d from %s)\n", folder.c_str(), st.episode,
                 rel.c_str());
   } else {
-    if (rs.episodes <= 0) rs.episodes = default_episodes(rs.task, rs.algo);
+    if (rs.episodes <= 0) rs.episodes = spec.default_episodes;
     // the run folder first, so the user knows where to look
     result.folder = make_run_folder(opt.out, rs);
     std::printf("run: %s\n", result.folder.c_str());
@@ -501,7 +505,7 @@ TrainResult train(const TrainOptions& opt) {
   const int episodes = rs.episodes;
   const std::string& folder = result.folder;
 
-  CsvSink csv(folder, algo.genetic, resuming);
+  CsvSink csv(folder, algo.genetic(), resuming);
   std::vector<MetricsSink*> sinks = {&csv};
   for (MetricsSink* s : opt.sinks) sinks.push_back(s);
   RunInfo run_info;
@@ -520,7 +524,7 @@ TrainResult train(const TrainOptions& opt) {
     TrainingCheckpoint ck;
     ck.policy = policy_checkpoint(rs, *learner->make_policy());
     ck.episode = st.episode;
-    ck.state = encode_state(rs, config_values, st, task, *learner);
+    ck.state = encode_state(rs, config_values, st, strategy.get(), task, *learner);
     try {
       save_checkpoint(folder + "/" + rel, ck);
     } catch (const Error& e) {
@@ -541,7 +545,7 @@ TrainResult train(const TrainOptions& opt) {
   if (upgrade_checkpoint) write_checkpoint(result.checkpoint);
 
   RolloutScratch scratch(info);
-  const double threshold = info.discrete ? 0.90 : 0.95;  // the paper's levels
+  const double threshold = spec.success_threshold;
   const bool tty = isatty(STDERR_FILENO);
   Timer wall;
   double last_progress = -1e9;
@@ -591,9 +595,9 @@ TrainResult train(const TrainOptions& opt) {
     ++episodes_since;
 
     // Algorithm 1, lines 10-17: the periodical genetic evaluation
-    if (evaluator && episode % cfg.genetic.every == 0) {
+    if (strategy && strategy->due(episode)) {
       GeneticRecord g;
-      g.outcome = evaluator->run(*learner, st.window.rate(), st.generation++);
+      g.outcome = strategy->generation(*learner, st.window.rate(), st.generation++);
       st.evaluations += 1;
       st.genetic_updates += g.outcome.updated ? 1 : 0;
       g.episode = episode;
@@ -612,8 +616,7 @@ TrainResult train(const TrainOptions& opt) {
       try {
         make_dirs(folder + "/videos");
         auto policy = learner->make_policy();
-        render_episodes(task_spec(rs.task), loaded.scene, *policy, 1, seed, path, opt.video,
-                        rs.algo);
+        opt.videos->render(spec, loaded.scene, *policy, seed, path, rs.algo);
       } catch (const UsageError&) {
         throw;
       } catch (const Error& e) {
@@ -639,8 +642,8 @@ TrainResult train(const TrainOptions& opt) {
                     "episode %d/%d  success %5.1f%%  reward %7.2f  %6.0f steps/s  %s%s  ETA %s",
                     episode, episodes, 100.0 * st.window.rate(),
                     episodes_since ? reward_sum_since / episodes_since : 0.0, rec.steps_per_s,
-                    algo.genetic ? "updates " : "",
-                    algo.genetic ? (std::to_string(st.genetic_updates) + "/" +
+                    algo.genetic() ? "updates " : "",
+                    algo.genetic() ? (std::to_string(st.genetic_updates) + "/" +
                                     std::to_string(st.evaluations))
                                        .c_str()
                                  : "",
@@ -682,7 +685,7 @@ TrainResult train(const TrainOptions& opt) {
     log_line("done: " + std::to_string(result.episodes) + " episodes, success rate " +
              std::to_string(100.0 * result.final_success_rate).substr(0, 5) + "%, " +
              format_duration(result.wall_seconds) +
-             (algo.genetic ? ", genetic updates " + std::to_string(result.genetic_updates) + "/" +
+             (algo.genetic() ? ", genetic updates " + std::to_string(result.genetic_updates) + "/" +
                                  std::to_string(result.evaluations)
                            : ""));
   return result;

@@ -5,11 +5,24 @@
 #include <string>
 #include <vector>
 
-#include "io/video.h"
-#include "rl/algos.h"
+#include "run/algorithms.h"
 #include "run/metrics.h"
 
 namespace superl {
+
+// the videos a run makes while it trains (io/video.h renders them; the trainer knows no
+// renderer). Each is a greedy copy of the agent on a task of its own, so training goes on
+// exactly as without videos
+class EpisodeVideos {
+ public:
+  virtual ~EpisodeVideos() = default;
+  // before the run folder exists: throws UsageError for options the scene cannot take, Error
+  // for a missing tool
+  virtual void check(const Scene& scene) const = 0;
+  // one episode of `policy` as an MP4 at `path`; throws superl::Error when rendering fails
+  virtual void render(const TaskSpec& spec, std::shared_ptr<const Scene> scene, Policy& policy,
+                      uint64_t seed, const std::string& path, const std::string& label) = 0;
+};
 
 struct TrainOptions {
   RunConfig config;             // resolved hyper-parameters (and task, algo, seed, episodes)
@@ -29,7 +42,7 @@ struct TrainOptions {
   bool quiet = false;           // no progress lines
   std::vector<MetricsSink*> sinks;  // extra sinks (LCM); CSVs are always written
   int video_every = 0;          // every K training episodes: videos/episode_K.mp4; 0: none
-  VideoOptions video;           // size, fps, speed, camera of those videos
+  EpisodeVideos* videos = nullptr;  // who renders them (io/video.h); needed when video_every > 0
 };
 
 struct TrainResult {

@@ -27,11 +27,11 @@ const std::vector<TaskSpec>& task_specs() {
       {"indoor", "indoor.xml",
        "TurtleBot3-like differential drive robot, 19-ray laser, walled room with obstacles; "
        "5 discrete turn rates",
-       [](std::shared_ptr<const Scene> s) { return make_indoor_task(std::move(s)); }},
+       [](std::shared_ptr<const Scene> s) { return make_indoor_task(std::move(s)); }, 2000, 0.90},
       {"aquatic", "aquatic.xml",
        "catamaran drone with two thrusters on a seeded time-varying wave field; continuous "
        "differential thrust",
-       [](std::shared_ptr<const Scene> s) { return make_aquatic_task(std::move(s)); }},
+       [](std::shared_ptr<const Scene> s) { return make_aquatic_task(std::move(s)); }, 1500, 0.95},
   };
   return specs;
 }

@@ -15,6 +15,12 @@ struct TaskSpec {
   std::string description;    // one line for `superl list`
   // makes a task on a scene; throws superl::Error naming what the scene lacks
   std::function<std::unique_ptr<Task>(std::shared_ptr<const Scene>)> make;
+  // training episodes of a run that gives none: enough for every algorithm to reach the
+  // threshold on the README's seeds
+  int default_episodes = 1500;
+  // the success rate over 100 episodes that counts as solved (the paper's levels: 0.90 indoor,
+  // 0.95 aquatic): summary.json's episode_at_threshold
+  double success_threshold = 0.95;
 };
 
 const std::vector<TaskSpec>& task_specs();

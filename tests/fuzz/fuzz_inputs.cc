@@ -7,12 +7,13 @@
 
 #include "core/config.h"
 #include "core/error.h"
-#include "rl/algos.h"
+#include "rl/ppo/ppo.h"
+#include "run/algorithms.h"
 #include "run/checkpoint.h"
 #include "sim/registry.h"
-#include "verify/verify_cli.h"
+#include "cli/verify.h"
 
-// src/main.cc built a second time with -DSUPERL_FUZZ_CLI -Dmain=superl_cli_main: parses and
+// src/cli/main.cc built a second time with -DSUPERL_FUZZ_CLI -Dmain=superl_cli_main: parses and
 // validates, never runs a command
 int superl_cli_main(int argc, char** argv);
 
@@ -90,7 +91,7 @@ void config_input(const uint8_t* data, size_t size) {
     std::abort();
   }
   try {
-    cfg.ppo.validate();
+    cfg.learner_values<PpoConfig>().validate();
   } catch (const Error& e) {
     check_not_internal(e);
   }

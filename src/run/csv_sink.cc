@@ -1,4 +1,4 @@
-#include "io/csv_sink.h"
+#include "run/csv_sink.h"
 
 #include <unistd.h>
 

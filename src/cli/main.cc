@@ -13,13 +13,13 @@
 #include "core/fs.h"
 #include "io/lcm_sink.h"
 #include "io/video.h"
-#include "rl/algos.h"
+#include "run/algorithms.h"
 #include "run/bench.h"
 #include "run/checkpoint.h"
-#include "run/train_cli.h"
+#include "cli/train.h"
 #include "run/trainer.h"
 #include "sim/registry.h"
-#include "verify/verify_cli.h"
+#include "cli/verify.h"
 
 using namespace superl;
 
@@ -39,6 +39,9 @@ int cmd_train(const TrainFlags& f) {
     lcm_sink = make_lcm_sink(lo);
     opt.sinks.push_back(lcm_sink.get());
   }
+  // --video-every: MP4s through OSMesa and ffmpeg, at the default size and rate
+  const std::unique_ptr<EpisodeVideos> videos = make_episode_videos(VideoOptions());
+  opt.videos = videos.get();
   opt.stop = stop_on_signals();
   const TrainResult r = train(opt);
   if (r.interrupted) {
@@ -291,7 +294,7 @@ int main(int argc, char** argv) {
       throw UsageError(e.what());
     }
 #ifdef SUPERL_FUZZ_CLI
-    // fuzz/fuzz_cli.cc: every flag parsed and the train config resolved, no command run
+    // tests/fuzz/fuzz_cli.cc: every flag parsed and the train config resolved, no command run
     if (train_cmd->parsed()) train_options(train_flags);
     return 0;
 #endif

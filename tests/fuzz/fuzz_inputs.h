@@ -1,4 +1,4 @@
-// one input of each fuzz target, shared by the libFuzzer binaries (fuzz/fuzz_*.cc, `make fuzz`)
+// one input of each fuzz target, shared by the libFuzzer binaries (tests/fuzz/fuzz_*.cc, `make fuzz`)
 // and the regression test that replays tests/regressions/<target>/* (tests/test_regressions.cc).
 // Each returns normally for any input superl accepts or rejects with a superl::Error; anything
 // else is a bug: another exception, an internal error (SUPERL_CHECK), a crash, a sanitizer

@@ -1,4 +1,4 @@
-#include "verify/verify_cli.h"
+#include "cli/verify.h"
 
 #include <omp.h>
 
@@ -9,8 +9,8 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/fs.h"
-#include "rl/algos.h"
-#include "rl/rainbow.h"
+#include "run/algorithms.h"
+#include "rl/rainbow/rainbow.h"
 #include "sim/registry.h"
 #include "verify/property.h"
 
@@ -88,29 +88,31 @@ VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg
     throw Error(where + "genome has " + std::to_string(ck.genome.size()) + " floats, network " +
                 t.mlp.describe() + " needs " + std::to_string(t.mlp.nparams()));
   std::copy(ck.genome.begin(), ck.genome.end(), t.mlp.params());
-  if (algo.base == "rainbow") {
-    const RainbowConfig rc = cfg ? cfg->rainbow : RainbowConfig();
-    if (rc.c51)
+  // the run's own settings, or the algorithm's defaults for a bare checkpoint
+  RunConfig defaults;
+  if (!cfg) defaults.apply_algo_defaults(algo, info);
+  const PolicyHead head = (cfg ? *cfg : defaults).learner().head(info);
+  t.outputs = head.scores;
+  switch (head.kind) {
+    case PolicyHead::Kind::kDistributional:
       throw Error(where + "a C51 head: its Q values are expectations of softmaxes, not a "
                   "piecewise-linear function of the network; verification supports the plain "
                   "and dueling heads only");
-    t.dueling = rc.dueling;
-    const int want = rc.dueling ? 1 + info.nact : info.nact;
-    if (t.mlp.nout() != want)
-      throw Error(where + "the network has " + std::to_string(t.mlp.nout()) + " outputs; a " +
-                  (rc.dueling ? "dueling" : "plain") + " head on task " + info.name + " has " +
-                  std::to_string(want) + " (is rainbow.dueling right in the run's config?)");
-    t.net = rc.dueling ? verify_net_from_dueling(t.mlp, info.nact) : verify_net_from_mlp(t.mlp);
-    t.outputs = "Q values";
-  } else if (algo.base == "ppo") {
-    if (t.mlp.nout() != info.nact)
-      throw Error(where + "the actor has " + std::to_string(t.mlp.nout()) + " outputs, task " +
-                  info.name + " has " + std::to_string(info.nact) + " actions");
-    t.net = verify_net_from_mlp(t.mlp);
-    t.outputs = info.discrete ? "logits" : "mean actions";
-  } else {
-    throw Error(where + "algorithm " + ck.algo + " (base " + algo.base +
-                ") is not supported by the verifier");
+    case PolicyHead::Kind::kDueling:
+      t.dueling = true;
+      if (t.mlp.nout() != 1 + info.nact)
+        throw Error(where + "the network has " + std::to_string(t.mlp.nout()) +
+                    " outputs; a dueling head on task " + info.name + " has " +
+                    std::to_string(1 + info.nact) + " (is the run's config right?)");
+      t.net = verify_net_from_dueling(t.mlp, info.nact);
+      break;
+    case PolicyHead::Kind::kDirect:
+      if (t.mlp.nout() != info.nact)
+        throw Error(where + "the network has " + std::to_string(t.mlp.nout()) + " outputs; " +
+                    t.outputs + " on task " + info.name + " are " + std::to_string(info.nact) +
+                    " (is the run's config right?)");
+      t.net = verify_net_from_mlp(t.mlp);
+      break;
   }
   return t;
 }

@@ -1,4 +1,4 @@
-#include "evo/genetic.h"
+#include "evo/supe_rl/supe_rl.h"
 
 #include <algorithm>
 #include <cmath>
@@ -38,17 +38,23 @@ double GeneticConfig::mut_p(double success_rate) const {
   return mut_p_low;
 }
 
+void SupeRlSettings::validate() const {
+  if (!(values.sr_mid <= values.sr_high))
+    throw UsageError("genetic.sr_mid (" + std::to_string(values.sr_mid) +
+                     ") must not exceed genetic.sr_high (" + std::to_string(values.sr_high) + ")");
+}
+
 GeneticRule GeneticConfig::genetic_rule() const {
   if (rule == "copy_agent_soft_target") return GeneticRule::kCopyAgentSoftTarget;
   if (rule == "soft_agent_copy_target") return GeneticRule::kSoftAgentCopyTarget;
   return GeneticRule::kSoftBoth;
 }
 
-GeneticEvaluator::GeneticEvaluator(const TaskSpec& spec, std::shared_ptr<const Scene> scene,
+SupeRl::SupeRl(const TaskSpec& spec, std::shared_ptr<const Scene> scene,
                                    const GeneticConfig& cfg, uint64_t seed, int threads)
     : cfg_(cfg), seed_(seed), evaluator_(spec, std::move(scene), threads) {}
 
-std::vector<MemberResult> GeneticEvaluator::evaluate(const Policy& prototype,
+std::vector<MemberResult> SupeRl::evaluate(const Policy& prototype,
                                                      const std::vector<float>& genomes,
                                                      int nmembers, int nepisodes,
                                                      uint64_t episode_key, bool record) {
@@ -63,7 +69,7 @@ std::vector<MemberResult> GeneticEvaluator::evaluate(const Policy& prototype,
       .members;
 }
 
-GeneticOutcome GeneticEvaluator::run(Learner& learner, double success_rate, int generation) {
+GeneticOutcome SupeRl::generation(Learner& learner, double success_rate, int generation) {
   Timer timer;
   GeneticOutcome out;
   out.generation = generation;

@@ -224,5 +224,7 @@ class PpoLearner final : public Learner {
 };
 
 std::unique_ptr<Learner> make_ppo(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed);
+// the actor's outputs: softmax logits (discrete) or the Gaussian's mean actions
+PolicyHead ppo_head(const TaskInfo& info, const PpoConfig& cfg);
 
 }  // namespace superl

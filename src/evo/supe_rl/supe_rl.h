@@ -1,4 +1,5 @@
-// Supe-RL's genetic layer (paper section 3, Algorithms 1-2), a wrapper over any Learner:
+// Supe-RL's genetic layer (paper section 3, Algorithms 1-2), a population strategy over any
+// Learner:
 // every `every` episodes, N children are mutated from the agent's genome, the agent and the
 // children run the same evaluation episodes in parallel (one thread, one mjData each, greedy
 // actions), and if a child reaches more targets than the agent, the learner moves towards it.
@@ -10,6 +11,7 @@
 
 #include "core/config.h"
 #include "evo/evaluator.h"
+#include "evo/strategy.h"
 #include "rl/learner.h"
 #include "sim/registry.h"
 
@@ -34,24 +36,20 @@ struct GeneticConfig {
   GeneticRule genetic_rule() const;
 };
 
-struct GeneticOutcome {
-  int generation = 0;
-  double mut_p = 0.0;
-  std::vector<MemberResult> members;  // (N+1): [0] is the agent, [1..N] the children
-  int winner = 0;                     // index into members; 0 when the agent keeps its place
-  bool updated = false;
-  int transitions_shared = 0;
-  double wall_seconds = 0.0;
-};
-
 // Supe-RL's periodical genetic evaluation over the shared population evaluator: members are
 // the agent (an explicit genome) and N children (the agent plus a keyed mutation each)
-class GeneticEvaluator {
+class SupeRl : public PopulationStrategy {
  public:
-  GeneticEvaluator(const TaskSpec& spec, std::shared_ptr<const Scene> scene,
-                   const GeneticConfig& cfg, uint64_t seed, int threads);
+  SupeRl(const TaskSpec& spec, std::shared_ptr<const Scene> scene, const GeneticConfig& cfg,
+         uint64_t seed, int threads);
+  bool due(int episode) const override { return episode % cfg_.every == 0; }
   // the whole step: children, parallel evaluation, selection, genetic update of `learner`
-  GeneticOutcome run(Learner& learner, double success_rate, int generation);
+  GeneticOutcome generation(Learner& learner, double success_rate, int generation) override;
+  // Supe-RL keeps nothing between generations: every evaluation episode restarts its task and
+  // is keyed by (generation, member, episode), and the children by (generation, child)
+  void save_state(Writer& w) const override {}
+  void load_state(Reader& r) override {}
+
   // nmembers explicit genomes (each genome_size floats, back to back) on the episode set
   // Rng(seed, kEvaluation, episode_key, e), e < nepisodes
   std::vector<MemberResult> evaluate(const Policy& prototype, const std::vector<float>& genomes,
@@ -63,6 +61,26 @@ class GeneticEvaluator {
   GeneticConfig cfg_;
   uint64_t seed_;
   PopulationEvaluator evaluator_;
+};
+
+// its registry row's settings: GeneticConfig bound as [genetic]; experience is shared by
+// default only with an off-policy learner (paper 3.1.2: PPO cannot learn from it)
+class SupeRlSettings : public StrategySettings {
+ public:
+  GeneticConfig values;
+  std::unique_ptr<StrategySettings> clone() const override {
+    return std::make_unique<SupeRlSettings>(*this);
+  }
+  void bind(Config& c) override { values.bind(c); }
+  void adapt_to(const LearnerSpec& learner) override {
+    values.share_experience = learner.off_policy;
+  }
+  void validate() const override;
+  std::unique_ptr<PopulationStrategy> make(const TaskSpec& spec,
+                                           std::shared_ptr<const Scene> scene, uint64_t seed,
+                                           int threads) const override {
+    return std::make_unique<SupeRl>(spec, std::move(scene), values, seed, threads);
+  }
 };
 
 }  // namespace superl

@@ -1,4 +1,4 @@
-#include "run/train_cli.h"
+#include "cli/train.h"
 
 #include <signal.h>
 #include <unistd.h>
@@ -7,7 +7,7 @@
 
 #include "core/config.h"
 #include "core/error.h"
-#include "rl/algos.h"
+#include "run/algorithms.h"
 #include "sim/registry.h"
 
 namespace superl {
@@ -35,9 +35,6 @@ RunConfig resolve_config(const TrainFlags& f, std::string* toml_out) {
   // the task's info decides some defaults (discrete or continuous heads)
   LoadedTask loaded = load_task(spec.name, scene);
   const TaskInfo& info = loaded.task->info();
-  if (algo.needs_discrete && !info.discrete)
-    throw UsageError("--algo " + algo.name + " needs a discrete-action task; " + spec.name +
-                     " is continuous (use ppo or gppo)");
   cfg.apply_algo_defaults(algo, info);
   Config c;
   cfg.bind(c);
@@ -48,7 +45,7 @@ RunConfig resolve_config(const TrainFlags& f, std::string* toml_out) {
   cfg.run.scene = scene;
   if (f.seed_opt->count()) cfg.run.seed = f.seed;
   if (f.episodes_opt->count()) cfg.run.episodes = f.episodes;
-  if (cfg.run.episodes <= 0) cfg.run.episodes = default_episodes(cfg.run.task, cfg.run.algo);
+  if (cfg.run.episodes <= 0) cfg.run.episodes = spec.default_episodes;
   validate_run_config(algo, info, cfg);  // before any run folder exists
   if (toml_out) *toml_out = c.to_toml();
   return cfg;

@@ -1,4 +1,4 @@
-#include "rl/rainbow.h"
+#include "rl/rainbow/rainbow.h"
 
 #include <algorithm>
 #include <cmath>
@@ -302,6 +302,23 @@ std::unique_ptr<Policy> RainbowPolicy::clone() const {
 
 // ---------------------------------------------------------------------------------------------
 // learner
+
+PolicyHead rainbow_head(const TaskInfo& info, const RainbowConfig& cfg) {
+  PolicyHead h;
+  h.kind = cfg.c51 ? PolicyHead::Kind::kDistributional
+                   : cfg.dueling ? PolicyHead::Kind::kDueling : PolicyHead::Kind::kDirect;
+  h.scores = "Q values";
+  return h;
+}
+
+void check_rainbow(const TaskInfo& info, const RainbowConfig& cfg) {
+  if (!cfg.c51) return;
+  const long nhead = static_cast<long>(cfg.dueling ? 1 + info.nact : info.nact) * cfg.atoms;
+  check_layer_width("rainbow.atoms = " + std::to_string(cfg.atoms) + " with " +
+                        std::to_string(info.nact) + " actions" +
+                        (cfg.dueling ? " and a dueling head" : ""),
+                    nhead);
+}
 
 std::unique_ptr<Learner> make_rainbow(const TaskInfo& info, const RainbowConfig& cfg,
                                       uint64_t seed) {

@@ -1,4 +1,4 @@
-#include "rl/ppo.h"
+#include "rl/ppo/ppo.h"
 
 #include <algorithm>
 #include <cmath>
@@ -623,6 +623,12 @@ void PpoLearner::load_state(Reader& r) {
                     &last_entropy_normalised_})
     *v = r.f64("statistics");
   pending_ = false;
+}
+
+PolicyHead ppo_head(const TaskInfo& info, const PpoConfig& cfg) {
+  PolicyHead h;
+  h.scores = info.discrete ? "logits" : "mean actions";
+  return h;
 }
 
 std::unique_ptr<Learner> make_ppo(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed) {

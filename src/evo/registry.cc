@@ -1,0 +1,27 @@
+// the one list of population strategies: a strategy lives in its own folder (evo/<name>/) and
+// joins here with one row
+#include "core/error.h"
+#include "evo/strategy.h"
+#include "evo/supe_rl/supe_rl.h"
+
+namespace superl {
+
+const std::vector<StrategySpec>& strategy_specs() {
+  static const std::vector<StrategySpec> specs = {
+      {"supe_rl", "genetic",
+       "Supe-RL: every GE episodes N mutated children of the agent, the best one soft-updates it",
+       [] { return std::make_unique<SupeRlSettings>(); }},
+  };
+  return specs;
+}
+
+const StrategySpec& strategy_spec(const std::string& name) {
+  std::string names;
+  for (const auto& s : strategy_specs()) {
+    if (s.name == name) return s;
+    names += (names.empty() ? "" : ", ") + s.name;
+  }
+  throw UsageError("unknown population strategy '" + name + "' (valid: " + names + ")");
+}
+
+}  // namespace superl

@@ -1,0 +1,30 @@
+#include "rl/registry.h"
+
+#include "core/error.h"
+#include "rl/ppo/ppo.h"
+#include "rl/rainbow/rainbow.h"
+
+namespace superl {
+
+const std::vector<LearnerSpec>& learner_specs() {
+  static const std::vector<LearnerSpec> specs = {
+      {"ppo", "clipped PPO with GAE, Gaussian (or categorical) policy", true, true, false,
+       [] { return std::make_unique<SettingsOf<PpoConfig>>(make_ppo, nullptr, ppo_head); }},
+      {"rainbow", "double + dueling DQN with prioritized replay (n-step, C51, noisy as switches)",
+       true, false, true,
+       [] { return std::make_unique<SettingsOf<RainbowConfig>>(make_rainbow, check_rainbow,
+                                                           rainbow_head); }},
+  };
+  return specs;
+}
+
+const LearnerSpec& learner_spec(const std::string& name) {
+  std::string names;
+  for (const auto& s : learner_specs()) {
+    if (s.name == name) return s;
+    names += (names.empty() ? "" : ", ") + s.name;
+  }
+  throw UsageError("unknown learner '" + name + "' (valid: " + names + ")");
+}
+
+}  // namespace superl

@@ -1,0 +1,78 @@
+// the one list of learners (gradient-based DRL agents). A learner lives in its own folder
+// (rl/<name>/) and joins here with one row: its name, the action spaces it handles, whether it is
+// off-policy, and a factory of its settings (its hyper-parameter struct bound to the config, and
+// how to build the learner from it). Nothing outside its folder and its row knows its name.
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/config.h"
+#include "rl/learner.h"
+#include "sim/task.h"
+
+namespace superl {
+
+// one learner's hyper-parameters (its own struct), bound to a Config, and the learner made
+// from them
+class LearnerSettings {
+ public:
+  virtual ~LearnerSettings() = default;
+  virtual std::unique_ptr<LearnerSettings> clone() const = 0;
+  // the learner's config section, e.g. [ppo]
+  virtual void bind(Config& c) = 0;
+  // throws UsageError naming the key when the settings do not fit the task (a network wider
+  // than an Mlp takes, crossed bounds, ...), before anything is written
+  virtual void validate(const TaskInfo& info) const = 0;
+  virtual std::unique_ptr<Learner> make(const TaskInfo& info, uint64_t seed) const = 0;
+  // how the acting network's outputs read as action scores on this task
+  virtual PolicyHead head(const TaskInfo& info) const = 0;
+};
+
+// the settings of a learner whose hyper-parameters are the struct Hyper (with bind(Config&)),
+// built by `make`; `check` adds checks beyond what make() itself throws (may be null)
+template <class Hyper>
+class SettingsOf : public LearnerSettings {
+ public:
+  using MakeFn = std::unique_ptr<Learner> (*)(const TaskInfo&, const Hyper&, uint64_t);
+  using CheckFn = void (*)(const TaskInfo&, const Hyper&);
+  using HeadFn = PolicyHead (*)(const TaskInfo&, const Hyper&);
+  SettingsOf(MakeFn make, CheckFn check, HeadFn head) : make_(make), check_(check), head_(head) {}
+  Hyper values;
+  std::unique_ptr<LearnerSettings> clone() const override {
+    return std::make_unique<SettingsOf>(*this);
+  }
+  void bind(Config& c) override { values.bind(c); }
+  void validate(const TaskInfo& info) const override {
+    if (check_) check_(info, values);
+    make_(info, values, 0);  // the learner's own checks (minibatch <= horizon, vmin < vmax, ...)
+  }
+  std::unique_ptr<Learner> make(const TaskInfo& info, uint64_t seed) const override {
+    return make_(info, values, seed);
+  }
+  PolicyHead head(const TaskInfo& info) const override { return head_(info, values); }
+
+ private:
+  MakeFn make_;
+  CheckFn check_;
+  HeadFn head_;
+};
+
+struct LearnerSpec {
+  std::string name;         // "ppo": --algo rows refer to it; its config section is [name]
+  std::string description;  // one line for `superl list`
+  bool discrete = false;    // handles discrete-action tasks
+  bool continuous = false;  // handles continuous-action tasks
+  // learns from any transition (a replay buffer), so it can take the transitions other
+  // policies collected (Supe-RL's shared experience, ERL's population rollouts)
+  bool off_policy = false;
+  std::function<std::unique_ptr<LearnerSettings>()> settings;  // the defaults
+};
+
+const std::vector<LearnerSpec>& learner_specs();
+// the spec by name; throws UsageError listing the valid names
+const LearnerSpec& learner_spec(const std::string& name);
+
+}  // namespace superl

@@ -1,0 +1,193 @@
+#include "run/algorithms.h"
+
+#include <algorithm>
+
+#include "core/error.h"
+
+namespace superl {
+
+const std::vector<AlgoSpec>& algo_specs() {
+  static const std::vector<AlgoSpec> specs = {
+      {"ppo", "ppo", "", {}, "clipped PPO with GAE, Gaussian (or categorical) policy"},
+      {"gppo", "ppo", "supe_rl", {}, "PPO + Supe-RL genetic soft updates (paper 3.1.2)"},
+      {"rainbow", "rainbow", "", {},
+       "double + dueling DQN with prioritized replay (n-step, C51, noisy as switches)"},
+      // paper 3.1.1: the best child replaces the agent, the target follows with tau' = 0.1, and
+      // the optimizer is SGD with its lr decayed 0.1 -> 0.001 by the success rate
+      {"grainbow", "rainbow", "supe_rl",
+       {"genetic.rule=copy_agent_soft_target", "genetic.tau=0.1", "rainbow.optimizer=sgd",
+        "rainbow.sgd_lr_by_success=true"},
+       "Rainbow + genetic evaluation: best child copied into the agent, SGD (paper 3.1.1)"},
+      {"sgrainbow", "rainbow", "supe_rl", {"genetic.rule=soft_both", "genetic.tau=0.3"},
+       "Rainbow + genetic soft updates of agent and target, tau'=0.3 (paper 3.1.1)"},
+  };
+  return specs;
+}
+
+const LearnerSpec& AlgoSpec::learner_spec() const { return superl::learner_spec(learner); }
+
+std::string algo_names() {
+  std::string out;
+  for (const auto& a : algo_specs()) out += (out.empty() ? "" : ", ") + a.name;
+  return out;
+}
+
+namespace {
+const AlgoSpec* find_algo(const std::string& name) {
+  for (const auto& a : algo_specs())
+    if (a.name == name) return &a;
+  return nullptr;
+}
+
+// every section some algorithm reads, beside [run]
+std::vector<std::string> all_sections() {
+  std::vector<std::string> out;
+  auto add = [&](const std::string& s) {
+    if (std::find(out.begin(), out.end(), s) == out.end()) out.push_back(s);
+  };
+  for (const auto& l : learner_specs()) add(l.name);
+  for (const auto& s : strategy_specs()) add(s.section);
+  return out;
+}
+}  // namespace
+
+const AlgoSpec& algo_spec(const std::string& name) {
+  if (const AlgoSpec* a = find_algo(name)) return *a;
+  throw UsageError("unknown algo '" + name + "' (valid: " + algo_names() + ")");
+}
+
+std::vector<std::string> algo_sections(const AlgoSpec& algo) {
+  std::vector<std::string> out = {"run", algo.learner};
+  if (algo.genetic()) out.push_back(strategy_spec(algo.strategy).section);
+  return out;
+}
+
+RunConfig::RunConfig(const RunConfig& o) { *this = o; }
+
+RunConfig& RunConfig::operator=(const RunConfig& o) {
+  if (this == &o) return *this;
+  run = o.run;
+  parts_algo_ = o.parts_algo_;
+  learner_ = o.learner_ ? o.learner_->clone() : nullptr;
+  strategy_ = o.strategy_ ? o.strategy_->clone() : nullptr;
+  return *this;
+}
+
+void RunConfig::make_parts() {
+  const AlgoSpec* algo = find_algo(run.algo);
+  if (!algo || parts_algo_ == algo->name) return;
+  const LearnerSpec& learner = algo->learner_spec();
+  learner_ = learner.settings();
+  strategy_ = algo->genetic() ? strategy_spec(algo->strategy).settings() : nullptr;
+  if (strategy_) strategy_->adapt_to(learner);
+  parts_algo_ = algo->name;
+  // the presets, through the parts' own keys (a preset naming no key is a bug of its row)
+  Config c;
+  learner_->bind(c);
+  if (strategy_) strategy_->bind(c);
+  for (const std::string& p : algo->presets) c.set(p);
+}
+
+LearnerSettings& RunConfig::learner() {
+  make_parts();
+  SUPERL_CHECK(learner_ != nullptr, "the learner of an unknown algo");
+  return *learner_;
+}
+const LearnerSettings& RunConfig::learner() const {
+  return const_cast<RunConfig*>(this)->learner();
+}
+StrategySettings* RunConfig::strategy() {
+  make_parts();
+  return strategy_.get();
+}
+const StrategySettings* RunConfig::strategy() const {
+  return const_cast<RunConfig*>(this)->strategy();
+}
+
+void RunConfig::apply_algo_defaults(const AlgoSpec& algo, const TaskInfo& info) {
+  run.algo = algo.name;
+  run.task = info.name;
+  parts_algo_.clear();  // fresh defaults and presets
+  make_parts();
+}
+
+void RunConfig::bind_run(Config& c) {
+  std::vector<std::string> tasks, algos;
+  for (const auto& t : task_specs()) tasks.push_back(t.name);
+  for (const auto& a : algo_specs()) algos.push_back(a.name);
+  c.add("run.task", &run.task, "task", tasks);
+  c.add("run.algo", &run.algo, "algorithm", algos);
+  c.add("run.scene", &run.scene, "MJCF scene file; empty: the task's own");
+  c.add("run.seed", &run.seed, "seed of every random stream", 0, 2147483647);
+  c.add("run.episodes", &run.episodes, "training episodes (0: the default for the task)", 0,
+        100000000);
+  c.ignore_tables(all_sections(), "run.algo decides which sections are read");
+}
+
+void RunConfig::bind(Config& c) {
+  bind_run(c);
+  // an unknown run.algo binds no section: algo_spec() reports it where the algo is used
+  const AlgoSpec* algo = find_algo(run.algo);
+  if (!algo) return;
+  make_parts();
+  learner_->bind(c);
+  if (strategy_) strategy_->bind(c);
+  const std::vector<std::string> mine = algo_sections(*algo);
+  std::vector<std::string> others;
+  for (const std::string& s : all_sections())
+    if (std::find(mine.begin(), mine.end(), s) == mine.end()) others.push_back(s);
+  std::string list;
+  for (const std::string& s : mine) list += (list.empty() ? "[" : ", [") + s + "]";
+  c.ignore_tables(others, "algo " + algo->name + " reads " + list);
+}
+
+RunConfig load_run_config_file(const std::string& path) {
+  RunConfig probe;
+  {
+    Config c;
+    probe.bind_run(c);
+    c.load_file(path);  // [run] only: the other tables are looked at below
+  }
+  RunConfig cfg;
+  cfg.run.algo = probe.run.algo;
+  Config c;
+  cfg.bind(c);
+  c.load_file(path);
+  return cfg;
+}
+
+namespace {
+// the learner handles the task's action space; throws UsageError naming the algos that do
+void check_action_space(const AlgoSpec& algo, const TaskInfo& info) {
+  const LearnerSpec& learner = algo.learner_spec();
+  if (info.discrete ? !learner.discrete : !learner.continuous) {
+    std::string others;
+    for (const auto& a : algo_specs()) {
+      const LearnerSpec& l = a.learner_spec();
+      if (info.discrete ? l.discrete : l.continuous) others += (others.empty() ? "" : ", ") + a.name;
+    }
+    throw UsageError("--algo " + algo.name + " needs a " +
+                     (info.discrete ? "continuous" : "discrete") + "-action task; " + info.name +
+                     " is " + (info.discrete ? "discrete" : "continuous") + " (use " + others +
+                     ")");
+  }
+}
+}  // namespace
+
+std::unique_ptr<Learner> make_learner(const AlgoSpec& algo, const TaskInfo& info,
+                                      const RunConfig& cfg) {
+  check_action_space(algo, info);
+  return cfg.learner().make(info, static_cast<uint64_t>(cfg.run.seed));
+}
+
+void validate_run_config(const AlgoSpec& algo, const TaskInfo& info, const RunConfig& cfg) {
+  check_layer_width("task " + info.name + "'s " + std::to_string(info.nobs) + " observations",
+                    info.nobs);
+  check_layer_width("task " + info.name + "'s " + std::to_string(info.nact) + " actions",
+                    info.nact);
+  if (const StrategySettings* s = cfg.strategy()) s->validate();
+  check_action_space(algo, info);
+  cfg.learner().validate(info);
+}
+
+}  // namespace superl
