@@ -65,39 +65,89 @@ void SumTree::assign(const double* values, int n) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// prioritized replay
+// replay buffer
 
-PrioritizedReplay::PrioritizedReplay(int capacity, int nobs, double alpha, double priority_eps)
-    : capacity_(capacity), nobs_(nobs), alpha_(alpha), priority_eps_(priority_eps),
-      tree_(capacity) {
-  SUPERL_CHECK(capacity > 0 && nobs > 0, "replay shape");
-  SUPERL_CHECK(priority_eps > 0.0, "replay priority eps must be positive");
-  obs_.assign(static_cast<size_t>(capacity) * nobs, 0.0f);
-  next_obs_.assign(static_cast<size_t>(capacity) * nobs, 0.0f);
-  action_.assign(capacity, 0);
-  reward_.assign(capacity, 0.0f);
-  done_.assign(capacity, 0);
-  nsteps_.assign(capacity, 0);
+ReplayBuffer::ReplayBuffer(const ReplayConfig& cfg)
+    : capacity_(cfg.capacity), nobs_(cfg.nobs), action_size_(cfg.action_size),
+      sampling_(cfg.sampling), alpha_(cfg.alpha), priority_eps_(cfg.priority_eps) {
+  SUPERL_CHECK(cfg.capacity > 0 && cfg.nobs > 0 && cfg.action_size >= 0, "replay shape");
+  SUPERL_CHECK(cfg.sampling == ReplaySampling::kPrioritized ||
+                   cfg.sampling == ReplaySampling::kUniform,
+               "replay sampling mode");
+  if (prioritized()) {
+    SUPERL_CHECK(cfg.priority_eps > 0.0, "replay priority eps must be positive");
+    tree_ = SumTree(cfg.capacity);
+  }
+  obs_.assign(static_cast<size_t>(capacity_) * nobs_, 0.0f);
+  next_obs_.assign(static_cast<size_t>(capacity_) * nobs_, 0.0f);
+  if (discrete())
+    action_.assign(capacity_, 0);
+  else
+    action_vector_.assign(static_cast<size_t>(capacity_) * action_size_, 0.0f);
+  reward_.assign(capacity_, 0.0f);
+  done_.assign(capacity_, 0);
+  nsteps_.assign(capacity_, 0);
 }
 
-int PrioritizedReplay::push(const float* obs, int action, float reward, const float* next_obs,
-                            bool done, int nsteps) {
+namespace {
+ReplayConfig prioritized_discrete(int capacity, int nobs, double alpha, double priority_eps) {
+  ReplayConfig cfg;
+  cfg.capacity = capacity;
+  cfg.nobs = nobs;
+  cfg.action_size = 0;
+  cfg.sampling = ReplaySampling::kPrioritized;
+  cfg.alpha = alpha;
+  cfg.priority_eps = priority_eps;
+  return cfg;
+}
+}  // namespace
+
+ReplayBuffer::ReplayBuffer(int capacity, int nobs, double alpha, double priority_eps)
+    : ReplayBuffer(prioritized_discrete(capacity, nobs, alpha, priority_eps)) {}
+
+int ReplayBuffer::push(const float* obs, int action, float reward, const float* next_obs,
+                       bool done, int nsteps) {
+  SUPERL_CHECK(discrete(), "an action index pushed into a continuous replay");
+  action_[next_] = action;
+  return finish_push(obs, reward, next_obs, done, nsteps);
+}
+
+int ReplayBuffer::push(const float* obs, const float* action, float reward, const float* next_obs,
+                       bool done, int nsteps) {
+  SUPERL_CHECK(!discrete(), "an action vector pushed into a discrete replay");
+  // the executed action: a learner clips (or squashes) before the task sees it
+  for (int k = 0; k < action_size_; ++k)
+    SUPERL_CHECK(action[k] >= -1.0f && action[k] <= 1.0f, "replay action outside [-1, 1]");
+  std::memcpy(action_vector_.data() + static_cast<size_t>(next_) * action_size_, action,
+              sizeof(float) * action_size_);
+  return finish_push(obs, reward, next_obs, done, nsteps);
+}
+
+int ReplayBuffer::finish_push(const float* obs, float reward, const float* next_obs, bool done,
+                              int nsteps) {
   SUPERL_CHECK(nsteps >= 1 && nsteps <= 255, "replay nsteps out of range");
   const int i = next_;
   std::memcpy(obs_.data() + static_cast<size_t>(i) * nobs_, obs, sizeof(float) * nobs_);
   std::memcpy(next_obs_.data() + static_cast<size_t>(i) * nobs_, next_obs, sizeof(float) * nobs_);
-  action_[i] = action;
   reward_[i] = reward;
   done_[i] = done ? 1 : 0;
   nsteps_[i] = static_cast<uint8_t>(nsteps);
-  tree_.set(i, std::pow(max_priority_, alpha_));
+  if (prioritized()) tree_.set(i, std::pow(max_priority_, alpha_));
   next_ = (next_ + 1) % capacity_;
   size_ = std::min(size_ + 1, capacity_);
   return i;
 }
 
-void PrioritizedReplay::sample(int batch, double beta, Rng& rng, int* index, float* weight) const {
+void ReplayBuffer::sample(int batch, double beta, Rng& rng, int* index, float* weight) const {
   SUPERL_CHECK(size_ > 0 && batch > 0, "sampling an empty replay");
+  if (!prioritized()) {
+    // independent uniform slots with replacement: one rng.below(size) per draw, in order
+    for (int j = 0; j < batch; ++j) {
+      index[j] = static_cast<int>(rng.below(static_cast<uint64_t>(size_)));
+      weight[j] = 1.0f;
+    }
+    return;
+  }
   const double total = tree_.total();
   const double segment = total / batch;
   // max_k w_k belongs to the smallest priority: w_i / w_max = (p_i^alpha / p_min^alpha)^-beta
@@ -111,62 +161,137 @@ void PrioritizedReplay::sample(int batch, double beta, Rng& rng, int* index, flo
   }
 }
 
-void PrioritizedReplay::update_priority(int i, double td_abs) {
+void ReplayBuffer::update_priority(int i, double td_abs) {
+  SUPERL_CHECK(prioritized(), "priority update on a uniform replay");
   SUPERL_CHECK(i >= 0 && i < size_, "replay priority update out of range");
   const double p = std::abs(td_abs) + priority_eps_;
   max_priority_ = std::max(max_priority_, p);
   tree_.set(i, std::pow(p, alpha_));
 }
 
-void PrioritizedReplay::save(Writer& w) const {
+double ReplayBuffer::priority(int i) const {
+  SUPERL_CHECK(prioritized(), "priority of a uniform replay");
+  return tree_.get(i);
+}
+
+double ReplayBuffer::total_priority() const {
+  SUPERL_CHECK(prioritized(), "priority of a uniform replay");
+  return tree_.total();
+}
+
+double ReplayBuffer::max_priority() const {
+  SUPERL_CHECK(prioritized(), "priority of a uniform replay");
+  return max_priority_;
+}
+
+namespace {
+// Rainbow's layout (checkpoint formats 2 and 3) has no action-size and sampling fields
+bool legacy_layout(bool discrete, bool prioritized) { return discrete && prioritized; }
+
+const char* sampling_name(int sampling) {
+  return sampling == static_cast<int>(ReplaySampling::kPrioritized) ? "prioritized"
+         : sampling == static_cast<int>(ReplaySampling::kUniform)   ? "uniform"
+                                                                     : "unknown";
+}
+}  // namespace
+
+void ReplayBuffer::save(Writer& w) const {
   const size_t rows = static_cast<size_t>(size_) * nobs_;
   w.i32(capacity_);
   w.i32(nobs_);
+  if (!legacy_layout(discrete(), prioritized())) {
+    w.i32(action_size_);
+    w.u8(static_cast<uint8_t>(sampling_));
+  }
   w.i32(size_);
   w.i32(next_);
-  w.f64(max_priority_);
+  if (prioritized()) w.f64(max_priority_);
   w.floats(obs_.data(), rows);
   w.floats(next_obs_.data(), rows);
-  w.ints(action_.data(), size_);
+  if (discrete())
+    w.ints(action_.data(), size_);
+  else
+    w.floats(action_vector_.data(), static_cast<size_t>(size_) * action_size_);
   w.floats(reward_.data(), size_);
   w.bytes(done_.data(), size_);
   w.bytes(nsteps_.data(), size_);
-  std::vector<double> leaves(size_);
-  for (int i = 0; i < size_; ++i) leaves[i] = tree_.get(i);
-  w.doubles(leaves.data(), leaves.size());
+  if (prioritized()) {
+    std::vector<double> leaves(size_);
+    for (int i = 0; i < size_; ++i) leaves[i] = tree_.get(i);
+    w.doubles(leaves.data(), leaves.size());
+  }
 }
 
-void PrioritizedReplay::load(Reader& r, int nact, int max_nsteps) {
+void ReplayBuffer::load(Reader& r, int nact, int max_nsteps) {
   const int capacity = r.i32("replay capacity"), nobs = r.i32("replay observation size");
   if (capacity != capacity_ || nobs != nobs_)
     r.fail("replay of " + std::to_string(capacity) + " slots of " + std::to_string(nobs) +
            " observations, the run's config has " + std::to_string(capacity_) + " of " +
            std::to_string(nobs_));
+  if (!legacy_layout(discrete(), prioritized())) {
+    const int action_size = r.i32("replay action size");
+    if (action_size != action_size_)
+      r.fail("replay action size " + std::to_string(action_size) + ", the run's config has " +
+             std::to_string(action_size_) + " (0: discrete)");
+    const int sampling = r.u8("replay sampling");
+    if (sampling != static_cast<int>(sampling_))
+      r.fail(std::string("replay sampling is ") + sampling_name(sampling) + " (" +
+             std::to_string(sampling) + "), the run's config has " +
+             sampling_name(static_cast<int>(sampling_)));
+  }
   const int size = r.i32("replay size"), next = r.i32("replay position");
   if (size < 0 || size > capacity_ || next < 0 || next >= capacity_ ||
       (size < capacity_ && next != size))
     r.fail("replay size " + std::to_string(size) + " and position " + std::to_string(next) +
            " do not fit its " + std::to_string(capacity_) + " slots");
-  const double max_priority = r.f64("replay max priority");
-  if (!(max_priority > 0.0) || !std::isfinite(max_priority)) r.fail("replay max priority is not positive");
+  double max_priority = 1.0;
+  if (prioritized()) {
+    max_priority = r.f64("replay max priority");
+    if (!(max_priority > 0.0) || !std::isfinite(max_priority))
+      r.fail("replay max priority is not positive");
+  }
+  // read into the buffer's own arrays (a failed load leaves a buffer the caller discards)
   const size_t rows = static_cast<size_t>(size) * nobs_;
   r.floats(obs_.data(), rows, "replay observations");
   r.floats(next_obs_.data(), rows, "replay next observations");
-  r.ints(action_.data(), size, "replay actions");
+  if (discrete())
+    r.ints(action_.data(), size, "replay actions");
+  else
+    r.floats(action_vector_.data(), static_cast<size_t>(size) * action_size_, "replay actions");
   r.floats(reward_.data(), size, "replay rewards");
   r.bytes(done_.data(), size, "replay done flags");
   r.bytes(nsteps_.data(), size, "replay n-step counts");
-  std::vector<double> leaves(size);
-  r.doubles(leaves.data(), leaves.size(), "replay priorities");
+  std::vector<double> leaves;
+  if (prioritized()) {
+    leaves.resize(size);
+    r.doubles(leaves.data(), leaves.size(), "replay priorities");
+  }
+  // the message is built only on failure: a full buffer has a million slots
+  const auto slot = [](int i) { return "replay slot " + std::to_string(i) + ": "; };
   for (int i = 0; i < size; ++i) {
-    if (action_[i] < 0 || action_[i] >= nact || done_[i] > 1 || nsteps_[i] < 1 ||
-        nsteps_[i] > max_nsteps || !(leaves[i] > 0.0) || !std::isfinite(leaves[i]))
-      r.fail("replay slot " + std::to_string(i) + " is invalid");
+    if (discrete()) {
+      if (action_[i] < 0 || action_[i] >= nact)
+        r.fail(slot(i) + "action " + std::to_string(action_[i]) + " outside [0, " +
+               std::to_string(nact) + ")");
+    } else {
+      const float* a = action_vector(i);
+      for (int k = 0; k < action_size_; ++k)
+        // also refuses NaN: every comparison with it is false
+        if (!(a[k] >= -1.0f && a[k] <= 1.0f))
+          r.fail(slot(i) + "action component " + std::to_string(k) + " is " + std::to_string(a[k]) +
+                 ", outside [-1, 1]");
+    }
+    if (done_[i] > 1) r.fail(slot(i) + "done flag " + std::to_string(done_[i]) + " is not 0 or 1");
+    if (nsteps_[i] < 1 || nsteps_[i] > max_nsteps)
+      r.fail(slot(i) + "n-step count " + std::to_string(nsteps_[i]) + " outside [1, " +
+             std::to_string(max_nsteps) + "]");
+    if (prioritized() && (!(leaves[i] > 0.0) || !std::isfinite(leaves[i])))
+      r.fail(slot(i) + "priority is not positive and finite");
   }
   size_ = size;
   next_ = next;
   max_priority_ = max_priority;
-  tree_.assign(leaves.data(), size);
+  if (prioritized()) tree_.assign(leaves.data(), size);
 }
 
 // ---------------------------------------------------------------------------------------------

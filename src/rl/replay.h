@@ -1,5 +1,6 @@
-// prioritized experience replay (Schaul et al. 2016, "proportional" variant) over a sum-tree,
-// and the n-step accumulator that turns single environment steps into n-step transitions
+// experience replay: prioritized (Schaul et al. 2016, "proportional" variant) over a sum-tree
+// or uniform (CleanRL's ReplayBuffer), with discrete or continuous actions, and the n-step
+// accumulator that turns single environment steps into n-step transitions
 // before they are stored.
 //
 // priorities: a transition with TD error td has raw priority p = |td| + eps; the tree stores
@@ -48,65 +49,133 @@ class SumTree {
   std::vector<double> min_;  // (2 * leaves_)
 };
 
-// a ring buffer of transitions with proportional priorities
-class PrioritizedReplay {
+// how a replay buffer draws its minibatches
+enum class ReplaySampling : uint8_t {
+  kPrioritized = 0,  // proportional to p^alpha, stratified, importance weights (Rainbow)
+  kUniform = 1,      // independent uniform slots with replacement, weights 1 (TD3, DDPG, SAC)
+};
+
+// what a replay buffer stores and how it samples
+struct ReplayConfig {
+  int capacity = 0;     // slots: transitions kept before the oldest is overwritten
+  int nobs = 0;         // floats per observation
+  int action_size = 0;  // 0: discrete, one int32 action index per slot; n > 0: continuous,
+                        // n floats per slot (the executed action, every component in [-1, 1])
+  ReplaySampling sampling = ReplaySampling::kUniform;
+  double alpha = 0.6;          // prioritized only: P(i) = p_i^alpha / sum_k p_k^alpha
+  double priority_eps = 1e-6;  // prioritized only: p = |td| + eps, so no slot has probability 0
+};
+
+// a ring buffer of (n-step) transitions (s, a, R, s', done, n), with discrete or continuous
+// actions, sampled by proportional priorities or uniformly.
+//
+// uniform sampling follows CleanRL's ReplayBuffer: `batch` independent slots, each uniform over
+// the filled ones (with replacement), from the caller's Rng; every importance weight is 1.
+// A uniform buffer keeps no priorities: update_priority() and the priority accessors are refused
+// by an internal check (calling them is a wiring bug in the learner, not a no-op to hide).
+//
+// bytes per transition, on disk (a checkpoint writes only the filled slots) and in memory (the
+// constructor allocates every slot of the capacity at once):
+//   obs + next_obs 8 * nobs, action 4 * nact (continuous) or 4 (discrete), reward 4, done 1,
+//   n-step count 1; prioritized adds a double priority (8) on disk and the sum-tree in memory
+//   (two doubles per node, 2 * 2^ceil(log2 capacity) nodes: 32-64 bytes per slot).
+//   continuous uniform = 8 * nobs + 4 * nact + 6:
+//     Hopper  (nobs 11, nact 3):   106 bytes -> 1M transitions 106 MB (101 MiB)
+//     Ant v5  (nobs 27, nact 8):   254 bytes -> 1M transitions 254 MB (contact forces off)
+//     Ant v5  (nobs 105, nact 8):  878 bytes -> 1M transitions 878 MB (gymnasium's default,
+//                                  include_cfrc_ext_in_observation=True)
+//     Ant v4  (nobs 111, nact 8):  926 bytes -> 1M transitions 926 MB
+//   discrete prioritized = 8 * nobs + 18 on disk (indoor, nobs 21: 186 bytes, 30000 slots 5.6 MB)
+//   plus a fixed header of under 100 bytes (shape, ring position, the arrays' element counts).
+class ReplayBuffer {
  public:
-  PrioritizedReplay() = default;
-  // capacity slots of observations of nobs floats; alpha: priority exponent; priority_eps: the
-  // constant added to |td| so that no transition has zero probability
-  PrioritizedReplay(int capacity, int nobs, double alpha, double priority_eps);
+  ReplayBuffer() = default;
+  explicit ReplayBuffer(const ReplayConfig& cfg);
+  // Rainbow's buffer: discrete actions, prioritized with exponent alpha and |td| + priority_eps
+  ReplayBuffer(int capacity, int nobs, double alpha, double priority_eps);
 
   int capacity() const { return capacity_; }
   int size() const { return size_; }
   int nobs() const { return nobs_; }
+  bool discrete() const { return action_size_ == 0; }
+  int action_size() const { return action_size_; }  // 0 for discrete
+  bool prioritized() const { return sampling_ == ReplaySampling::kPrioritized; }
+  ReplaySampling sampling() const { return sampling_; }
 
-  // stores one (n-step) transition with the maximal priority, overwriting the oldest when full;
-  // done: next_obs is terminal (no bootstrap); nsteps: the number of rewards summed in
-  // `reward`, the bootstrap discount is gamma^nsteps. Returns the slot.
+  // stores one (n-step) transition, overwriting the oldest when full (prioritized: with the
+  // maximal priority); done: next_obs is terminal (no bootstrap); nsteps: the number of rewards
+  // summed in `reward`, the bootstrap discount is gamma^nsteps. Returns the slot.
+  // discrete buffers take an action index, continuous ones action_size floats in [-1, 1].
   int push(const float* obs, int action, float reward, const float* next_obs, bool done,
            int nsteps);
+  int push(const float* obs, const float* action, float reward, const float* next_obs, bool done,
+           int nsteps);
 
-  // stratified proportional sample of `batch` slots (size() > 0): index (batch) gets the slots,
-  // weight (batch) the normalised importance weights for exponent beta
+  // `batch` slots (size() > 0) into index (batch) and importance weights into weight (batch).
+  // prioritized: stratified proportional draws, weights normalised for exponent beta;
+  // uniform: rng.below(size()) per slot, weights 1, beta unused
   void sample(int batch, double beta, Rng& rng, int* index, float* weight) const;
-  // raw priority of slot i becomes |td| + priority_eps
+  // prioritized only: raw priority of slot i becomes |td| + priority_eps
   void update_priority(int i, double td_abs);
 
   // the stored transition in slot i
   const float* obs(int i) const { return obs_.data() + static_cast<size_t>(i) * nobs_; }
   const float* next_obs(int i) const { return next_obs_.data() + static_cast<size_t>(i) * nobs_; }
-  int action(int i) const { return action_[i]; }
+  int action(int i) const { return action_[i]; }  // discrete only
+  // continuous only: the action_size floats of slot i
+  const float* action_vector(int i) const {
+    return action_vector_.data() + static_cast<size_t>(i) * action_size_;
+  }
   float reward(int i) const { return reward_[i]; }
   bool done(int i) const { return done_[i] != 0; }
   int nsteps(int i) const { return nsteps_[i]; }
 
-  // p_i^alpha as stored in the tree, their sum, and the largest raw priority seen
-  double priority(int i) const { return tree_.get(i); }
-  double total_priority() const { return tree_.total(); }
-  double max_priority() const { return max_priority_; }
+  // prioritized only: p_i^alpha as stored in the tree, their sum, the largest raw priority seen
+  double priority(int i) const;
+  double total_priority() const;
+  double max_priority() const;
   double alpha() const { return alpha_; }
 
   // every stored transition, its priority and the ring position (checkpoints); load() checks
-  // the shape against this buffer's and the actions and n-step counts against nact, max_nsteps
+  // the shape against this buffer's, the actions against nact (discrete; continuous: finite
+  // and in [-1, 1]) and the n-step counts against max_nsteps. Layout:
+  //   i32 capacity, i32 nobs,
+  //   [all but discrete prioritized: i32 action_size, u8 sampling],
+  //   i32 size, i32 next, [prioritized: f64 max_priority],
+  //   obs (size * nobs floats), next_obs (size * nobs floats),
+  //   actions (discrete: size ints; continuous: size * action_size floats),
+  //   rewards (size floats), done (size bytes), n-step counts (size bytes),
+  //   [prioritized: p^alpha (size doubles)]
+  // Rainbow's discrete prioritized buffer writes no action size or sampling byte: its layout
+  // is the one of checkpoint formats 2 and 3, which must keep loading.
   void save(Writer& w) const;
   void load(Reader& r, int nact, int max_nsteps);
 
  private:
+  // the common part of both push() overloads, after the action is stored in slot next_
+  int finish_push(const float* obs, float reward, const float* next_obs, bool done, int nsteps);
+
   int capacity_ = 0, nobs_ = 0;
+  int action_size_ = 0;  // 0: discrete
+  ReplaySampling sampling_ = ReplaySampling::kPrioritized;
   int size_ = 0;  // slots filled
   int next_ = 0;  // slot the next push writes
   double alpha_ = 0.6, priority_eps_ = 1e-6;
-  double max_priority_ = 1.0;  // largest raw priority |td| + eps so far (before ^alpha)
-  SumTree tree_;                // leaves: p_i^alpha
-  std::vector<float> obs_;       // (capacity, nobs) s_t
-  std::vector<float> next_obs_;  // (capacity, nobs) s_{t+n}
-  std::vector<int32_t> action_;  // (capacity) a_t
-  std::vector<float> reward_;    // (capacity) sum_{k<n} gamma^k r_{t+k}
-  std::vector<uint8_t> done_;    // (capacity) s_{t+n} is terminal
-  std::vector<uint8_t> nsteps_;  // (capacity) n actually summed (< n_step near an episode end)
+  double max_priority_ = 1.0;  // prioritized: largest raw priority |td| + eps so far (before ^alpha)
+  SumTree tree_;                // prioritized: leaves p_i^alpha; uniform: empty
+  std::vector<float> obs_;            // (capacity, nobs) s_t
+  std::vector<float> next_obs_;       // (capacity, nobs) s_{t+n}
+  std::vector<int32_t> action_;       // (capacity) a_t, discrete; empty when continuous
+  std::vector<float> action_vector_;  // (capacity, action_size) a_t, continuous; empty when discrete
+  std::vector<float> reward_;         // (capacity) sum_{k<n} gamma^k r_{t+k}
+  std::vector<uint8_t> done_;         // (capacity) s_{t+n} is terminal
+  std::vector<uint8_t> nsteps_;       // (capacity) n actually summed (< n_step near an episode end)
 };
 
-// turns the steps of one episode into n-step transitions:
+// Rainbow's name for its buffer (discrete, prioritized)
+using PrioritizedReplay = ReplayBuffer;
+
+// turns the steps of one episode into n-step transitions (discrete actions only):
 //   (s_t, a_t, sum_{k<n} gamma^k r_{t+k}, s_{t+n}, done, n)
 // A step that ends the episode (terminal or truncated) flushes every pending step with the
 // rewards up to the end and the last next state: terminal ones with done (no bootstrap),
