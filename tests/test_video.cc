@@ -152,8 +152,7 @@ TEST_CASE("both scenes render non-blank frames that change over time", "[video]"
       constexpr unsigned int kModeBits = ~0x3fu;
       const unsigned int csr = _mm_getcsr() & kModeBits;
       SceneRenderer renderer(*lt.scene, task, small_options());
-      CHECK(renderer.draws_laser() == (spec.name == "indoor"));
-      CHECK(renderer.draws_waves() == (spec.name == "aquatic"));
+      const bool waves = spec.name == "aquatic";  // the task refreshes a height field
       std::vector<float> zeros(std::max(1, info.nact), 0.0f);
       // past the sea's build-up ramp, then two frames a second of simulated time apart
       const int steps_per_second = static_cast<int>(std::lround(1.0 / info.control_dt));
@@ -162,8 +161,12 @@ TEST_CASE("both scenes render non-blank frames that change over time", "[video]"
       renderer.capture(task, true);
       std::vector<unsigned char> first(kWidth * kHeight * 3), second(first.size());
       renderer.render(1.0, 0.0, nullptr, first.data());
+      // the task's decorations: indoor its laser (a line per ray), aquatic none
+      int lines = 0;
+      for (const Decoration& g : renderer.decorations()) lines += g.type == mjGEOM_LINE;
+      CHECK(lines == (spec.name == "indoor" ? 19 : 0));
       std::vector<float> waves_first;
-      if (renderer.draws_waves()) {
+      if (waves) {
         const mjModel* m = renderer.model();
         const int h = m->geom_dataid[mj_name2id(m, mjOBJ_GEOM, "water")];
         const float* z = m->hfield_data + m->hfield_adr[h];
@@ -184,7 +187,7 @@ TEST_CASE("both scenes render non-blank frames that change over time", "[video]"
       const double changed = changed_fraction(first, second, 2);
       INFO("changed fraction " << changed);
       CHECK(changed > 0.03);
-      if (renderer.draws_waves()) {
+      if (waves) {
         // the height field itself was refreshed: the surface moved by centimetres
         const mjModel* m = renderer.model();
         const int h = m->geom_dataid[mj_name2id(m, mjOBJ_GEOM, "water")];
@@ -208,13 +211,14 @@ TEST_CASE("the drawn laser is the indoor task's own scan", "[video]") {
   task.restart();
   task.reset(rng);
   SceneRenderer renderer(*lt.scene, task, small_options());
-  REQUIRE(renderer.draws_laser());
   const double range = lt.scene->param("indoor_laser_range", 3.5);
   std::vector<float> obs(info.nobs);
   std::vector<unsigned char> rgb(kWidth * kHeight * 3);
   int nrays = 0;
   for (const auto& name : info.obs_names) nrays += name.rfind("laser_", 0) == 0;
-  REQUIRE(static_cast<int>(renderer.laser_ranges().size()) == nrays);
+  REQUIRE(nrays == 19);  // model/indoor.xml
+  const int site = mj_name2id(task.model(), mjOBJ_SITE, "laser");
+  REQUIRE(site >= 0);
   int hits = 0;
   for (int step = 0; step < 8; ++step) {
     // turn left and right so the rays sweep over walls and obstacles
@@ -223,12 +227,31 @@ TEST_CASE("the drawn laser is the indoor task's own scan", "[video]") {
     renderer.capture(task, false);
     renderer.render(1.0, 0.0, nullptr, rgb.data());  // alpha 1: exactly the task's state
     task.observe(obs.data());
+    // the drawn rays, in order: a line from the laser site to the hit (or max range), then a
+    // sphere at the end when something was hit within range
+    std::vector<const Decoration*> rays;
+    for (const Decoration& g : renderer.decorations())
+      if (g.type == mjGEOM_LINE) rays.push_back(&g);
+    REQUIRE(static_cast<int>(rays.size()) == nrays);
+    int dots = 0;
+    for (const Decoration& g : renderer.decorations()) dots += g.type == mjGEOM_SPHERE;
+    const double* origin = task.data()->site_xpos + 3 * site;
+    int within = 0;
     for (int i = 0; i < nrays; ++i) {
       INFO("step " << step << " ray " << i);
+      const Decoration& ray = *rays[i];
+      REQUIRE(ray.connector);
+      for (int k = 0; k < 3; ++k) CHECK(ray.from[k] == Approx(origin[k]).margin(1e-12));
+      CHECK(ray.to[2] == Approx(origin[2]).margin(1e-12));  // level with the floor
+      const double length = std::hypot(ray.to[0] - ray.from[0], ray.to[1] - ray.from[1]);
       // the observation is range-normalised float: equal within float rounding
-      CHECK(renderer.laser_ranges()[i] / range == Approx(obs[i]).margin(1e-5));
-      hits += obs[i] < 1.0f;
+      CHECK(length / range == Approx(obs[i]).margin(1e-5));
+      // red and opaque to a hit, faint at max range (sim/indoor.cc)
+      CHECK(ray.rgba[3] == (obs[i] < 1.0f ? 0.9f : 0.35f));
+      within += obs[i] < 1.0f;
     }
+    CHECK(dots == within);
+    hits += within;
   }
   CHECK(hits > 0);  // the check compared real hits, not only max-range rays
 }

@@ -11,8 +11,8 @@
 // checks it again on the floor), i.e. exactly the material's rgb. A transparent solid of
 // alpha a is drawn with both its faces, the far one and then the near one, each blended as
 // a * colour + (1 - a) * below, so over c_behind it shows A * colour + (1 - A) * c_behind with
-// A = 1 - (1 - a)^2. The renderer's own decorations (laser lines and hit dots) keep their
-// emission 0.6 (io/video.cc), so a hit dot of rgba (1, 0.15, 0.1, 0.9) shows colour
+// A = 1 - (1 - a)^2. The indoor task's decorations (laser lines and hit dots) keep the default
+// emission 0.6 of sim/render_hooks.h, so a hit dot of rgba (1, 0.15, 0.1, 0.9) shows colour
 // (0.6 + 0.3) * (1, 0.15, 0.1) at A = 0.99.
 // The geometry is the task's own scene.
 #include <catch2/catch.hpp>
@@ -323,4 +323,129 @@ TEST_CASE("aquatic: the drone and the target marker are drawn where they are",
       checked = true;
     }
   CHECK(checked);
+}
+
+namespace {
+
+// a task that only renders: a mocap "marker" the test moves, and the four rendering hooks
+// recording what the renderer hands them. Its decoration is a sphere at the marker, so the
+// frame shows where decorate() put it in the renderer's own (interpolated) data
+constexpr const char* kHookScene = R"(
+<mujoco>
+  <compiler autolimits="true"/>
+  <visual>
+    <global offwidth="960" offheight="720"/>
+    <headlight active="0" ambient="0 0 0" diffuse="0 0 0" specular="0 0 0"/>
+  </visual>
+  <asset>
+    <hfield name="bumps" nrow="3" ncol="3" size="0.1 0.1 0.1 0.01"/>
+  </asset>
+  <worldbody>
+    <geom name="floor" type="plane" size="2 2 0.1" rgba="1 0.5 0 1"/>
+    <geom name="bumps" type="hfield" hfield="bumps" pos="5 5 0"/>
+    <body name="marker" mocap="true" pos="0.1 0.2 0.5"/>
+    <camera name="top" pos="0 0 2"/>
+  </worldbody>
+</mujoco>)";
+
+class HookTask final : public Task {
+ public:
+  explicit HookTask(std::shared_ptr<const Scene> scene)
+      : scene_(std::move(scene)), data_(scene_->model()) {
+    info_.name = "hooks";
+    mj_forward(scene_->model(), data_.get());
+  }
+  const TaskInfo& info() const override { return info_; }
+  void restart() override {}
+  void reset(Rng&) override {}
+  void observe(float*) const override {}
+  StepResult step(const Action&) override { return {}; }
+  const mjModel* model() const override { return scene_->model(); }
+  mjData* data() const override { return data_.get(); }
+  int steps() const override { return 0; }
+  double target_distance() const override { return 0.0; }
+  void target_position(double xy[2]) const override { xy[0] = xy[1] = 0.0; }
+  long physics_steps() const override { return 0; }
+  void save_state(Writer&) const override {}
+  void load_state(Reader&) override {}
+
+  void prepare_render_model(mjModel* m) const override {
+    // the copy's floor turns light blue; the task's model keeps its orange
+    float* rgba = m->geom_rgba + 4 * mj_name2id(m, mjOBJ_GEOM, "floor");
+    rgba[0] = 0.0f, rgba[1] = 0.6f, rgba[2] = 1.0f;
+    ++prepared;
+  }
+  double render_clock() const override { return clock; }
+  void update_render_model(mjModel* m, const mjData*, double t,
+                           std::vector<int>& changed_hfields) const override {
+    const int h = mj_name2id(m, mjOBJ_HFIELD, "bumps");
+    for (int i = 0; i < m->hfield_nrow[h] * m->hfield_ncol[h]; ++i)
+      m->hfield_data[m->hfield_adr[h] + i] = 0.5f;
+    changed_hfields.push_back(h);
+    clocks_seen.push_back(t);
+  }
+  void decorate(const mjModel* m, const mjData* d, std::vector<Decoration>& out) const override {
+    const double* at = d->xpos + 3 * mj_name2id(m, mjOBJ_BODY, "marker");
+    const double radius[3] = {0.05, 0.05, 0.05};
+    const float green[4] = {0.2f, 0.8f, 0.4f, 1.0f};
+    Decoration ball = Decoration::solid(mjGEOM_SPHERE, radius, at, green);
+    ball.emission = static_cast<float>(kEmission);  // unlit: the pixel is exactly its rgb
+    out.push_back(ball);
+  }
+
+  double clock = 0.0;                        // what render_clock() reports
+  mutable int prepared = 0;                  // prepare_render_model() calls
+  mutable std::vector<double> clocks_seen;   // update_render_model()'s t, frame by frame
+
+ private:
+  std::shared_ptr<const Scene> scene_;
+  SimData data_;
+  TaskInfo info_;
+};
+
+}  // namespace
+
+TEST_CASE("the renderer draws a task through its hooks alone, at the interpolated state",
+          "[video-content]") {
+  auto scene = Scene::from_string(kHookScene, "hook scene");
+  HookTask task(scene);
+  VideoOptions o;
+  o.width = kWidth;
+  o.height = kHeight;
+  o.camera = "top";
+  SceneRenderer renderer(*scene, task, o);
+  CHECK(task.prepared == 1);
+  // two states: the marker at x 0.1 (clock 2 s), then at x 0.5 (clock 3 s)
+  task.clock = 2.0;
+  renderer.capture(task, true);
+  task.data()->mocap_pos[0] = 0.5;
+  task.clock = 3.0;
+  renderer.capture(task, false);
+  std::vector<unsigned char> rgb(static_cast<size_t>(kWidth) * kHeight * 3);
+  task.clocks_seen.clear();
+  renderer.render(0.5, 0.0, nullptr, rgb.data());
+
+  // the clock halfway: 0.5 * 2 + 0.5 * 3
+  REQUIRE(task.clocks_seen.size() == 1);
+  CHECK(task.clocks_seen[0] == 2.5);
+  // the height field of the renderer's copy was rewritten, the task's is untouched (zeros)
+  const mjModel* copy = renderer.model();
+  const int h = mj_name2id(copy, mjOBJ_HFIELD, "bumps");
+  CHECK(copy->hfield_data[copy->hfield_adr[h] + 4] == 0.5f);
+  CHECK(scene->model()->hfield_data[scene->model()->hfield_adr[h] + 4] == 0.0f);
+  CHECK(scene->model()->geom_rgba[4 * mj_name2id(scene->model(), mjOBJ_GEOM, "floor") + 0] ==
+        1.0f);
+  REQUIRE(renderer.decorations().size() == 1);
+
+  // by hand, the "top" camera at (0, 0, 2) looking down (x right, y up), fovy 45 deg,
+  // t = tan(22.5 deg) = 0.414214, 960x720: the sphere's centre, halfway at (0.3, 0.2, 0.5),
+  // depth 1.5: ndc_x = 0.3 / (1.5 t 4/3) = 0.362132 -> column floor(0.5 * 1.362132 * 960) = 653,
+  // ndc_y = 0.2 / (1.5 t) = 0.321895 -> row floor(0.5 * 1.321895 * 720) = 475 (its radius
+  // 0.05 m spans 29 rows there); its colour is its rgb
+  check_colour(rgb, Pixel{653, 475, true}, {0.2, 0.8, 0.4}, "decoration at the interpolated marker");
+  // the floor at (-0.5, -0.5, 0), depth 2: ndc_x = -0.5 / (2 t 4/3) = -0.452665 -> column 262,
+  // ndc_y = -0.5 / (2 t) = -0.603553 -> row 142; without emission it shows kAmbient x the
+  // colour prepare_render_model() gave it
+  check_colour(rgb, Pixel{262, 142, true}, {0.0, kAmbient * 0.6, kAmbient * 1.0},
+               "floor recoloured in the renderer's copy");
 }

@@ -19,7 +19,6 @@
 
 #include "core/error.h"
 #include "nn/mlp.h"
-#include "sim/aquatic_task.h"
 
 extern char** environ;
 
@@ -31,10 +30,10 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegToRad = kPi / 180.0;
 // the follow camera eases towards its goal with this time constant (simulated seconds)
 constexpr double kCameraTau = 0.6;
-// abstract-scene room beyond the model's own geoms: laser rays and their hit marks
+// abstract-scene room beyond the model's own geoms: the task's decorations
 constexpr int kExtraGeoms = 1000;
-// the water's grid lines: this fraction of the way from the water's colour to white
-constexpr double kWaterLineLift = 0.25;
+// the frame height at which a decoration's line width is its width in pixels
+constexpr double kLineReferenceRows = 240.0;
 // the shadow map side (texels) of fast renders
 constexpr int kFastShadowSize = 2048;
 
@@ -72,7 +71,8 @@ class SigpipeGuard {
   sigset_t pipe_, old_;
 };
 
-// the first free joint's body: the robot in every navigation scene
+// the first free joint's body: the robot in every navigation scene (for tasks that do not
+// name theirs)
 int find_robot_body(const mjModel* m) {
   for (int j = 0; j < m->njnt; ++j)
     if (m->jnt_type[j] == mjJNT_FREE) return m->jnt_bodyid[j];
@@ -349,8 +349,9 @@ void SceneRenderer::setup(const Scene& scene, const Task& task, const VideoOptio
     if (model_->jnt_type[j] == mjJNT_BALL) quat_start_[adr] = 1;
   }
 
-  // the robot: what the follow camera keeps in view with the target
-  robot_body_ = find_robot_body(model_);
+  // the robot: what the follow camera keeps in view with the task's focus
+  robot_body_ = task.robot_body();
+  if (robot_body_ < 0 || robot_body_ >= model_->nbody) robot_body_ = find_robot_body(model_);
   follow_ = options.camera.empty() || options.camera == "follow";
   if (follow_ && robot_body_ < 0)
     throw UsageError("scene " + scene.path() + " has no free body to follow; choose a camera (" +
@@ -372,27 +373,8 @@ void SceneRenderer::setup(const Scene& scene, const Task& task, const VideoOptio
     }
   }
 
-  // indoor: the laser of IndoorTask::sense(), from the same scene parameters and defaults
-  const TaskInfo& info = task.info();
-  const int site = mj_name2id(model_, mjOBJ_SITE, "laser");
-  if (site >= 0 && !info.obs_names.empty() && info.obs_names[0] == "laser_0" && robot_body_ >= 0) {
-    laser_site_ = site;
-    const int nrays = static_cast<int>(scene.param("indoor_laser_rays", 19));
-    const double fov = scene.param("indoor_laser_fov", 180.0) * kDegToRad;
-    laser_range_ = scene.param("indoor_laser_range", 3.5);
-    const int group = static_cast<int>(scene.param("indoor_obstacle_group", 1));
-    if (group >= 0 && group < mjNGROUP) laser_groups_[group] = 1;
-    for (int i = 0; i < nrays; ++i)
-      ray_angle_.push_back(nrays == 1 ? 0.0 : -0.5 * fov + i * fov / (nrays - 1));
-  }
-
-  // aquatic: the wave height field, refilled every frame
-  if (const auto* aquatic = dynamic_cast<const AquaticTask*>(&task)) {
-    wave_task_ = aquatic;
-    hfield_id_ = aquatic->hfield_id();
-    water_geom_ = aquatic->water_geom_id();
-    grid_water(water_geom_);
-  }
+  // the task's changes to the model copy, before mjr_makeContext uploads its textures
+  task.prepare_render_model(model_);
 
   // OpenGL: an OSMesa context current in this thread, then MuJoCo's off-screen buffer
   gl_->context = OSMesaCreateContextExt(OSMESA_RGBA, 24, 8, 0, nullptr);
@@ -436,7 +418,6 @@ void SceneRenderer::setup(const Scene& scene, const Task& task, const VideoOptio
     mocap_pos_[k].assign(3 * model_->nmocap, 0.0);
     mocap_quat_[k].assign(4 * model_->nmocap, 0.0);
   }
-  laser_ranges_.assign(ray_angle_.size(), laser_range_);
   capture(task, true);
 }
 
@@ -471,51 +452,20 @@ void SceneRenderer::capture(const Task& task, bool new_episode) {
   std::swap(qpos_[0], qpos_[1]);
   std::swap(mocap_pos_[0], mocap_pos_[1]);
   std::swap(mocap_quat_[0], mocap_quat_[1]);
-  std::swap(wave_time_[0], wave_time_[1]);
+  std::swap(clock_[0], clock_[1]);
   std::copy(d->qpos, d->qpos + model_->nq, qpos_[1].begin());
   std::copy(d->mocap_pos, d->mocap_pos + 3 * nmocap, mocap_pos_[1].begin());
   std::copy(d->mocap_quat, d->mocap_quat + 4 * nmocap, mocap_quat_[1].begin());
-  wave_time_[1] = wave_task_ ? wave_task_->wave_time() : 0.0;
+  clock_[1] = task.render_clock();
   if (new_episode) {
     qpos_[0] = qpos_[1];
     mocap_pos_[0] = mocap_pos_[1];
     mocap_quat_[0] = mocap_quat_[1];
-    wave_time_[0] = wave_time_[1];
+    clock_[0] = clock_[1];
   }
+  task_ = &task;
   task.target_position(target_);
-}
-
-void SceneRenderer::grid_water(int geom) {
-  // the water's 2D texture is fixed to the height field's grid, which the task moves under the
-  // boat one cell at a time: a pattern of any other period (the scene's checker spans two
-  // cells) would jump at every move. It is redrawn as the texture's mean colour with a thin
-  // line along each grid cell, one texture period per cell: the lines stay put in the world
-  // and, bending with the surface, show waves of a few centimetres that shading alone hides.
-  const int mat = model_->geom_matid[geom];
-  if (mat < 0 || model_->mat_texid[mat] < 0) return;
-  const int tex = model_->mat_texid[mat];
-  for (int k = 0; k < model_->nmat; ++k)
-    if (k != mat && model_->mat_texid[k] == tex) return;  // shared: not ours to redraw
-  if (model_->tex_type[tex] != mjTEXTURE_2D) return;
-  const int width = model_->tex_width[tex], height = model_->tex_height[tex];
-  mjtByte* rgb = model_->tex_rgb + model_->tex_adr[tex];
-  const long ntexel = static_cast<long>(width) * height;
-  double mean[3] = {0, 0, 0};
-  for (long i = 0; i < ntexel; ++i)
-    for (int c = 0; c < 3; ++c) mean[c] += rgb[3 * i + c];
-  for (double& m : mean) m /= std::max(1L, ntexel);
-  const int line = std::max(1, width / 64);  // texels: 1/64 of a cell
-  for (int r = 0; r < height; ++r)
-    for (int col = 0; col < width; ++col) {
-      const bool on_line = r < line || col < line;
-      for (int c = 0; c < 3; ++c) {
-        const double v = on_line ? mean[c] + kWaterLineLift * (255.0 - mean[c]) : mean[c];
-        rgb[3 * (static_cast<long>(r) * width + col) + c] = static_cast<mjtByte>(std::lround(v));
-      }
-    }
-  model_->mat_texrepeat[2 * mat + 0] = static_cast<float>(model_->hfield_ncol[hfield_id_] - 1);
-  model_->mat_texrepeat[2 * mat + 1] = static_cast<float>(model_->hfield_nrow[hfield_id_] - 1);
-  model_->mat_texuniform[mat] = 0;
+  has_focus_ = task.camera_focus(focus_);
 }
 
 void SceneRenderer::interpolate(double alpha) {
@@ -539,24 +489,25 @@ void SceneRenderer::interpolate(double alpha) {
   mj_kinematics(model_, data_);
   mj_camlight(model_, data_);
 
-  // aquatic: the sea at the frame's own time, under the water geom where it now is
-  if (wave_task_) {
-    const double t = (1.0 - alpha) * wave_time_[0] + alpha * wave_time_[1];
-    float* elevation = model_->hfield_data + model_->hfield_adr[hfield_id_];
-    fill_wave_hfield(wave_task_->waves(), t, model_, hfield_id_, data_->geom_xpos + 3 * water_geom_,
-                     elevation);
-    mjr_uploadHField(model_, &gl_->context_mj, hfield_id_);
-  }
+  // the task's own model state at the frame's clock (aquatic: the sea under the water geom
+  // where it now is); height fields it rewrote go to the GPU again
+  const double clock = (1.0 - alpha) * clock_[0] + alpha * clock_[1];
+  changed_hfields_.clear();
+  task_->update_render_model(model_, data_, clock, changed_hfields_);
+  for (int h : changed_hfields_)
+    if (h >= 0 && h < model_->nhfield) mjr_uploadHField(model_, &gl_->context_mj, h);
 }
 
 void SceneRenderer::update_camera(double frame_dt) {
   if (!follow_) return;
-  // goal: the midpoint of robot and target, far enough that both fit the vertical field of
-  // view with a margin of a few robot sizes (conservative: ignores the foreshortening)
+  // goal: the midpoint of robot and focus (the robot alone without one), far enough that
+  // both fit the vertical field of view with a margin of a few robot sizes (conservative:
+  // ignores the foreshortening)
   const double* robot = data_->xpos + 3 * robot_body_;
-  const double goal[3] = {0.5 * (robot[0] + target_[0]), 0.5 * (robot[1] + target_[1]),
+  const double focus[2] = {has_focus_ ? focus_[0] : robot[0], has_focus_ ? focus_[1] : robot[1]};
+  const double goal[3] = {0.5 * (robot[0] + focus[0]), 0.5 * (robot[1] + focus[1]),
                           robot[2] + 0.5 * robot_radius_};
-  const double separation = std::hypot(robot[0] - target_[0], robot[1] - target_[1]);
+  const double separation = std::hypot(robot[0] - focus[0], robot[1] - focus[1]);
   const double half = 0.5 * separation + 2.0 * robot_radius_ + 0.1;
   const double fovy = model_->vis.global.fovy * kDegToRad;
   const double goal_distance = std::max(8.0 * robot_radius_ + 0.8, half / std::tan(0.5 * fovy));
@@ -569,51 +520,24 @@ void SceneRenderer::update_camera(double frame_dt) {
   gl_->camera.distance = distance_;
 }
 
-void SceneRenderer::add_geom(int type, const double size[3], const double pos[3],
-                             const double mat[9], const float rgba[4]) {
+void SceneRenderer::add_decoration(const Decoration& dec) {
   mjvScene& scn = gl_->scene;
-  if (scn.ngeom >= scn.maxgeom) return;
+  if (scn.ngeom >= scn.maxgeom) return;  // out of room: the rest of this frame's are dropped
   mjvGeom* g = scn.geoms + scn.ngeom++;
-  mjv_initGeom(g, type, size, pos, mat, rgba);
-  g->category = mjCAT_DECOR;
-  g->emission = 0.6f;
-  g->specular = 0.2f;
-}
-
-void SceneRenderer::add_connector(int type, double width, const double a[3], const double b[3],
-                                  const float rgba[4]) {
-  mjvScene& scn = gl_->scene;
-  if (scn.ngeom >= scn.maxgeom) return;
-  mjvGeom* g = scn.geoms + scn.ngeom++;
-  mjv_initGeom(g, type, nullptr, nullptr, nullptr, rgba);
-  mjv_makeConnector(g, type, width, a[0], a[1], a[2], b[0], b[1], b[2]);
-  g->category = mjCAT_DECOR;
-  g->emission = 0.6f;
-  g->specular = 0.2f;
-}
-
-void SceneRenderer::add_laser() {
-  // IndoorTask::sense(): rays level with the floor around the site's heading (c, s)
-  const double* origin = data_->site_xpos + 3 * laser_site_;
-  const double* r = data_->site_xmat + 9 * laser_site_;  // row-major: column 0 is the x axis
-  const double norm = std::hypot(r[0], r[3]);
-  const double c = norm > 0.0 ? r[0] / norm : 1.0, s = norm > 0.0 ? r[3] / norm : 0.0;
-  const float hit_rgba[4] = {1.0f, 0.15f, 0.1f, 0.9f};
-  const float miss_rgba[4] = {1.0f, 0.55f, 0.5f, 0.35f};
-  const double dot[3] = {0.012, 0.012, 0.012};      // m, hit marks
-  const double line_width = std::max(1.0, height_ / 240.0);  // pixels
-  for (size_t i = 0; i < ray_angle_.size(); ++i) {
-    const double ca = std::cos(ray_angle_[i]), sa = std::sin(ray_angle_[i]);
-    const double dir[3] = {c * ca - s * sa, s * ca + c * sa, 0.0};
-    int geom = -1;
-    const double hit = mj_ray(model_, data_, origin, dir, laser_groups_, 1, robot_body_, &geom);
-    const bool within = hit >= 0.0 && hit < laser_range_;
-    const double range = within ? hit : laser_range_;
-    laser_ranges_[i] = range;
-    const double end[3] = {origin[0] + range * dir[0], origin[1] + range * dir[1], origin[2]};
-    add_connector(mjGEOM_LINE, line_width, origin, end, within ? hit_rgba : miss_rgba);
-    if (within) add_geom(mjGEOM_SPHERE, dot, end, nullptr, hit_rgba);
+  if (dec.connector) {
+    // lines keep their look at every frame height; other connectors are sized in metres
+    const double width = dec.type == mjGEOM_LINE
+                             ? std::max(1.0, dec.width * (height_ / kLineReferenceRows))
+                             : dec.width;
+    mjv_initGeom(g, dec.type, nullptr, nullptr, nullptr, dec.rgba);
+    mjv_makeConnector(g, dec.type, width, dec.from[0], dec.from[1], dec.from[2], dec.to[0],
+                      dec.to[1], dec.to[2]);
+  } else {
+    mjv_initGeom(g, dec.type, dec.size, dec.pos, dec.mat, dec.rgba);
   }
+  g->category = mjCAT_DECOR;
+  g->emission = dec.emission;
+  g->specular = dec.specular;
 }
 
 void SceneRenderer::render(double alpha, double frame_dt, const FrameOverlay* overlay,
@@ -622,7 +546,9 @@ void SceneRenderer::render(double alpha, double frame_dt, const FrameOverlay* ov
   interpolate(alpha);
   update_camera(frame_dt);
   mjv_updateScene(model_, data_, &gl_->option, nullptr, &gl_->camera, mjCAT_ALL, &gl_->scene);
-  if (laser_site_ >= 0) add_laser();
+  decorations_.clear();
+  task_->decorate(model_, data_, decorations_);
+  for (const Decoration& decoration : decorations_) add_decoration(decoration);
   const mjrRect viewport = {0, 0, width_, height_};
   mjr_render(viewport, &gl_->scene, &gl_->context_mj);
 

@@ -3,8 +3,8 @@
 //
 //   render_episodes()  greedy episodes of a policy on a fresh task, one MP4 (superl render,
 //                      trainer --video-every)
-//   SceneRenderer      one OSMesa context + MuJoCo scene for one task; draws the laser (indoor)
-//                      and refreshes the wave height field (aquatic) every frame
+//   SceneRenderer      one OSMesa context + MuJoCo scene for one task; draws what the task's
+//                      rendering hooks (sim/task.h, sim/render_hooks.h) describe
 //   VideoWriter        rgb24 frames into `ffmpeg ... -c:v libx264 -pix_fmt yuv420p`; the file
 //                      appears under its final name only when ffmpeg succeeded
 //
@@ -12,13 +12,14 @@
 // (1: real time), not one per control step: the control period (0.1 s indoor, 0.2 s aquatic)
 // is too coarse for smooth motion and waves. A frame between two control steps shows the state
 // interpolated between them (positions linearly, orientations by normalised quaternion
-// interpolation) and the waves at the frame's exact time. Each episode ends with its last state
-// held for kEndHoldSeconds under an outcome label.
+// interpolation) and the task's render clock interpolated linearly (aquatic: the waves at the
+// frame's exact time). Each episode ends with its last state held for kEndHoldSeconds under an
+// outcome label.
 //
-// what is drawn: the scene's own geoms and lights; the indoor laser as the task computes it
-// (19 level rays from the `laser` site, red to each hit, faint at max range); the aquatic water
-// with its texture redrawn as a one-cell grid (a pattern of another period would jump as the
-// task moves the water under the boat). Fast by default: llvmpipe renders on the CPU, about
+// what is drawn: the scene's own geoms and lights, then what the task adds through its hooks:
+// model state outside qpos/mocap refreshed each frame (aquatic: the wave height field, its
+// water texture as a one-cell grid) and decorations (indoor: the laser rays as the task
+// scans them). The renderer knows no task. Fast by default: llvmpipe renders on the CPU, about
 // 60 ms per 640x480 frame without multisampling and reflections (high_quality: ~3x that).
 //
 // OSMesa contexts are per thread: make, use and destroy a SceneRenderer in one thread, one at a
@@ -33,8 +34,6 @@
 #include "sim/registry.h"
 
 namespace superl {
-
-class AquaticTask;
 
 constexpr double kEndHoldSeconds = 0.5;  // the final state stays on screen this long
 
@@ -107,8 +106,9 @@ struct FrameOverlay {
   std::string outcome;  // shown at the bottom when not empty ("success", "collision", ...)
 };
 
-// renders one task's scene off-screen. Reads the task's state (qpos, mocap) into a render-own
-// mjData, so the task itself is never modified.
+// renders one task's scene off-screen. Reads the task's state (qpos, mocap, render clock) into
+// a render-own mjData, so the task itself is never modified. The task must outlive the
+// renderer's last render(): its const rendering hooks are called there.
 class SceneRenderer {
  public:
   // makes the OSMesa context in the calling thread; throws superl::Error when OSMesa or MuJoCo's
@@ -119,7 +119,8 @@ class SceneRenderer {
   SceneRenderer& operator=(const SceneRenderer&) = delete;
 
   // the task's current state becomes the "after" state; the previous "after" becomes "before".
-  // new_episode: both become the current state and the camera snaps to it
+  // new_episode: both become the current state and the camera snaps to it. Later frames call
+  // this task's rendering hooks
   void capture(const Task& task, bool new_episode);
   // renders the state at fraction alpha in [0, 1] from "before" to "after" into rgb
   // (height, width, 3, rows bottom-up); frame_dt: video-frame step in simulated seconds (for
@@ -130,56 +131,45 @@ class SceneRenderer {
   int height() const { return height_; }
   // the renderer's own model copy (tests read its refreshed wave height field)
   const mjModel* model() const { return model_; }
-  // indoor: the laser ranges (m, max range when nothing is hit) drawn in the last frame
-  const std::vector<double>& laser_ranges() const { return laser_ranges_; }
-  bool draws_laser() const { return laser_site_ >= 0; }
-  bool draws_waves() const { return hfield_id_ >= 0; }
+  // the task's decorations drawn in the last frame (tests: the indoor laser's rays)
+  const std::vector<Decoration>& decorations() const { return decorations_; }
 
  private:
   struct Gl;
   void setup(const Scene& scene, const Task& task, const VideoOptions& options);
   void release();
   void make_current();
-  void grid_water(int geom);
   void interpolate(double alpha);
   void update_camera(double frame_dt);
-  void add_laser();
-  void add_geom(int type, const double size[3], const double pos[3], const double mat[9],
-                const float rgba[4]);
-  void add_connector(int type, double width, const double a[3], const double b[3],
-                     const float rgba[4]);
+  void add_decoration(const Decoration& decoration);
 
   int width_, height_;
   bool high_quality_ = false;
-  mjModel* model_ = nullptr;  // own copy: its hfield data is rewritten every frame
+  mjModel* model_ = nullptr;  // own copy: the task's hooks may rewrite it every frame
   mjData* data_ = nullptr;    // the interpolated state
   std::unique_ptr<Gl> gl_;
+  const Task* task_ = nullptr;  // of the last capture: its rendering hooks
 
-  // the "before" and "after" states: (nq), (nmocap, 3), (nmocap, 4)
+  // the "before" and "after" states: (nq), (nmocap, 3), (nmocap, 4), and the task's clock
   std::vector<double> qpos_[2], mocap_pos_[2], mocap_quat_[2];
+  double clock_[2] = {0, 0};
   std::vector<char> quat_start_;  // (nq) 1 where a free/ball joint's quaternion begins
 
   // follow camera
   bool follow_ = true;
-  int robot_body_ = -1;       // the body of the scene's first free joint
+  int robot_body_ = -1;       // the task's robot_body(), else the scene's first free joint's
   double robot_radius_ = 0.1; // m, reach of its geoms
-  double target_[2] = {0, 0};
+  double target_[2] = {0, 0};  // the task's target (the overlay's distance)
+  bool has_focus_ = false;     // the task's camera_focus(), kept in view with the robot
+  double focus_[2] = {0, 0};
   double lookat_[3] = {0, 0, 0};
   double distance_ = 1.0;
   bool snap_camera_ = true;
 
-  // indoor laser, the same scan as the task's sense(): level rays around the site's heading
-  int laser_site_ = -1;
-  double laser_range_ = 0.0;
-  std::vector<double> ray_angle_;  // (nrays) rad from the heading, counter-clockwise
-  unsigned char laser_groups_[mjNGROUP] = {0};
-  std::vector<double> laser_ranges_;
-
-  // aquatic waves
-  const AquaticTask* wave_task_ = nullptr;
-  int hfield_id_ = -1;
-  int water_geom_ = -1;
-  double wave_time_[2] = {0, 0};
+  // per frame, kept to reuse their memory: the task's decorations, the height fields its
+  // update_render_model() rewrote
+  std::vector<Decoration> decorations_;
+  std::vector<int> changed_hfields_;
 };
 
 struct RenderedEpisode {

@@ -33,6 +33,8 @@ namespace {
 constexpr double kPi = 3.141592653589793;
 constexpr double kGravity = 9.81;
 constexpr const char* kTaskName = "aquatic";
+// videos: the water's grid lines, this fraction of the way from the water's colour to white
+constexpr double kWaterLineLift = 0.25;
 
 // wraps an angle to [-pi, pi]
 double wrap_angle(double a) {
@@ -366,6 +368,47 @@ void AquaticTask::move_water_under_boat() {
 void AquaticTask::fill_hfield(float* out) const {
   fill_wave_hfield(waves_, wave_time(), model_, hfield_id_, data_->geom_xpos + 3 * water_geom_,
                    out);
+}
+
+void AquaticTask::prepare_render_model(mjModel* m) const {
+  // the water's 2D texture is fixed to the height field's grid, which the task moves under the
+  // boat one cell at a time: a pattern of any other period (the scene's checker spans two
+  // cells) would jump at every move. It is redrawn as the texture's mean colour with a thin
+  // line along each grid cell, one texture period per cell: the lines stay put in the world
+  // and, bending with the surface, show waves of a few centimetres that shading alone hides.
+  const int mat = m->geom_matid[water_geom_];
+  if (mat < 0 || m->mat_texid[mat] < 0) return;
+  const int tex = m->mat_texid[mat];
+  for (int k = 0; k < m->nmat; ++k)
+    if (k != mat && m->mat_texid[k] == tex) return;  // shared: not ours to redraw
+  if (m->tex_type[tex] != mjTEXTURE_2D) return;
+  const int width = m->tex_width[tex], height = m->tex_height[tex];
+  mjtByte* rgb = m->tex_rgb + m->tex_adr[tex];
+  const long ntexel = static_cast<long>(width) * height;
+  double mean[3] = {0, 0, 0};
+  for (long i = 0; i < ntexel; ++i)
+    for (int c = 0; c < 3; ++c) mean[c] += rgb[3 * i + c];
+  for (double& v : mean) v /= std::max(1L, ntexel);
+  const int line = std::max(1, width / 64);  // texels: 1/64 of a cell
+  for (int r = 0; r < height; ++r)
+    for (int col = 0; col < width; ++col) {
+      const bool on_line = r < line || col < line;
+      for (int c = 0; c < 3; ++c) {
+        const double v = on_line ? mean[c] + kWaterLineLift * (255.0 - mean[c]) : mean[c];
+        rgb[3 * (static_cast<long>(r) * width + col) + c] = static_cast<mjtByte>(std::lround(v));
+      }
+    }
+  m->mat_texrepeat[2 * mat + 0] = static_cast<float>(m->hfield_ncol[hfield_id_] - 1);
+  m->mat_texrepeat[2 * mat + 1] = static_cast<float>(m->hfield_nrow[hfield_id_] - 1);
+  m->mat_texuniform[mat] = 0;
+}
+
+void AquaticTask::update_render_model(mjModel* m, const mjData* d, double clock,
+                                      std::vector<int>& changed_hfields) const {
+  // the current sea at the frame's own time, positioned where the renderer's water geom is
+  float* elevation = m->hfield_data + m->hfield_adr[hfield_id_];
+  fill_wave_hfield(waves_, clock, m, hfield_id_, d->geom_xpos + 3 * water_geom_, elevation);
+  changed_hfields.push_back(hfield_id_);
 }
 
 void AquaticTask::boat_rotation(double mat[9]) const {

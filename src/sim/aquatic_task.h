@@ -1,7 +1,8 @@
-// the aquatic task's concrete class, for tests, rendering (the wave height field) and benchmarks;
+// the aquatic task's concrete class, for tests and benchmarks;
 // everything else uses it through Task (make_aquatic_task in sim/aquatic.h).
 #pragma once
 #include <memory>
+#include <vector>
 
 #include "sim/scene.h"
 #include "sim/task.h"
@@ -60,6 +61,15 @@ class AquaticTask : public Task {
   long physics_steps() const override { return physics_steps_; }
   void save_state(Writer& w) const override;
   void load_state(Reader& r) override;
+
+  // videos: the water's texture redrawn as a grid of the height field's cells (once), and the
+  // `waves` height field refilled with the sea at the frame's wave time (every frame), under
+  // the water geom where the renderer's data puts it
+  void prepare_render_model(mjModel* render_model) const override;
+  double render_clock() const override { return wave_time(); }
+  void update_render_model(mjModel* render_model, const mjData* render_data, double clock,
+                           std::vector<int>& changed_hfields) const override;
+  int robot_body() const override { return boat_body_; }
 
   // the sea of the current episode and its clock (seconds since it began)
   const WaveField& waves() const { return waves_; }

@@ -87,6 +87,11 @@ class IndoorTask final : public Task {
   void save_state(Writer& w) const override;
   void load_state(Reader& r) override;
 
+  // videos: the laser as sense() reads it, from the frame's (interpolated) state
+  void decorate(const mjModel* render_model, const mjData* render_data,
+                std::vector<Decoration>& out) const override;
+  int robot_body() const override { return robot_body_; }
+
  private:
   [[noreturn]] void fail(const std::string& what) const {
     throw Error("scene " + scene_->path() + ": " + what + " (task " + kTask + ")");
@@ -99,6 +104,11 @@ class IndoorTask final : public Task {
   double clearance(double x, double y) const;  // to the nearest wall or obstacle
   bool robot_in_collision() const;
   void sense();  // fills obs_ from the current state
+  // the laser scan of state (m, d): each(i, origin, dir, hit) for ray i from the laser site
+  // along the unit direction dir (level with the floor), hit the distance mj_ray found to the
+  // obstacle group (-1: none). m is the task's model or a copy of it (a renderer's)
+  template <class Each>
+  void scan(const mjModel* m, const mjData* d, Each&& each) const;
 
   std::shared_ptr<const Scene> scene_;
   const mjModel* m_;
@@ -392,11 +402,11 @@ bool IndoorTask::robot_in_collision() const {
   return false;
 }
 
-void IndoorTask::sense() {
-  const mjData* d = data_.get();
-  // laser: a 2D scanner, rays level with the floor around the site's heading (c, s). Level
-  // because MuJoCo 2.2's mj_ray tests planes whatever their group: a ray tilted down with the
-  // robot would otherwise read the floor; a level ray is parallel to it and never does.
+template <class Each>
+void IndoorTask::scan(const mjModel* m, const mjData* d, Each&& each) const {
+  // a 2D scanner, rays level with the floor around the site's heading (c, s). Level because
+  // MuJoCo 2.2's mj_ray tests planes whatever their group: a ray tilted down with the robot
+  // would otherwise read the floor; a level ray is parallel to it and never does.
   const mjtNum* origin = d->site_xpos + 3 * laser_site_;
   const mjtNum* r = d->site_xmat + 9 * laser_site_;  // row-major: column 0 is the site's x axis
   const double norm = std::hypot(r[0], r[3]);
@@ -405,10 +415,17 @@ void IndoorTask::sense() {
     const double ca = ray_angle_[2 * i], sa = ray_angle_[2 * i + 1];
     const mjtNum dir[3] = {c * ca - s * sa, s * ca + c * sa, 0.0};  // heading rotated by a
     int geom = -1;  // MuJoCo 2.2 writes it unconditionally
-    const mjtNum hit = mj_ray(m_, d, origin, dir, laser_groups_, 1, robot_body_, &geom);
-    // nothing within range (or no hit, -1) reads as max range
-    obs_[i] = (hit < 0.0 || hit >= laser_range_) ? 1.0f : static_cast<float>(hit / laser_range_);
+    const mjtNum hit = mj_ray(m, d, origin, dir, laser_groups_, 1, robot_body_, &geom);
+    each(i, origin, dir, hit);
   }
+}
+
+void IndoorTask::sense() {
+  // laser: nothing within range (or no hit, -1) reads as max range
+  scan(m_, data_.get(), [&](int i, const mjtNum*, const mjtNum*, mjtNum hit) {
+    obs_[i] = (hit < 0.0 || hit >= laser_range_) ? 1.0f : static_cast<float>(hit / laser_range_);
+  });
+  const mjData* d = data_.get();
   // target in polar coordinates in the robot frame: distance / scale, bearing / pi
   const mjtNum* q = d->qpos + root_qpos_;
   const double dx = target_[0] - q[0], dy = target_[1] - q[1];
@@ -417,6 +434,25 @@ void IndoorTask::sense() {
                                     std::cos(yaw) * dx + std::sin(yaw) * dy);
   obs_[nrays_] = static_cast<float>(std::min(1.0, std::hypot(dx, dy) / distance_scale_));
   obs_[nrays_ + 1] = static_cast<float>(std::max(-1.0, std::min(1.0, bearing / kPi)));
+}
+
+void IndoorTask::decorate(const mjModel* render_model, const mjData* render_data,
+                          std::vector<Decoration>& out) const {
+  // each ray a line to what it hits (red, with a dot there) or, faint, to max range
+  const float hit_rgba[4] = {1.0f, 0.15f, 0.1f, 0.9f};
+  const float miss_rgba[4] = {1.0f, 0.55f, 0.5f, 0.35f};
+  const double dot[3] = {0.012, 0.012, 0.012};  // m, the hit marks' radius
+  const double line_width = 1.0;                // pixels at 240 rows
+  scan(render_model, render_data,
+       [&](int, const mjtNum* origin, const mjtNum* dir, mjtNum hit) {
+         const bool within = hit >= 0.0 && hit < laser_range_;  // sense()'s rule
+         const double range = within ? hit : laser_range_;
+         const double end[3] = {origin[0] + range * dir[0], origin[1] + range * dir[1],
+                                origin[2]};
+         out.push_back(Decoration::segment(mjGEOM_LINE, line_width, origin, end,
+                                           within ? hit_rgba : miss_rgba));
+         if (within) out.push_back(Decoration::solid(mjGEOM_SPHERE, dot, end, hit_rgba));
+       });
 }
 
 void IndoorTask::restart() {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/rng.h"
+#include "sim/render_hooks.h"
 #include "sim/scene.h"
 
 namespace superl {
@@ -82,6 +83,33 @@ class Task {
   // state does not fit; afterwards the task continues exactly as the saved one would have
   virtual void save_state(Writer& w) const = 0;
   virtual void load_state(Reader& r) = 0;
+
+  // rendering hooks (sim/render_hooks.h): how the task's videos look, with no OpenGL. The
+  // renderer keeps its own model copy and mjData, fills the data's qpos and mocap with the
+  // frame's state (interpolated between two control steps) and runs mj_kinematics and
+  // mj_camlight; the hooks read those, never the task's own mjData, and change nothing of the
+  // task (const, callable from the renderer's thread while no step() runs)
+
+  // once, on the renderer's fresh model copy, before its textures and meshes reach the GPU
+  virtual void prepare_render_model(mjModel* render_model) const {}
+  // the task's clock for update_render_model: the renderer reads it at each captured state
+  // and interpolates it linearly for frames between two of them
+  virtual double render_clock() const { return 0.0; }
+  // every frame: the model state that is neither qpos nor mocap, at clock value `clock`;
+  // appends to changed_hfields the height fields whose data it rewrote (the renderer uploads
+  // those)
+  virtual void update_render_model(mjModel* render_model, const mjData* render_data,
+                                   double clock, std::vector<int>& changed_hfields) const {}
+  // every frame: the geoms to draw besides the model's own, appended to `out`
+  virtual void decorate(const mjModel* render_model, const mjData* render_data,
+                        std::vector<Decoration>& out) const {}
+  // the body the follow camera follows; -1: the renderer's guess (the first free joint's body)
+  virtual int robot_body() const { return -1; }
+  // the point besides the robot that the follow camera keeps in view; false: none
+  virtual bool camera_focus(double xy[2]) const {
+    target_position(xy);
+    return true;
+  }
 };
 
 }  // namespace superl
