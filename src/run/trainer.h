@@ -7,6 +7,8 @@
 
 #include "run/algorithms.h"
 #include "run/metrics.h"
+#include "run/run_folder.h"
+#include "run/run_state.h"
 
 namespace superl {
 
@@ -63,20 +65,6 @@ struct TrainResult {
 };
 
 TrainResult train(const TrainOptions& opt);
-
-// the resolved config of a run folder (its config.toml); UsageError when the folder is not a run
-RunConfig read_run_config(const std::string& folder);
-// what a run's numbers depend on in its config: every key it reads but the episode target, as
-// sorted "key = value" lines (free of comments and field order). A checkpoint keeps them, and a
-// resumed run must have the same values
-std::string run_config_values(const RunConfig& config);
-
-// the version of the numbers superl computes: raised by every change that moves a run's numbers
-// on purpose (CHANGES.md), together with the golden values of tests/test_golden.cc. A
-// checkpoint records it, and a run does not resume across a change of it
-constexpr uint32_t kNumericsVersion = 1;
-// checkpoints/epNNNNNN.ckpt
-std::string checkpoint_name(int episode);
 
 // `superl eval`: the greedy policy on a fixed seeded set of episodes (paper Table 1)
 struct EvalResult {

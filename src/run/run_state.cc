@@ -1,0 +1,170 @@
+#include "run/run_state.h"
+
+#include <algorithm>
+
+#include "run/checkpoint.h"
+
+namespace superl {
+
+namespace {
+
+// "key = value" lines of run_config_values() by key
+std::vector<std::pair<std::string, std::string>> value_lines(const std::string& text) {
+  std::vector<std::pair<std::string, std::string>> out;
+  size_t at = 0;
+  while (at < text.size()) {
+    size_t end = text.find('\n', at);
+    if (end == std::string::npos) end = text.size();
+    const std::string line = text.substr(at, end - at);
+    const size_t eq = line.find(" = ");
+    if (eq != std::string::npos) out.push_back({line.substr(0, eq), line.substr(eq + 3)});
+    at = end + 1;
+  }
+  return out;
+}
+
+// how the config values a checkpoint was written with (`then`) differ from the config's now,
+// "" when the run may go on: every key of then has the same value now. A key only now is one
+// this superl added since; the run's config.toml did not have it, so it holds the default,
+// and a new key's default keeps the old behaviour (when it does not, the numerics version
+// says so). A key only then is one this superl no longer reads: the run cannot go on.
+std::string config_change(const std::string& then, const std::string& now) {
+  const auto before = value_lines(then), after = value_lines(now);
+  std::string out;
+  int shown = 0, differing = 0;
+  for (const auto& [key, value] : before) {
+    auto it = std::find_if(after.begin(), after.end(), [&](const auto& kv) { return kv.first == key; });
+    std::string what;
+    if (it == after.end()) what = key + " = " + value + " is no longer a key of this superl";
+    else if (it->second != value) what = key + " was " + value + ", now " + it->second;
+    if (what.empty()) continue;
+    ++differing;
+    if (shown++ < 3) out += (out.empty() ? "" : "; ") + what;
+  }
+  if (differing > shown) out += "; " + std::to_string(differing - shown) + " more";
+  return out;
+}
+
+// format 2's fingerprint: FNV-1a 64 of the config.toml text with the [run] table's episodes
+// set to 0, as the superl of that format wrote config.toml (so a run folder of that version
+// whose config.toml is unchanged gives the stored value)
+uint64_t legacy_fingerprint(const std::string& toml) {
+  std::string text = toml;
+  const size_t run = text.find("[run]\n");
+  const size_t key = run == std::string::npos ? run : text.find("\nepisodes = ", run);
+  if (key != std::string::npos) {
+    const size_t begin = key + 12, end = text.find('\n', begin);
+    text.replace(begin, end - begin, "0");
+  }
+  return fnv1a64(text.data(), text.size());
+}
+
+}  // namespace
+
+// "TRAN": trainer ("TRNR"), the population strategy's counters and state ("GENE"), task
+// ("TASK"), learner ("LRNR")
+std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,
+                         const PopulationStrategy* strategy, const Task& task,
+                         const Learner& learner) {
+  Writer w;
+  w.begin("TRNR");
+  w.str(rs.task);
+  w.str(rs.algo);
+  w.i32(rs.seed);
+  w.u32(kNumericsVersion);
+  w.str(values);
+  w.i64(st.episode);
+  w.i64(st.env_steps);
+  w.i32(st.diverged);
+  w.f64(st.best_full_window);
+  w.i32(st.episode_at_threshold);
+  st.window.save(w);
+  w.rng(st.action_rng);
+  w.i64(st.episode_rows);
+  w.i64(st.genetic_rows);
+  w.end();
+  w.begin("GENE");
+  w.i32(st.generation);
+  w.i32(st.evaluations);
+  w.i32(st.genetic_updates);
+  if (strategy) strategy->save_state(w);
+  w.end();
+  w.begin("TASK");
+  task.save_state(w);
+  w.end();
+  w.begin("LRNR");
+  learner.save_state(w);
+  w.end();
+  return w.take();
+}
+
+void decode_state(const std::string& bytes, const std::string& path, const RunSettings& rs,
+                  const ResumeCheck& check, int64_t header_episode, RunState& st,
+                  PopulationStrategy* strategy, Task& task, Learner& learner) {
+  Reader all(bytes, "checkpoint " + path);
+  Reader r = all.section("TRNR", "trainer");
+  const std::string task_name = r.str("task"), algo = r.str("algo");
+  const int seed = r.i32("seed");
+  if (task_name != rs.task || algo != rs.algo || seed != rs.seed)
+    r.fail("written by a " + task_name + "/" + algo + " run with seed " + std::to_string(seed) +
+           ", not this " + rs.task + "/" + rs.algo + " run with seed " + std::to_string(rs.seed));
+  if (check.format >= 3) {
+    const uint32_t numerics = r.u32("numerics version");
+    if (numerics != kNumericsVersion)
+      r.fail("written by a superl whose numbers are version " + std::to_string(numerics) +
+             "; this superl computes version " + std::to_string(kNumericsVersion) +
+             " (CHANGES.md says what changed), so the run cannot go on exactly: finish it with "
+             "the superl that started it, or start a new run");
+    const std::string then = r.str("config values", size_t(1) << 20);
+    const std::string why = config_change(then, check.values);
+    if (!why.empty())
+      r.fail("the run's config differs from the one this checkpoint was written with (" + why +
+             "); a run continues only with the config it started with");
+  } else if (r.u64("config fingerprint") != legacy_fingerprint(check.legacy_toml)) {
+    r.fail("the run's config.toml has changed since this checkpoint was written (hyper-"
+           "parameters differ); a run continues only with the config it started with");
+  }
+  st.episode = static_cast<int>(r.i64("episode"));
+  if (st.episode != header_episode || st.episode < 0)
+    r.fail("episode " + std::to_string(st.episode) + " differs from the header's " +
+           std::to_string(header_episode));
+  st.env_steps = static_cast<long>(r.i64("env steps"));
+  st.diverged = r.i32("diverged episodes");
+  st.best_full_window = r.f64("best success rate");
+  st.episode_at_threshold = r.i32("episode at threshold");
+  st.window.load(r);
+  r.rng(st.action_rng, "action stream");
+  st.episode_rows = static_cast<long>(r.i64("episodes.csv rows"));
+  st.genetic_rows = static_cast<long>(r.i64("genetic.csv rows"));
+  r.finish();
+  if (st.env_steps < 0 || st.diverged < 0 || st.episode_rows != st.episode || st.genetic_rows < 0)
+    r.fail("inconsistent counters");
+
+  Reader g = all.section("GENE", "genetic layer");
+  st.generation = g.i32("generation");
+  st.evaluations = g.i32("evaluations");
+  st.genetic_updates = g.i32("genetic updates");
+  if (strategy) strategy->load_state(g);
+  g.finish();
+  if (st.generation < 0 || st.evaluations != st.genetic_rows || st.genetic_updates < 0 ||
+      st.genetic_updates > st.evaluations)
+    g.fail("inconsistent counters");
+
+  Reader t = all.section("TASK", "task");
+  task.load_state(t);
+  t.finish();
+  Reader l = all.section("LRNR", "learner");
+  learner.load_state(l);
+  l.finish();
+  all.finish();
+}
+
+
+std::string run_config_values(const RunConfig& config) {
+  RunConfig c = config;
+  Config bound;
+  c.bind(bound);
+  return bound.values_text({"run.episodes"});
+}
+
+}  // namespace superl

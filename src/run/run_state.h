@@ -1,0 +1,102 @@
+// the state of a training run between episodes (counters, the success window, the exploration
+// stream) and its encoding as the "TRAN" section of a checkpoint, with the population
+// strategy's, the task's and the learner's own state; what a resumed run checks of its config
+#pragma once
+#include <cstdint>
+#include <deque>
+#include <string>
+#include <vector>
+
+#include "core/rng.h"
+#include "core/serial.h"
+#include "evo/strategy.h"
+#include "rl/learner.h"
+#include "run/algorithms.h"
+#include "sim/task.h"
+
+namespace superl {
+
+// the version of the numbers superl computes: raised by every change that moves a run's numbers
+// on purpose (CHANGES.md), together with the golden values of tests/test_golden.cc. A
+// checkpoint records it, and a run does not resume across a change of it
+constexpr uint32_t kNumericsVersion = 1;
+
+constexpr int kSuccessWindow = 100;  // episodes of the success rate (the paper's curves)
+
+// success rate over the last `window` episodes, as a sum plus a count
+class SuccessWindow {
+ public:
+  explicit SuccessWindow(int window) : window_(window) {}
+  void push(bool s) {
+    q_.push_back(s);
+    sum_ += s;
+    if (static_cast<int>(q_.size()) > window_) {
+      sum_ -= q_.front();
+      q_.pop_front();
+    }
+  }
+  double rate() const { return q_.empty() ? 0.0 : static_cast<double>(sum_) / q_.size(); }
+  int size() const { return static_cast<int>(q_.size()); }
+  void save(Writer& w) const {
+    std::vector<uint8_t> v(q_.begin(), q_.end());  // oldest first
+    w.i32(window_);
+    w.u64(v.size());
+    for (uint8_t b : v) w.u8(b);
+  }
+  void load(Reader& r) {
+    if (r.i32("success window length") != window_) r.fail("success window of another length");
+    const uint64_t n = r.u64("success window size");
+    if (n > static_cast<uint64_t>(window_)) r.fail("success window holds too many episodes");
+    q_.clear();
+    sum_ = 0;
+    for (uint64_t i = 0; i < n; ++i) push(r.flag("success window"));
+  }
+
+ private:
+  int window_;
+  std::deque<bool> q_;
+  int sum_ = 0;
+};
+
+// everything of the training loop that decides what comes next; with the task's and the
+// learner's state it is the "TRAN" section of a checkpoint
+struct RunState {
+  int episode = 0;               // training episodes done
+  long env_steps = 0;
+  int diverged = 0;
+  double best_full_window = 0.0; // best success rate over full windows
+  int episode_at_threshold = -1;
+  SuccessWindow window{kSuccessWindow};
+  Rng action_rng;                // one exploration stream for the whole run
+  // the genetic layer's counters; the evaluator itself keeps nothing between generations
+  // (every evaluation episode restarts its task and is keyed by generation, member, episode)
+  int generation = 0, evaluations = 0, genetic_updates = 0;
+  // rows of episodes.csv and genetic.csv written (one per episode, one per evaluation)
+  long episode_rows = 0, genetic_rows = 0;
+};
+
+// what a run's numbers depend on in its config: every key it reads but the episode target, as
+// sorted "key = value" lines (free of comments and field order). A checkpoint keeps them, and a
+// resumed run must have the same values
+std::string run_config_values(const RunConfig& config);
+
+// what a resumed run checks of the config it continues with (see encode_state)
+struct ResumeCheck {
+  uint32_t format = 0;        // the checkpoint's format version
+  std::string values;         // run_config_values() of the config now
+  std::string legacy_toml;    // format 2: the run folder's config.toml as it is on disk
+};
+
+// the trainer section, format 3: task, algo, seed, the numerics version and the config values
+// (run_config_values) the run depends on, then the counters. Format 2 had a u64 hash of the
+// config.toml text (comments and all) where the numerics version and the values now are.
+std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,
+                         const PopulationStrategy* strategy, const Task& task,
+                         const Learner& learner);
+// reads what encode_state wrote (or format 2's layout) into st, the strategy, the task and the
+// learner; throws superl::Error naming the checkpoint, the section and the field
+void decode_state(const std::string& bytes, const std::string& path, const RunSettings& rs,
+                  const ResumeCheck& check, int64_t header_episode, RunState& st,
+                  PopulationStrategy* strategy, Task& task, Learner& learner);
+
+}  // namespace superl
