@@ -7,20 +7,25 @@
 namespace superl {
 
 const std::vector<AlgoSpec>& algo_specs() {
-  static const std::vector<AlgoSpec> specs = {
-      {"ppo", "ppo", "", {}, "clipped PPO with GAE, Gaussian (or categorical) policy"},
-      {"gppo", "ppo", "supe_rl", {}, "PPO + Supe-RL genetic soft updates (paper 3.1.2)"},
-      {"rainbow", "rainbow", "", {},
-       "double + dueling DQN with prioritized replay (n-step, C51, noisy as switches)"},
-      // paper 3.1.1: the best child replaces the agent, the target follows with tau' = 0.1, and
-      // the optimizer is SGD with its lr decayed 0.1 -> 0.001 by the success rate
-      {"grainbow", "rainbow", "supe_rl",
-       {"genetic.rule=copy_agent_soft_target", "genetic.tau=0.1", "rainbow.optimizer=sgd",
-        "rainbow.sgd_lr_by_success=true"},
-       "Rainbow + genetic evaluation: best child copied into the agent, SGD (paper 3.1.1)"},
-      {"sgrainbow", "rainbow", "supe_rl", {"genetic.rule=soft_both", "genetic.tau=0.3"},
-       "Rainbow + genetic soft updates of agent and target, tau'=0.3 (paper 3.1.1)"},
-  };
+  static const std::vector<AlgoSpec> specs = [] {
+    // every learner is an algorithm of its own name, alone
+    std::vector<AlgoSpec> out;
+    for (const LearnerSpec& l : learner_specs()) out.push_back({l.name, l.name, "", {}, l.description});
+    // and these combinations with a population strategy
+    const std::vector<AlgoSpec> combined = {
+        {"gppo", "ppo", "supe_rl", {}, "PPO + Supe-RL genetic soft updates (paper 3.1.2)"},
+        // paper 3.1.1: the best child replaces the agent, the target follows with tau' = 0.1,
+        // and the optimizer is SGD with its lr decayed 0.1 -> 0.001 by the success rate
+        {"grainbow", "rainbow", "supe_rl",
+         {"genetic.rule=copy_agent_soft_target", "genetic.tau=0.1", "rainbow.optimizer=sgd",
+          "rainbow.sgd_lr_by_success=true"},
+         "Rainbow + genetic evaluation: best child copied into the agent, SGD (paper 3.1.1)"},
+        {"sgrainbow", "rainbow", "supe_rl", {"genetic.rule=soft_both", "genetic.tau=0.3"},
+         "Rainbow + genetic soft updates of agent and target, tau'=0.3 (paper 3.1.1)"},
+    };
+    out.insert(out.end(), combined.begin(), combined.end());
+    return out;
+  }();
   return specs;
 }
 

@@ -1,7 +1,7 @@
 // the algorithms (`--algo` values): a learner (rl/registry.h) and, optionally, a population
 // strategy over it (evo/strategy.h), with the algorithm's own presets over their defaults.
-// Adding an algorithm whose parts exist is one row here; a new learner or strategy is its own
-// folder plus one row in its registry.
+// Every learner is an algorithm of its own name; a combination with a strategy is one row here.
+// A new learner or strategy is its own folder plus one row in its registry.
 #pragma once
 #include <memory>
 #include <string>
