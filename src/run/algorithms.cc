@@ -8,10 +8,7 @@ namespace superl {
 
 const std::vector<AlgoSpec>& algo_specs() {
   static const std::vector<AlgoSpec> specs = [] {
-    // every learner is an algorithm of its own name, alone
-    std::vector<AlgoSpec> out;
-    for (const LearnerSpec& l : learner_specs()) out.push_back({l.name, l.name, "", {}, l.description});
-    // and these combinations with a population strategy
+    // combinations of a learner with a population strategy
     const std::vector<AlgoSpec> combined = {
         {"gppo", "ppo", "supe_rl", {}, "PPO + Supe-RL genetic soft updates (paper 3.1.2)"},
         // paper 3.1.1: the best child replaces the agent, the target follows with tau' = 0.1,
@@ -23,7 +20,13 @@ const std::vector<AlgoSpec>& algo_specs() {
         {"sgrainbow", "rainbow", "supe_rl", {"genetic.rule=soft_both", "genetic.tau=0.3"},
          "Rainbow + genetic soft updates of agent and target, tau'=0.3 (paper 3.1.1)"},
     };
-    out.insert(out.end(), combined.begin(), combined.end());
+    // every learner is an algorithm of its own name, alone, followed by its combinations
+    std::vector<AlgoSpec> out;
+    for (const LearnerSpec& l : learner_specs()) {
+      out.push_back({l.name, l.name, "", {}, l.description});
+      for (const AlgoSpec& a : combined)
+        if (a.learner == l.name) out.push_back(a);
+    }
     return out;
   }();
   return specs;
