@@ -1,6 +1,6 @@
 // the one list of population strategies: a strategy lives in its own folder (evo/<name>/) and
 // joins here with one row
-#include "core/error.h"
+#include "core/registry.h"
 #include "evo/strategy.h"
 #include "evo/supe_rl/supe_rl.h"
 
@@ -16,12 +16,7 @@ const std::vector<StrategySpec>& strategy_specs() {
 }
 
 const StrategySpec& strategy_spec(const std::string& name) {
-  std::string names;
-  for (const auto& s : strategy_specs()) {
-    if (s.name == name) return s;
-    names += (names.empty() ? "" : ", ") + s.name;
-  }
-  throw UsageError("unknown population strategy '" + name + "' (valid: " + names + ")");
+  return spec_named(strategy_specs(), name, "population strategy");
 }
 
 }  // namespace superl

@@ -1,6 +1,6 @@
 #include "rl/registry.h"
 
-#include "core/error.h"
+#include "core/registry.h"
 #include "rl/ppo/ppo.h"
 #include "rl/rainbow/rainbow.h"
 
@@ -19,12 +19,7 @@ const std::vector<LearnerSpec>& learner_specs() {
 }
 
 const LearnerSpec& learner_spec(const std::string& name) {
-  std::string names;
-  for (const auto& s : learner_specs()) {
-    if (s.name == name) return s;
-    names += (names.empty() ? "" : ", ") + s.name;
-  }
-  throw UsageError("unknown learner '" + name + "' (valid: " + names + ")");
+  return spec_named(learner_specs(), name, "learner");
 }
 
 }  // namespace superl

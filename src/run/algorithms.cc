@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "core/error.h"
+#include "core/registry.h"
 
 namespace superl {
 
@@ -34,18 +35,10 @@ const std::vector<AlgoSpec>& algo_specs() {
 
 const LearnerSpec& AlgoSpec::learner_spec() const { return superl::learner_spec(learner); }
 
-std::string algo_names() {
-  std::string out;
-  for (const auto& a : algo_specs()) out += (out.empty() ? "" : ", ") + a.name;
-  return out;
-}
+std::string algo_names() { return names_of(algo_specs()); }
 
 namespace {
-const AlgoSpec* find_algo(const std::string& name) {
-  for (const auto& a : algo_specs())
-    if (a.name == name) return &a;
-  return nullptr;
-}
+const AlgoSpec* find_algo(const std::string& name) { return find_named(algo_specs(), name); }
 
 // every section some algorithm reads, beside [run]
 std::vector<std::string> all_sections() {
@@ -59,10 +52,7 @@ std::vector<std::string> all_sections() {
 }
 }  // namespace
 
-const AlgoSpec& algo_spec(const std::string& name) {
-  if (const AlgoSpec* a = find_algo(name)) return *a;
-  throw UsageError("unknown algo '" + name + "' (valid: " + algo_names() + ")");
-}
+const AlgoSpec& algo_spec(const std::string& name) { return spec_named(algo_specs(), name, "algo"); }
 
 std::vector<std::string> algo_sections(const AlgoSpec& algo) {
   std::vector<std::string> out = {"run", algo.learner};
