@@ -1,7 +1,7 @@
 <!-- aquatic navigation (Supe-RL paper 3.1.2): a ~1 m, 6 kg catamaran drone with two stern
      thrusters floating on a seeded, time-varying wave field.
 
-     MuJoCo has no water. The task (src/sim/aquatic.cc) computes, every physics step, at
+     MuJoCo has no water. The task (src/sim/tasks/aquatic/aquatic.cc) computes, every physics step, at
      aquatic_hull_samples points along the bottom of each hull box:
        buoyancy  rho*g*A_i*h_i up (h_i: submerged depth of the point below the wave height,
                  clipped to the hull height; A_i: the hull's waterplane area / samples), plus
@@ -34,7 +34,7 @@
      Everything is non-colliding (contacts disabled): the boat touches only the computed water.
      The water surface `waves` is a height field on the mocap body `water`, which the task keeps
      under the boat; its elevation is refilled from the wave field for rendering (see
-     fill_wave_hfield in src/sim/waves.h: rendered z = geom z + data * size[2]). -->
+     fill_wave_hfield in src/sim/tasks/aquatic/waves.h: rendered z = geom z + data * size[2]). -->
 <mujoco model="aquatic">
   <compiler autolimits="true" angle="radian"/>
   <!-- explicit forces from the state at the start of each step: semi-implicit Euler is stable

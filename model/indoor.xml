@@ -1,5 +1,5 @@
 <!-- indoor navigation (Supe-RL paper 3.1.1): a TurtleBot3-Burger-like differential-drive robot
-     in a walled 4 m x 4 m room with static obstacles. Read by src/sim/indoor.cc.
+     in a walled 4 m x 4 m room with static obstacles. Read by src/sim/tasks/indoor/indoor.cc.
 
      geom groups:
        0  floor                 carries the robot; a contact with it is not a collision

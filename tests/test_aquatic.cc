@@ -1,4 +1,4 @@
-// the aquatic task and its wave field (src/sim/aquatic.cc, src/sim/waves.cc)
+// the aquatic task and its wave field (src/sim/tasks/aquatic/aquatic.cc, src/sim/tasks/aquatic/waves.cc)
 #include <catch2/catch.hpp>
 
 #include <chrono>
@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "core/error.h"
-#include "sim/aquatic.h"
-#include "sim/aquatic_task.h"
 #include "sim/registry.h"
+#include "sim/tasks/aquatic/aquatic.h"
+#include "sim/tasks/aquatic/aquatic_task.h"
 
 using namespace superl;
 
@@ -604,11 +604,11 @@ TEST_CASE("aquatic: same seed gives a bitwise identical episode, another seed an
           "[aquatic]") {
   LoadedTask loaded = load_task("aquatic");
   // a second task on the same scene, as a second thread would have
-  std::unique_ptr<Task> twin = make_aquatic_task(loaded.scene);
+  std::unique_ptr<NavigationTask> twin = make_aquatic_task(loaded.scene);
 
   // three episodes under the controller plus exploration noise (successes continue the pose
   // and crossfade the sea), recorded bit for bit
-  auto record = [](Task& task, uint64_t seed) {
+  auto record = [](NavigationTask& task, uint64_t seed) {
     std::vector<double> trace;
     task.restart();
     Rng noise(seed, Stream::kAction);
@@ -636,9 +636,9 @@ TEST_CASE("aquatic: same seed gives a bitwise identical episode, another seed an
     }
     return trace;
   };
-  const std::vector<double> a = record(*loaded.task, 11);
+  const std::vector<double> a = record(as_aquatic(loaded), 11);
   const std::vector<double> b = record(*twin, 11);
-  const std::vector<double> again = record(*loaded.task, 11);  // restart() forgets everything
+  const std::vector<double> again = record(as_aquatic(loaded), 11);  // restart() forgets everything
   REQUIRE(a.size() == b.size());
   REQUIRE(a.size() == again.size());
   CHECK(std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0);

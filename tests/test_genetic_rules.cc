@@ -20,6 +20,8 @@
 
 #include "evo/supe_rl/supe_rl.h"
 #include "run/algorithms.h"
+#include "run/csv_sink.h"
+#include "run_helpers.h"
 #include "rl/ppo/ppo.h"
 #include "rl/rainbow/rainbow.h"
 #include "sim/registry.h"
@@ -36,6 +38,8 @@ struct Script {
   std::vector<int> successes;           // (nmembers) episodes that end in a success
   std::vector<double> last_reward;      // (nmembers) reward of each episode's last step
   std::vector<std::vector<float>> genomes;  // (nmembers, genome size): member m's genome
+  bool has_success = true;                  // the stub task's TaskInfo::has_success
+  Fitness fitness = Fitness::kSuccesses;    // and its TaskInfo::fitness
   // evaluation episodes begun per member: the k-th one (k < successes[m]) succeeds; atomic
   // so that two evaluation threads count right
   std::array<std::atomic<int>, kMaxMembers> episodes_begun;
@@ -91,6 +95,8 @@ class StubTask : public Task {
     info_.obs_high = {kMaxMembers, static_cast<float>(script_->episode_length), 1e6f};
     info_.max_steps = script_->episode_length;
     info_.control_dt = 0.1;
+    info_.has_success = script_->has_success;
+    info_.fitness = script_->fitness;
   }
   const TaskInfo& info() const override { return info_; }
   void restart() override { member_ = -1, episode_ = -1, steps_ = 0; }
@@ -124,8 +130,6 @@ class StubTask : public Task {
   const mjModel* model() const override { return nullptr; }
   mjData* data() const override { return nullptr; }
   int steps() const override { return steps_; }
-  double target_distance() const override { return 0.0; }
-  void target_position(double xy[2]) const override { xy[0] = xy[1] = 0.0; }
   long physics_steps() const override { return 0; }
   void save_state(Writer& w) const override {}
   void load_state(Reader& r) override {}
@@ -395,6 +399,147 @@ TEST_CASE("a non-finite winner is never applied", "[genetic-rules]") {
       CHECK(out.transitions_shared == 0);
     }
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// the task's fitness rule
+
+TEST_CASE("the evaluator scores members by the task's rule: targets reached or summed return",
+          "[genetic-rules]") {
+  // 3 members x 4 episodes of 3 steps; each episode's last step pays last_reward[m], so a
+  // member's summed return is 4 x last_reward[m] (binary fractions: exact in a double)
+  auto script = std::make_shared<Script>();
+  script->episode_length = 3;
+  script->last_reward = {0.5, -1.25, 0.75};
+  std::vector<std::vector<float>> genomes = {agent_genome(), agent_genome(), agent_genome()};
+  genomes[1][0] = 9.0f, genomes[2][0] = -9.0f;  // three distinct members
+  std::vector<Member> members;
+  for (const auto& g : genomes) members.push_back(Member::explicit_genome(g));
+  const StubPolicy prototype(genomes[0], script);
+  const EpisodeSet set{kSeed, 0, 4};
+
+  SECTION("targets reached (navigation): fitness = successes, whole numbers") {
+    script->successes = {2, 0, 4};
+    script->new_generation(genomes);
+    const TaskSpec spec = stub_spec(script);
+    PopulationEvaluator ev(spec, nullptr, 2);
+    const Evaluation r = ev.evaluate(prototype, {}, members, set, false);
+    REQUIRE(script->errors.load() == 0);
+    const double fitness[] = {2.0, 0.0, 4.0}, reward[] = {2.0, -5.0, 3.0};
+    for (int m = 0; m < 3; ++m) {
+      INFO("member " << m);
+      CHECK(r.members[m].fitness == fitness[m]);
+      CHECK(r.members[m].successes == script->successes[m]);
+      CHECK(r.members[m].reward == reward[m]);
+    }
+  }
+  SECTION("summed return (a task without success): fitness = the return, negative too") {
+    script->has_success = false;
+    script->fitness = Fitness::kReturn;
+    script->successes = {0, 0, 0};
+    script->new_generation(genomes);
+    // a plain Task: no target for anyone to ask, no point for the follow camera
+    StubTask plain(script);
+    double xy[2];
+    CHECK(navigation(plain) == nullptr);
+    CHECK_FALSE(plain.camera_focus(xy));
+    const TaskSpec spec = stub_spec(script);
+    PopulationEvaluator ev(spec, nullptr, 2);
+    const Evaluation r = ev.evaluate(prototype, {}, members, set, false);
+    REQUIRE(script->errors.load() == 0);
+    const double fitness[] = {2.0, -5.0, 3.0};  // 4 x (0.5, -1.25, 0.75)
+    for (int m = 0; m < 3; ++m) {
+      INFO("member " << m);
+      CHECK(r.members[m].fitness == fitness[m]);
+      CHECK(r.members[m].successes == 0);
+    }
+  }
+  SECTION("a task without success that reports one, or that scores successes, is a bug") {
+    script->has_success = false;
+    script->successes = {1, 0, 0};
+    script->new_generation(genomes);
+    const TaskSpec spec = stub_spec(script);
+    // scoring successes of a task that has none: refused when the evaluator is made
+    CHECK_THAT(test::error_message([&] { PopulationEvaluator ev(spec, nullptr, 1); }),
+               Catch::Contains("scores successes but has none"));
+    script->fitness = Fitness::kReturn;
+    PopulationEvaluator ev(spec, nullptr, 1);
+    CHECK_THAT(test::error_message([&] { ev.evaluate(prototype, {}, members, set, false); }),
+               Catch::Contains("a success from task stub"));
+  }
+}
+
+TEST_CASE("Supe-RL over a return-scored task: the highest return wins, ties keep the agent",
+          "[genetic-rules]") {
+  struct Case {
+    const char* name;
+    std::vector<double> last_reward;  // summed return = 4 x this
+    int winner;                       // by hand
+  };
+  const Case cases[] = {
+      // returns -4, -2, -6, -1, -3, -1.5: child 3 (the highest, -1), all below zero
+      {"all negative", {-1.0, -0.5, -1.5, -0.25, -0.75, -0.375}, 3},
+      // child 2 equals the agent's 3.0, the rest below: the agent stays
+      {"a tie with the agent", {0.75, 0.5, 0.75, 0.25, -0.5, 0.0}, 0},
+  };
+  for (const Case& c : cases) {
+    DYNAMIC_SECTION(c.name) {
+      auto script = std::make_shared<Script>();
+      script->has_success = false;
+      script->fitness = Fitness::kReturn;
+      script->successes = {0, 0, 0, 0, 0, 0};
+      script->last_reward = c.last_reward;
+      const TaskSpec spec = stub_spec(script);
+      const GeneticConfig cfg = scripted_config();
+      SupeRl ev(spec, nullptr, cfg, kSeed, 1);
+      StubLearner learner(agent_genome(), script, false);
+      GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 1);
+      for (int m = 0; m <= cfg.population; ++m) {
+        INFO("member " << m);
+        CHECK(out.members[m].fitness == 4.0 * c.last_reward[m]);
+      }
+      CHECK(out.winner == c.winner);
+      CHECK(out.updated == (c.winner != 0));
+    }
+  }
+}
+
+TEST_CASE("genetic.csv writes whole fitness values as integers, returns with 6 decimals",
+          "[genetic-rules]") {
+  test::TempRoot tmp;
+  auto record = [](int episode, int generation, double mut_p, std::vector<double> fitness,
+                   int winner) {
+    GeneticRecord g;
+    g.episode = episode;
+    g.cumulative_updates = 1;
+    g.evaluations = generation + 1;
+    g.outcome.generation = generation;
+    g.outcome.mut_p = mut_p;
+    for (double f : fitness) {
+      MemberResult m;
+      m.fitness = f;
+      g.outcome.members.push_back(m);
+    }
+    g.outcome.winner = winner;
+    g.outcome.updated = winner != 0;
+    g.outcome.wall_seconds = 0.25;
+    return g;
+  };
+  {
+    CsvSink sink(tmp.path, true);
+    sink.genetic(record(10, 0, 0.75, {7, 3, 7}, 0));             // targets reached
+    sink.genetic(record(20, 1, 0.4, {-12.5, -3.25, -20.0}, 1));  // returns, all negative
+    sink.genetic(record(30, 2, 0.1, {0, 0}, 0));
+    sink.end();
+  }
+  const std::vector<std::string> rows = test::lines_of(tmp.path + "/genetic.csv");
+  REQUIRE(rows.size() == 4u);
+  CHECK(rows[0] == std::string(CsvSink::genetic_header()));
+  // episode,generation,mut_p,agent_fitness,best_fitness,winner,updated,cumulative_updates,
+  // transitions_shared,eval_wall_s
+  CHECK(rows[1] == "10,0,0.750,7,7,0,0,1,0,0.250");
+  CHECK(rows[2] == "20,1,0.400,-12.500000,-3.250000,1,1,1,0,0.250");
+  CHECK(rows[3] == "30,2,0.100,0,0,0,0,1,0,0.250");
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -14,8 +14,8 @@
 #include "core/error.h"
 #include "core/rng.h"
 #include "run_helpers.h"
-#include "sim/indoor.h"
 #include "sim/registry.h"
+#include "sim/tasks/indoor/indoor.h"
 
 using namespace superl;
 
@@ -45,7 +45,19 @@ std::string without_line(std::string xml, const std::string& needle) {
   return xml;
 }
 
-std::unique_ptr<Task> make_task(const std::string& xml) {
+// the target side of a navigation task; fails the test for a task without one
+const NavigationTask& navigation_of(const Task& task) {
+  const NavigationTask* nav = navigation(task);
+  REQUIRE(nav != nullptr);
+  return *nav;
+}
+NavigationTask& navigation_of(Task& task) {
+  NavigationTask* nav = navigation(task);
+  REQUIRE(nav != nullptr);
+  return *nav;
+}
+
+std::unique_ptr<NavigationTask> make_task(const std::string& xml) {
   return make_indoor_task(Scene::from_string(xml, "test indoor scene"));
 }
 
@@ -63,7 +75,7 @@ const double* robot_qpos(const Task& task) {
 // robot-target distance computed here, not by the task
 double distance_to_target(const Task& task) {
   double target[2];
-  task.target_position(target);
+  navigation_of(task).target_position(target);
   const double* q = robot_qpos(task);
   return std::hypot(target[0] - q[0], target[1] - q[1]);
 }
@@ -185,7 +197,7 @@ TEST_CASE("indoor: driving into a cylinder is a collision", "[indoor]") {
 
 TEST_CASE("indoor: targets are clear of obstacles and away from the robot", "[indoor]") {
   LoadedTask loaded = load_task("indoor");
-  Task& task = *loaded.task;
+  NavigationTask& task = navigation_of(*loaded.task);
   const mjModel* m = task.model();
   const mjtByte obstacles[mjNGROUP] = {0, 1, 0, 0, 0, 0};
   const double clearance = 0.2, min_distance = 0.5;  // model/indoor.xml
@@ -234,7 +246,7 @@ TEST_CASE("indoor: the scene carries what videos need", "[indoor]") {
   Rng rng(18, Stream::kEpisode);
   loaded.task->reset(rng);
   double xy[2];
-  loaded.task->target_position(xy);
+  navigation_of(*loaded.task).target_position(xy);
   const int body = mj_name2id(m, mjOBJ_BODY, "target");
   CHECK(loaded.task->data()->xpos[3 * body + 0] == xy[0]);
   CHECK(loaded.task->data()->xpos[3 * body + 1] == xy[1]);
@@ -323,7 +335,7 @@ TEST_CASE("indoor: after a success the robot continues from where it is", "[indo
 
 TEST_CASE("indoor: the dense reward is 10*(d_prev - d)", "[indoor]") {
   LoadedTask loaded = load_task("indoor");
-  Task& task = *loaded.task;
+  NavigationTask& task = navigation_of(*loaded.task);
   const double tolerance = 1e-9;  // both sides are double arithmetic on the same qpos
   Rng actions(8, Stream::kTest);
   uint64_t episode = 0;

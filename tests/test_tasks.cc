@@ -121,3 +121,32 @@ TEST_CASE("tasks on one scene are independent: each its own mjData", "[tasks]") 
     }
   }
 }
+
+TEST_CASE("indoor and aquatic are navigation tasks: success, fitness by targets, camera on target",
+          "[tasks]") {
+  for (const char* name : {"indoor", "aquatic"}) {
+    DYNAMIC_SECTION(name) {
+      LoadedTask lt = load_task(name);
+      Task& task = *lt.task;
+      CHECK(task.info().has_success);
+      CHECK(task.info().fitness == Fitness::kSuccesses);  // the paper's: targets reached
+      const NavigationTask* nav = navigation(task);
+      REQUIRE(nav != nullptr);
+      const mjModel* m = task.model();
+      const int marker = m->body_mocapid[mj_name2id(m, mjOBJ_BODY, "target")];
+      REQUIRE(marker >= 0);
+      for (uint64_t episode = 0; episode < 3; ++episode) {
+        Rng rng(5, Stream::kEpisode, episode);
+        task.reset(rng);
+        // the target is where the scene's marker stands, and the follow camera keeps it in view
+        double target[2], focus[2] = {0, 0};
+        nav->target_position(target);
+        CHECK(target[0] == task.data()->mocap_pos[3 * marker + 0]);
+        CHECK(target[1] == task.data()->mocap_pos[3 * marker + 1]);
+        REQUIRE(task.camera_focus(focus));
+        CHECK(focus[0] == target[0]);
+        CHECK(focus[1] == target[1]);
+      }
+    }
+  }
+}

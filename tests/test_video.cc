@@ -246,7 +246,7 @@ TEST_CASE("the drawn laser is the indoor task's own scan", "[video]") {
       const double length = std::hypot(ray.to[0] - ray.from[0], ray.to[1] - ray.from[1]);
       // the observation is range-normalised float: equal within float rounding
       CHECK(length / range == Approx(obs[i]).margin(1e-5));
-      // red and opaque to a hit, faint at max range (sim/indoor.cc)
+      // red and opaque to a hit, faint at max range (sim/tasks/indoor/indoor.cc)
       CHECK(ray.rgba[3] == (obs[i] < 1.0f ? 0.9f : 0.35f));
       within += obs[i] < 1.0f;
     }

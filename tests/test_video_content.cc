@@ -31,6 +31,13 @@ using namespace superl;
 
 namespace {
 
+// the target side of a navigation task; fails the test for a task without one
+const NavigationTask& navigation_of(const Task& task) {
+  const NavigationTask* nav = navigation(task);
+  REQUIRE(nav != nullptr);
+  return *nav;
+}
+
 // 4:3 at the largest height the scenes' off-screen buffers allow (1280x720): the robot's lidar
 // cap (7 cm across) then spans ~8 pixels from the overview camera
 constexpr int kWidth = 960, kHeight = 720;
@@ -186,7 +193,7 @@ TEST_CASE("indoor: robot, target, a laser hit and the floor are drawn where they
     task->observe(obs.data());
     Probe probe(*task);
     double xy[2];
-    task->target_position(xy);
+    navigation_of(*task).target_position(xy);
     // the disc's top (pos z 0.002, half-height 0.002), 3 cm towards the camera from its
     // centre, clear of the pole
     const double* cam = probe.d->cam_xpos + 3 * probe.camera;
@@ -217,7 +224,7 @@ TEST_CASE("indoor: robot, target, a laser hit and the floor are drawn where they
   // the target: the disc (alpha 0.7, a thin cylinder: two faces) over the floor, at the
   // task's target
   double xy[2];
-  task->target_position(xy);
+  navigation_of(*task).target_position(xy);
   const double* cam = probe.d->cam_xpos + 3 * probe.camera;
   const double toward = std::hypot(cam[0] - xy[0], cam[1] - xy[1]);
   const double disc[3] = {xy[0] + 0.03 * (cam[0] - xy[0]) / toward,
@@ -299,7 +306,7 @@ TEST_CASE("aquatic: the drone and the target marker are drawn where they are",
 
   // the target: the top face of its cylinder (pos z 0.1, half-height 0.2) at the task's target
   double xy[2];
-  task->target_position(xy);
+  navigation_of(*task).target_position(xy);
   const double top[3] = {xy[0], xy[1], 0.1 + 0.2};
   const int target = probe.geom("target");
   REQUIRE(probe.visible_geom(top) == target);
@@ -363,8 +370,6 @@ class HookTask final : public Task {
   const mjModel* model() const override { return scene_->model(); }
   mjData* data() const override { return data_.get(); }
   int steps() const override { return 0; }
-  double target_distance() const override { return 0.0; }
-  void target_position(double xy[2]) const override { xy[0] = xy[1] = 0.0; }
   long physics_steps() const override { return 0; }
   void save_state(Writer&) const override {}
   void load_state(Reader&) override {}

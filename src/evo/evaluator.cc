@@ -61,6 +61,8 @@ PopulationEvaluator::PopulationEvaluator(const TaskSpec& spec, std::shared_ptr<c
                                          int threads)
     : spec_(spec), scene_(std::move(scene)), threads_(std::max(1, threads)) {
   for (int t = 0; t < threads_; ++t) workers_.push_back(std::make_unique<Worker>(spec_.make(scene_)));
+  SUPERL_CHECK(info().has_success || info().fitness != Fitness::kSuccesses,
+               "task " + info().name + " scores successes but has none");
 }
 
 PopulationEvaluator::~PopulationEvaluator() = default;
@@ -132,12 +134,19 @@ Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
   for (int item = 0; item < nitems; ++item) {
     MemberResult& m = out.members[item / nepisodes];
     const EpisodeStats& r = out.items[item];
-    m.fitness += r.success() ? 1 : 0;
+    // a task without a notion of success never reports one (checked here, outside the
+    // parallel part, where an exception can leave)
+    SUPERL_CHECK(info().has_success || !r.success(), "a success from task " + info().name);
+    m.successes += r.success() ? 1 : 0;
     m.reward += r.reward;
     m.dense_reward += r.dense_reward;
     m.steps += r.steps;
     m.diverged += r.diverged() ? 1 : 0;
   }
+  // the task's rule: targets reached, or the return summed over the episodes in episode order
+  const Fitness rule = info().fitness;
+  for (MemberResult& m : out.members)
+    m.fitness = rule == Fitness::kSuccesses ? static_cast<double>(m.successes) : m.reward;
   return out;
 }
 

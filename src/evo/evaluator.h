@@ -51,7 +51,10 @@ struct EpisodeSet {
 
 // one member's results summed over the episode set
 struct MemberResult {
-  int fitness = 0;            // targets reached
+  // by the task's rule (TaskInfo::fitness): kSuccesses, the targets reached (a whole number,
+  // exact in a double); kReturn, `reward` below. Higher is better
+  double fitness = 0.0;
+  int successes = 0;          // episodes that ended in a success (0 for tasks without one)
   double reward = 0.0;        // summed training reward
   double dense_reward = 0.0;  // summed dense term (Table 1)
   long steps = 0;             // control steps

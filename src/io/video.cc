@@ -464,7 +464,10 @@ void SceneRenderer::capture(const Task& task, bool new_episode) {
     clock_[0] = clock_[1];
   }
   task_ = &task;
-  task.target_position(target_);
+  // the overlay's distance is to a navigation task's target; the camera asks camera_focus()
+  const NavigationTask* nav = navigation(task);
+  has_target_ = nav != nullptr;
+  if (nav) nav->target_position(target_);
   has_focus_ = task.camera_focus(focus_);
 }
 
@@ -554,11 +557,12 @@ void SceneRenderer::render(double alpha, double frame_dt, const FrameOverlay* ov
 
   if (overlay) {
     char titles[256], values[256];
+    const bool show_distance = robot_body_ >= 0 && has_target_;
     std::snprintf(titles, sizeof titles, "algo\nepisode\nstep\nreward%s",
-                  robot_body_ >= 0 ? "\ndistance" : "");
+                  show_distance ? "\ndistance" : "");
     int n = std::snprintf(values, sizeof values, "%s\n%d/%d\n%d\n%.2f", overlay->algo.c_str(),
                           overlay->episode, overlay->episodes, overlay->step, overlay->reward);
-    if (robot_body_ >= 0 && n > 0 && n < static_cast<int>(sizeof values)) {
+    if (show_distance && n > 0 && n < static_cast<int>(sizeof values)) {
       // robot to target in the frame shown (interpolated), not at the last control step
       const double* robot = data_->xpos + 3 * robot_body_;
       std::snprintf(values + n, sizeof values - n, "\n%.2f m",

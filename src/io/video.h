@@ -160,7 +160,8 @@ class SceneRenderer {
   bool follow_ = true;
   int robot_body_ = -1;       // the task's robot_body(), else the scene's first free joint's
   double robot_radius_ = 0.1; // m, reach of its geoms
-  double target_[2] = {0, 0};  // the task's target (the overlay's distance)
+  bool has_target_ = false;    // the task is a NavigationTask: the overlay shows the distance
+  double target_[2] = {0, 0};  // its target
   bool has_focus_ = false;     // the task's camera_focus(), kept in view with the robot
   double focus_[2] = {0, 0};
   double lookat_[3] = {0, 0, 0};

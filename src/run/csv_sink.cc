@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 
 #include "core/error.h"
@@ -25,6 +26,16 @@ std::FILE* open_csv(const std::string& path, const char* header, bool append) {
 void check(std::FILE* f, const std::string& path) {
   if (std::ferror(f) || std::fflush(f) != 0)
     throw Error("cannot write " + path + ": " + std::strerror(errno));
+}
+// a fitness as genetic.csv writes it: a whole number (targets reached) as an integer, "7", as
+// it always was; any other (a summed return) with 6 decimals, like episodes.csv's rewards
+std::string fitness_text(double fitness) {
+  char buf[64];
+  if (std::isfinite(fitness) && fitness == std::trunc(fitness) && std::fabs(fitness) < 1e15)
+    std::snprintf(buf, sizeof buf, "%lld", static_cast<long long>(fitness));
+  else
+    std::snprintf(buf, sizeof buf, "%.6f", fitness);
+  return buf;
 }
 }  // namespace
 
@@ -71,11 +82,13 @@ void CsvSink::episode(const EpisodeRecord& e) {
 void CsvSink::genetic(const GeneticRecord& g) {
   if (!genetic_) return;
   const GeneticOutcome& o = g.outcome;
-  int best = 0;
+  // the best member's fitness (a return may be negative: the maximum over members, not over 0)
+  double best = o.members.empty() ? 0.0 : o.members[0].fitness;
   for (const auto& m : o.members) best = std::max(best, m.fitness);
-  std::fprintf(genetic_, "%d,%d,%.3f,%d,%d,%d,%d,%d,%d,%.3f\n", g.episode, o.generation, o.mut_p,
-               o.members.empty() ? 0 : o.members[0].fitness, best, o.winner, o.updated ? 1 : 0,
-               g.cumulative_updates, o.transitions_shared, o.wall_seconds);
+  const double agent = o.members.empty() ? 0.0 : o.members[0].fitness;
+  std::fprintf(genetic_, "%d,%d,%.3f,%s,%s,%d,%d,%d,%d,%.3f\n", g.episode, o.generation, o.mut_p,
+               fitness_text(agent).c_str(), fitness_text(best).c_str(), o.winner,
+               o.updated ? 1 : 0, g.cumulative_updates, o.transitions_shared, o.wall_seconds);
   check(genetic_, folder_ + "/genetic.csv");
 }
 

@@ -6,8 +6,8 @@
 #include <fstream>
 
 #include "core/error.h"
-#include "sim/aquatic.h"
-#include "sim/indoor.h"
+#include "sim/tasks/aquatic/aquatic.h"
+#include "sim/tasks/indoor/indoor.h"
 
 namespace superl {
 

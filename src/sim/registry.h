@@ -1,4 +1,6 @@
 // the one list of tasks. Every test that should cover all tasks iterates over task_specs().
+// A task is its own folder, src/sim/tasks/<name>/ (its class and a make_<name>_task()), plus
+// one row in task_specs() (registry.cc): nothing else names it.
 #pragma once
 #include <functional>
 #include <memory>
@@ -19,7 +21,8 @@ struct TaskSpec {
   // threshold on the README's seeds
   int default_episodes = 1500;
   // the success rate over 100 episodes that counts as solved (the paper's levels: 0.90 indoor,
-  // 0.95 aquatic): summary.json's episode_at_threshold
+  // 0.95 aquatic): summary.json's episode_at_threshold. Meaningful only for a task whose
+  // TaskInfo::has_success is set
   double success_threshold = 0.95;
 };
 

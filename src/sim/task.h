@@ -1,5 +1,6 @@
-// the Task interface: a navigation task over one MuJoCo scene. A Task owns its mjData and holds
-// no global state, so a program runs as many tasks as it has threads, all sharing one Scene.
+// the Task interface: one MuJoCo task (navigation or locomotion) over one scene, and
+// NavigationTask, the tasks that have a target. A Task owns its mjData and holds no global
+// state, so a program runs as many tasks as it has threads, all sharing one Scene.
 //
 // episode life cycle:
 //   restart()            forget everything: robot back to its start pose
@@ -22,12 +23,21 @@ namespace superl {
 class Writer;
 class Reader;
 
-// why an episode ended; kNone while it runs
+// why an episode ended; kNone while it runs. kSuccess only from a task whose TaskInfo says
+// has_success (navigation: the target reached); a task without that notion (locomotion) ends
+// episodes by kTimeout, kCollision (a fall) or kDiverged only
 enum class Terminal { kNone = 0, kSuccess, kCollision, kTimeout, kDiverged };
 const char* terminal_name(Terminal t);
 // for learning: a success or a collision ends the MDP (no bootstrapping past it); a timeout
 // only cuts the episode short (the state had a future); a divergence is never learned from
 inline bool ends_mdp(Terminal t) { return t == Terminal::kSuccess || t == Terminal::kCollision; }
+
+// how the population evaluator (evo/evaluator) scores a member from its episode set, chosen by
+// the task: higher is better, ties are the strategy's to break
+enum class Fitness {
+  kSuccesses,  // targets reached: the episodes that ended in kSuccess (the paper's rule)
+  kReturn,     // the episodes' summed return (training reward), for tasks without success
+};
 
 struct TaskInfo {
   std::string name;                // registry name: "indoor", "aquatic"
@@ -40,6 +50,12 @@ struct TaskInfo {
   std::vector<std::string> action_names;  // discrete: (nact) e.g. "turn_-90"; continuous: (nact)
   int max_steps = 0;               // control steps before a timeout
   double control_dt = 0.0;         // simulated seconds per control step
+  // whether an episode can end in kSuccess at all. Only then do a success rate, its
+  // 100-episode window and a success threshold mean anything; without it the task never
+  // returns kSuccess
+  bool has_success = true;
+  // how a member's fitness comes from its episodes; kSuccesses needs has_success
+  Fitness fitness = Fitness::kSuccesses;
 };
 
 // one control action: `index` for discrete tasks, `values` (nact floats in [-1,1]) otherwise
@@ -71,8 +87,6 @@ class Task {
   virtual const mjModel* model() const = 0;
   virtual mjData* data() const = 0;
   virtual int steps() const = 0;             // control steps in the current episode
-  virtual double target_distance() const = 0;
-  virtual void target_position(double xy[2]) const = 0;
   // physics steps taken since construction (for benchmarks)
   virtual long physics_steps() const = 0;
 
@@ -106,10 +120,26 @@ class Task {
   // the body the follow camera follows; -1: the renderer's guess (the first free joint's body)
   virtual int robot_body() const { return -1; }
   // the point besides the robot that the follow camera keeps in view; false: none
-  virtual bool camera_focus(double xy[2]) const {
+  virtual bool camera_focus(double xy[2]) const { return false; }
+};
+
+// a task with a target to reach (indoor, aquatic): what tests, the video overlay and the
+// follow camera's default focus read. Generic code that needs a target asks navigation(task)
+class NavigationTask : public Task {
+ public:
+  virtual double target_distance() const = 0;  // m, from the robot to the target now
+  virtual void target_position(double xy[2]) const = 0;  // world x, y (m)
+  // the follow camera keeps the target in view
+  bool camera_focus(double xy[2]) const override {
     target_position(xy);
     return true;
   }
 };
+
+// the task's navigation side; null for a task without a target
+inline const NavigationTask* navigation(const Task& task) {
+  return dynamic_cast<const NavigationTask*>(&task);
+}
+inline NavigationTask* navigation(Task& task) { return dynamic_cast<NavigationTask*>(&task); }
 
 }  // namespace superl

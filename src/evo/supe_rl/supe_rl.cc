@@ -89,8 +89,9 @@ GeneticOutcome SupeRl::generation(Learner& learner, double success_rate, int gen
   out.members =
       evaluator_.evaluate(*prototype, {learner.genome()}, members, set, want_experience).members;
 
-  // selection: the most targets; ties keep the agent; among children ties go to the higher
-  // summed reward, then the lower index
+  // selection: the highest fitness (the task's rule: targets reached, or the summed return);
+  // ties keep the agent; among children ties go to the higher summed reward, then the lower
+  // index
   int best = 0;
   for (int c = 1; c < nmembers; ++c) {
     const MemberResult& m = out.members[c];

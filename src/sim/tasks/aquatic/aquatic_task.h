@@ -1,12 +1,12 @@
 // the aquatic task's concrete class, for tests and benchmarks;
-// everything else uses it through Task (make_aquatic_task in sim/aquatic.h).
+// everything else uses it through NavigationTask (make_aquatic_task in sim/tasks/aquatic/aquatic.h).
 #pragma once
 #include <memory>
 #include <vector>
 
 #include "sim/scene.h"
 #include "sim/task.h"
-#include "sim/waves.h"
+#include "sim/tasks/aquatic/waves.h"
 
 namespace superl {
 
@@ -43,7 +43,7 @@ struct AquaticParams {
 // the reason
 AquaticParams read_aquatic_params(const Scene& scene);
 
-class AquaticTask : public Task {
+class AquaticTask : public NavigationTask {
  public:
   explicit AquaticTask(std::shared_ptr<const Scene> scene);
 

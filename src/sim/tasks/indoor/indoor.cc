@@ -13,7 +13,7 @@
 //   diverged   MuJoCo flagged bad qpos/qvel/qacc: reward 0, the last good observation is kept,
 //              the next reset puts the robot back at its start
 //   otherwise  reward = dense term omega*(d_prev - d)
-#include "sim/indoor.h"
+#include "sim/tasks/indoor/indoor.h"
 
 #include <algorithm>
 #include <cmath>
@@ -65,7 +65,7 @@ std::string format_number(double v) {
   return buf;
 }
 
-class IndoorTask final : public Task {
+class IndoorTask final : public NavigationTask {
  public:
   explicit IndoorTask(std::shared_ptr<const Scene> scene);
 
@@ -597,7 +597,7 @@ void IndoorTask::load_state(Reader& r) {
 
 }  // namespace
 
-std::unique_ptr<Task> make_indoor_task(std::shared_ptr<const Scene> scene) {
+std::unique_ptr<NavigationTask> make_indoor_task(std::shared_ptr<const Scene> scene) {
   return std::make_unique<IndoorTask>(std::move(scene));
 }
 

@@ -7,6 +7,6 @@
 namespace superl {
 
 // throws superl::Error naming what the scene lacks when it is not a aquatic scene
-std::unique_ptr<Task> make_aquatic_task(std::shared_ptr<const Scene> scene);
+std::unique_ptr<NavigationTask> make_aquatic_task(std::shared_ptr<const Scene> scene);
 
 }  // namespace superl

@@ -1,4 +1,4 @@
-#include "sim/waves.h"
+#include "sim/tasks/aquatic/waves.h"
 
 #include <algorithm>
 #include <cmath>

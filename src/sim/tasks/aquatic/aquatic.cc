@@ -14,7 +14,7 @@
 // what the drone cannot see: the current (drag is relative to the water, so it carries the
 // boat), the lag of its motors behind their command, and the errors of its sensors (a
 // correlated GPS drift, a compass bias plus noise) through which it observes the target.
-#include "sim/aquatic.h"
+#include "sim/tasks/aquatic/aquatic.h"
 
 #include <algorithm>
 #include <cmath>
@@ -24,7 +24,7 @@
 
 #include "core/error.h"
 #include "core/serial.h"
-#include "sim/aquatic_task.h"
+#include "sim/tasks/aquatic/aquatic_task.h"
 
 namespace superl {
 
@@ -711,8 +711,8 @@ void AquaticTask::load_state(Reader& r) {
   if (steps_ < 0 || steps_ > params_.max_steps) r.fail("episode step count out of range");
 }
 
-std::unique_ptr<Task> make_aquatic_task(std::shared_ptr<const Scene> scene) {
-  return std::unique_ptr<Task>(new AquaticTask(std::move(scene)));
+std::unique_ptr<NavigationTask> make_aquatic_task(std::shared_ptr<const Scene> scene) {
+  return std::unique_ptr<NavigationTask>(new AquaticTask(std::move(scene)));
 }
 
 }  // namespace superl

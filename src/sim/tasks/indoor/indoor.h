@@ -7,6 +7,6 @@
 namespace superl {
 
 // throws superl::Error naming what the scene lacks when it is not a indoor scene
-std::unique_ptr<Task> make_indoor_task(std::shared_ptr<const Scene> scene);
+std::unique_ptr<NavigationTask> make_indoor_task(std::shared_ptr<const Scene> scene);
 
 }  // namespace superl
