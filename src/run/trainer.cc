@@ -401,7 +401,7 @@ EvalResult evaluate_policy(const TaskSpec& spec, std::shared_ptr<const Scene> sc
   const MemberResult m = ev.evaluate(policy, {}, members, set, false).members[0];
   EvalResult r;
   r.episodes = episodes;
-  r.success_rate = static_cast<double>(m.fitness) / episodes;
+  r.success_rate = static_cast<double>(m.successes) / episodes;
   r.mean_reward = m.reward / episodes;
   r.mean_dense_reward = m.dense_reward / episodes;
   r.mean_steps = static_cast<double>(m.steps) / episodes;
