@@ -82,6 +82,21 @@ v2_offsets() {
   payload_at=$((checksum_at + 8))
   params_at=$((payload_at + 12))
 }
+# a format-4 checkpoint: the offset of its head section's content (after the policy floats and
+# the HEAD tag and size): nparams from the header's layer sizes
+head_offset() {
+  local f=$1 l1 l2 n i a b np=0
+  v2_offsets "$f"
+  l1=$(u32_at "$f" 12)
+  l2=$(u32_at "$f" $((16 + l1)))
+  n=$(u32_at "$f" $((20 + l1 + l2)))
+  for ((i = 0; i + 1 < n; ++i)); do
+    a=$(u32_at "$f" $((24 + l1 + l2 + 4 * i)))
+    b=$(u32_at "$f" $((28 + l1 + l2 + 4 * i)))
+    np=$((np + a * b + b))
+  done
+  head_at=$((params_at + 4 * np + 12))
+}
 # 64-bit FNV-1a of file $1 from offset $2, $3 bytes (-1: to the end), starting from hash $4
 # (default the FNV offset basis); bash arithmetic wraps at 64 bits
 fnv1a64() {
@@ -126,6 +141,9 @@ step() {
     param)
       v2_offsets "$target"
       put_le "$target" $((params_at + 4 * ${arg%% *})) $((16#${arg#* })) 4 ;;
+    head)
+      head_offset "$target"
+      put_le "$target" $((head_at + 4 * ${arg%% *})) "${arg#* }" 4 ;;
     rechecksum)
       # the checksum covers the header up to itself, then the payload
       v2_offsets "$target"

@@ -197,6 +197,20 @@ void make_fixture(const std::string& steps, Places& p) {
       const size_t off = v2_offsets(b).params_at + 4 * k;
       if (off + 4 > b.size()) throw std::runtime_error("fixture: param beyond the payload");
       std::memcpy(&b[off], &bits, 4);
+    } else if (op == "head") {
+      // a format-4 checkpoint's head field K: after the policy floats (nparams from the
+      // header's layer sizes) and the HEAD tag and size
+      const size_t k = std::stoul(arg.substr(0, arg.find(' ')));
+      const uint32_t v = static_cast<uint32_t>(std::stoul(arg.substr(arg.find(' ') + 1)));
+      const size_t l1 = u32_at(b, 12), l2 = u32_at(b, 16 + l1), n = u32_at(b, 20 + l1 + l2);
+      size_t nparams = 0;
+      for (size_t i = 0; i + 1 < n; ++i) {
+        const size_t in = u32_at(b, 24 + l1 + l2 + 4 * i), out = u32_at(b, 28 + l1 + l2 + 4 * i);
+        nparams += in * out + out;
+      }
+      const size_t off = v2_offsets(b).params_at + 4 * nparams + 12 + 4 * k;
+      if (off + 4 > b.size()) throw std::runtime_error("fixture: head beyond the payload");
+      std::memcpy(&b[off], &v, 4);
     } else if (op == "rechecksum") {
       // the checksum covers the header up to itself, then the payload
       const V2Offsets o = v2_offsets(b);

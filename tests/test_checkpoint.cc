@@ -19,6 +19,10 @@ PolicyCheckpoint sample() {
   c.acts = {Activation::kTanh, Activation::kTanh};
   c.genome.resize(3 * 4 + 4 + 4 * 2 + 2);
   for (size_t i = 0; i < c.genome.size(); ++i) c.genome[i] = 0.25f * i - 1.0f;
+  PolicyHead head;  // PPO's on the aquatic task: the 2 tanh outputs are the mean actions
+  head.nact = 2;
+  head.scores = "mean actions";
+  c.head = head;
   return c;
 }
 std::string error_of(const std::string& bytes) {
@@ -95,7 +99,7 @@ TEST_CASE("training checkpoint round trip, and the policy reader on it", "[check
   CHECK(p.sizes == t.policy.sizes);
   const CheckpointHeader h = decode_checkpoint_header(bytes, "t.ckpt");
   CHECK(h.episode == 1234);
-  CHECK(h.version == 3);
+  CHECK(h.version == 4);
   CHECK(h.header_bytes + h.payload == bytes.size());
   // a bare policy cannot be resumed from
   CHECK_THAT(training_error_of(encode_checkpoint(sample())), Catch::Contains("holds a policy only"));

@@ -34,6 +34,12 @@ class MlpPolicy : public Policy {
   }
   std::unique_ptr<Policy> clone() const override { return std::make_unique<MlpPolicy>(*this); }
   const Mlp* network() const override { return &net_; }
+  PolicyHead output_head() const override {
+    PolicyHead h;  // direct: the outputs are the scores
+    h.nact = net_.nout();
+    h.scores = discrete_ ? "logits" : "mean actions";
+    return h;
+  }
 
  private:
   Mlp net_;

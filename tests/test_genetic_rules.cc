@@ -70,6 +70,7 @@ class StubPolicy : public Policy {
     *index = -1;
   }
   std::unique_ptr<Policy> clone() const override { return std::make_unique<StubPolicy>(*this); }
+  PolicyHead output_head() const override { return {}; }  // no network, never in a checkpoint
 
  private:
   std::vector<float> genome_;

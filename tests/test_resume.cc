@@ -233,7 +233,7 @@ TEST_CASE("periodic checkpoints keep the newest M; final.ckpt always stays", "[r
         read_file(all.folder + "/checkpoints/ep000008.ckpt"));
   const CheckpointHeader h = load_checkpoint_header(all.folder + "/checkpoints/ep000006.ckpt");
   CHECK(h.episode == 6);
-  CHECK(h.version == 3);  // the format this superl writes (run/checkpoint.h)
+  CHECK(h.version == 4);  // the format this superl writes (run/checkpoint.h)
   opt.checkpoint_every = 0;
   const TrainResult none = train(opt);
   CHECK(names(none.folder) == std::vector<std::string>({"final.ckpt"}));
@@ -534,8 +534,10 @@ TEST_CASE("run folders of checkpoint format 2 resume and go on as one uninterrup
       const auto rows = csv_rows(folder + "/episodes.csv");
       REQUIRE(rows.size() == 10);
       CHECK(std::vector<std::string>(rows.begin(), rows.begin() + 7) == old_rows);
-      // the folder is now this version's: format 3, and only the algorithm's own sections
-      CHECK(load_checkpoint_header(folder + "/checkpoints/final.ckpt").version == 3);
+      // the folder is now this version's: format 4 (the head recorded), and only the
+      // algorithm's own sections
+      CHECK(load_checkpoint_header(folder + "/checkpoints/final.ckpt").version == 4);
+      CHECK(load_checkpoint(folder + "/checkpoints/final.ckpt").head.has_value());
       const std::string toml = read_file(folder + "/config.toml");
       const bool indoor = std::string(name) == "indoor_sgrainbow";
       CHECK(old_toml.find(indoor ? "[ppo]" : "[rainbow]") != std::string::npos);

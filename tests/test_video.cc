@@ -43,6 +43,7 @@ class ConstantPolicy final : public Policy {
   std::unique_ptr<Policy> clone() const override {
     return std::make_unique<ConstantPolicy>(*this);
   }
+  PolicyHead output_head() const override { return {}; }  // no network, never in a checkpoint
 
  private:
   int index_;

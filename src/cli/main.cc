@@ -16,6 +16,7 @@
 #include "run/algorithms.h"
 #include "run/bench.h"
 #include "run/checkpoint.h"
+#include "cli/policy.h"
 #include "cli/train.h"
 #include "run/trainer.h"
 #include "sim/registry.h"
@@ -71,55 +72,6 @@ struct EvalFlags {
   std::string run, checkpoint, scene;
   int episodes = 100, seed = 12345, threads = 0;
 };
-
-// a trained policy from --run FOLDER (its checkpoints/final.ckpt and config.toml) or
-// --checkpoint FILE, on its task's scene (or `scene`); `command` names the subcommand in messages
-struct LoadedPolicy {
-  const AlgoSpec* algo = nullptr;
-  const TaskSpec* spec = nullptr;
-  LoadedTask loaded;
-  std::unique_ptr<Policy> policy;
-};
-
-LoadedPolicy load_policy(const std::string& command, const std::string& run,
-                         const std::string& checkpoint, const std::string& scene_flag) {
-  if (run.empty() == checkpoint.empty())
-    throw UsageError(command + " needs exactly one of --run FOLDER or --checkpoint FILE");
-  std::string ckpt_path = checkpoint;
-  if (!checkpoint.empty() && !path_exists(checkpoint))
-    throw UsageError("--checkpoint " + checkpoint + ": no such file");
-  RunConfig cfg;
-  if (!run.empty()) {
-    if (!is_directory(run)) throw UsageError("--run " + run + ": not a folder");
-    ckpt_path = run + "/checkpoints/final.ckpt";
-    if (!path_exists(ckpt_path))
-      throw UsageError("--run " + run + ": no checkpoints/final.ckpt (not a finished run)");
-    cfg = load_run_config_file(run + "/config.toml");
-  }
-  PolicyCheckpoint ck = load_checkpoint(ckpt_path);
-  if (run.empty()) {
-    cfg.run.task = ck.task;
-    cfg.run.algo = ck.algo;
-  }
-  if (ck.task != cfg.run.task || ck.algo != cfg.run.algo)
-    throw Error("checkpoint " + ckpt_path + " is " + ck.task + "/" + ck.algo +
-                " but the run's config says " + cfg.run.task + "/" + cfg.run.algo);
-  LoadedPolicy out;
-  out.algo = &algo_spec(ck.algo);
-  out.spec = &task_spec(ck.task);
-  const std::string scene = scene_flag.empty() ? cfg.run.scene : scene_flag;
-  out.loaded = load_task(out.spec->name, scene);
-  if (run.empty()) cfg.apply_algo_defaults(*out.algo, out.loaded.task->info());
-  auto learner = make_learner(*out.algo, out.loaded.task->info(), cfg);
-  out.policy = learner->make_policy();
-  const Mlp* net = out.policy->network();
-  if (!net || net->sizes() != ck.sizes || net->activations() != ck.acts ||
-      out.policy->genome_size() != static_cast<int>(ck.genome.size()))
-    throw Error("checkpoint " + ckpt_path + ": network shape does not match task " +
-                out.spec->name + " with algo " + out.algo->name);
-  std::copy(ck.genome.begin(), ck.genome.end(), out.policy->genome());
-  return out;
-}
 
 int cmd_eval(const EvalFlags& f) {
   if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "cli/policy.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/fs.h"
@@ -73,7 +74,7 @@ void VerifyTarget::float_outputs(const double* x, float* y) const {
 VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg,
                                 const TaskInfo& info, const std::string& label) {
   const std::string where = "checkpoint " + label + ": ";
-  const AlgoSpec& algo = algo_spec(ck.algo);
+  algo_spec(ck.algo);  // a known algorithm, or a clear error
   if (ck.task != info.name)
     throw Error(where + "it is for task " + ck.task + ", not " + info.name);
   if (ck.sizes.size() < 2 || ck.acts.size() + 1 != ck.sizes.size())
@@ -88,11 +89,11 @@ VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg
     throw Error(where + "genome has " + std::to_string(ck.genome.size()) + " floats, network " +
                 t.mlp.describe() + " needs " + std::to_string(t.mlp.nparams()));
   std::copy(ck.genome.begin(), ck.genome.end(), t.mlp.params());
-  // the run's own settings, or the algorithm's defaults for a bare checkpoint
-  RunConfig defaults;
-  if (!cfg) defaults.apply_algo_defaults(algo, info);
-  const PolicyHead head = (cfg ? *cfg : defaults).learner().head(info);
+  // the head the checkpoint records (format 4 on), else the run's own settings', or the
+  // algorithm's defaults' for a bare checkpoint
+  const PolicyHead head = checkpoint_settings(ck, cfg, info, label).learner().head(info);
   t.outputs = head.scores;
+  t.head = head.describe();
   switch (head.kind) {
     case PolicyHead::Kind::kDistributional:
       throw Error(where + "a C51 head: its Q values are expectations of softmaxes, not a "
@@ -160,7 +161,8 @@ int run_verify(const VerifyOptions& opt) {
     if (cfg.run.task != ck.task || cfg.run.algo != ck.algo)
       throw Error("checkpoint " + ckpt + " is " + ck.task + "/" + ck.algo + " but " + folder +
                   "/config.toml says " + cfg.run.task + "/" + cfg.run.algo);
-  } else {
+  } else if (!ck.head) {
+    // format 1 to 3 record no head: the algorithm's defaults say how to read the outputs
     std::fprintf(stderr, "verify: no config.toml for %s: assuming the %s defaults\n",
                  ckpt.c_str(), ck.algo.c_str());
   }
@@ -173,10 +175,11 @@ int run_verify(const VerifyOptions& opt) {
   const std::string dir = opt.properties_dir.empty() ? properties_dir() : opt.properties_dir;
   const std::vector<Property> props = select_properties(opt.properties, dir, info);
 
-  std::fprintf(stderr, "verify: %s/%s %s -> %s; bounds %s, split %s, depth %d, threads %d\n",
-               ck.task.c_str(), ck.algo.c_str(), target.net.description.c_str(),
-               target.outputs.c_str(), opt.bounds.c_str(), opt.split.c_str(), vo.depth,
-               vo.threads);
+  std::fprintf(stderr, "verify: %s/%s %s -> %s (%s%s); bounds %s, split %s, depth %d, "
+               "threads %d\n", ck.task.c_str(), ck.algo.c_str(), target.net.description.c_str(),
+               target.outputs.c_str(), target.head.c_str(),
+               ck.head ? "; recorded in the checkpoint" : "", opt.bounds.c_str(),
+               opt.split.c_str(), vo.depth, vo.threads);
 
   // verify, one table row each
   std::vector<VerifyResult> results;
@@ -224,6 +227,7 @@ int run_verify(const VerifyOptions& opt) {
   js << "  \"algo\": " << json_string(ck.algo) << ",\n";
   js << "  \"network\": " << json_string(target.net.description) << ",\n";
   js << "  \"outputs\": " << json_string(target.outputs) << ",\n";
+  js << "  \"head\": " << json_string(target.head) << ",\n";
   js << "  \"bounds\": " << json_string(opt.bounds) << ",\n";
   js << "  \"split\": " << json_string(opt.split) << ",\n";
   js << "  \"depth\": " << vo.depth << ",\n";

@@ -4,7 +4,8 @@
 //                 [--bounds symbolic|interval] [--split smart|widest] [--threads N]
 //                 [--samples 100000] [--max-boxes N]
 //
-// loads the checkpoint (and the run's config.toml, for the Rainbow head's layout), makes the
+// loads the checkpoint (its recorded head says how to read the outputs; for files of format 1
+// to 3 the run's config.toml, or the algorithm's defaults, says it), makes the
 // acting network (the dueling head folded into Q exactly), reads the properties from
 // data/properties, verifies each by bisection, prints a table like the paper's Table 2 on
 // stdout (one row per property: violated %, safe %, undecided %, boxes, time, memory, and the
@@ -22,7 +23,7 @@
 
 namespace superl {
 
-struct RunConfig;
+class RunConfig;
 
 struct VerifyOptions {
   std::string run;                      // run folder (checkpoints/final.ckpt, config.toml)
@@ -48,12 +49,14 @@ struct VerifyTarget {
   VerifyNet net;           // outputs: Q (rainbow family), logits (discrete ppo), tanh means (ppo)
   Mlp mlp;                 // the checkpoint's network in float, as the policy runs it
   bool dueling = false;    // mlp's last layer is [V, A...]: float outputs are folded by QHead
-  std::string outputs;     // "Q values", "logits", "mean actions (tanh)"
+  std::string outputs;     // "Q values", "logits", "mean actions"
+  std::string head;        // the head the outputs were read with (PolicyHead::describe())
   // the policy's own float outputs (nout) at x (nin), for counterexample reports
   void float_outputs(const double* x, float* y) const;
 };
-// cfg: the run's resolved config (null: the algorithm's defaults). Throws Error naming the
-// checkpoint for a network that does not fit the task, a C51 head (its Q is not a piecewise-
+// the head: the checkpoint's recorded one (format 4 on), else cfg's, the run's resolved config
+// (null: the algorithm's defaults). Throws Error naming the checkpoint for a network that does
+// not fit the task, a head the algorithm does not build, a C51 head (its Q is not a piecewise-
 // linear function of the network) or an unknown algorithm.
 VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg,
                                 const TaskInfo& info, const std::string& label);

@@ -17,6 +17,33 @@ namespace superl {
 class Writer;
 class Reader;
 
+// how the acting network's outputs become action scores: for `verify`, and, with the network's
+// shape, all a checkpoint's reader needs to know of the policy (checkpoints record it from
+// format 4 on, run/checkpoint.h)
+struct PolicyHead {
+  enum class Kind { kDirect, kDueling, kDistributional };
+  Kind kind = Kind::kDirect;  // direct: the outputs are the scores; dueling: V + A - mean A;
+                              // distributional: C51 softmaxes over atoms (no linear form)
+  int nact = 0;               // actions scored (discrete) or action values (continuous)
+  // the outputs are [V, A_0 .. A_{nact-1}] combined as V + A_a - mean_b A_b: always for kDueling,
+  // never for kDirect, per atom (V_z + A_{a,z} - mean_b A_{b,z}) for a dueling kDistributional
+  bool dueling = false;
+  int atoms = 1;              // kDistributional: support size K (>= 2); 1 otherwise
+  double vmin = 0.0;          // kDistributional: support z_k = vmin + k (vmax - vmin)/(K-1);
+  double vmax = 0.0;          //   both 0 otherwise
+  std::string scores;         // what the scores are: "Q values", "logits", "mean actions"
+
+  // the network outputs this head reads: (dueling ? 1 + nact : nact) * atoms
+  long nout() const { return static_cast<long>(dueling ? 1 + nact : nact) * atoms; }
+  // "" when the fields agree with each other and with kind, else the reason
+  std::string problem() const;
+  // for messages: "dueling head, Q values of 5 actions", "C51 head (11 atoms on [-5, 5],
+  // dueling), Q values of 5 actions"
+  std::string describe() const;
+  bool operator==(const PolicyHead& o) const;
+  bool operator!=(const PolicyHead& o) const { return !(*this == o); }
+};
+
 // a forward-only copy of a learner's acting network (no gradients, no optimizer state).
 // Each evaluation thread owns its own instance; act() is greedy and deterministic.
 class Policy {
@@ -32,6 +59,8 @@ class Policy {
   virtual std::unique_ptr<Policy> clone() const = 0;
   // the acting network whose parameters are the genome (shape for checkpoints and the verifier)
   virtual const Mlp* network() const { return nullptr; }
+  // how network()'s outputs read as action scores (recorded in checkpoints beside the shape)
+  virtual PolicyHead output_head() const = 0;
 };
 
 // how the agent moves towards the best child (paper 3.1.1, appendix C)
@@ -39,15 +68,6 @@ enum class GeneticRule {
   kSoftBoth,            // SGRainbow, GPPO: agent and target theta = tau*theta + (1-tau)*best
   kCopyAgentSoftTarget, // GRainbow (SGD): agent = best; target = tau*target + (1-tau)*best
   kSoftAgentCopyTarget, // GRainbow (Adam, appendix C): agent soft-updated; target = best
-};
-
-// how the acting network's outputs become action scores, for `verify` (and, with the network's
-// shape, all a checkpoint's reader needs to know of the policy)
-struct PolicyHead {
-  enum class Kind { kDirect, kDueling, kDistributional };
-  Kind kind = Kind::kDirect;  // direct: the outputs are the scores; dueling: V + A - mean A;
-                              // distributional: C51 softmaxes over atoms (no linear form)
-  std::string scores;         // what the scores are: "Q values", "logits", "mean actions"
 };
 
 // diagnostics of the last update, for metrics (names are namespaced as in CleanRL)

@@ -29,17 +29,25 @@ class LearnerSettings {
   virtual std::unique_ptr<Learner> make(const TaskInfo& info, uint64_t seed) const = 0;
   // how the acting network's outputs read as action scores on this task
   virtual PolicyHead head(const TaskInfo& info) const = 0;
+  // the settings changed so that head(info) is `recorded` (a checkpoint's head over the run's
+  // config or the defaults), and make(info, seed)->make_policy() reads its outputs that way;
+  // throws superl::Error with the reason when this learner builds no such head on the task (a
+  // dueling head for PPO, another action count, a support out of range)
+  virtual void apply_head(const PolicyHead& recorded, const TaskInfo& info) = 0;
 };
 
 // the settings of a learner whose hyper-parameters are the struct Hyper (with bind(Config&)),
-// built by `make`; `check` adds checks beyond what make() itself throws (may be null)
+// built by `make`; `check` adds checks beyond what make() itself throws (may be null); `head`
+// and `apply_head` read and set the settings' policy head
 template <class Hyper>
 class SettingsOf : public LearnerSettings {
  public:
   using MakeFn = std::unique_ptr<Learner> (*)(const TaskInfo&, const Hyper&, uint64_t);
   using CheckFn = void (*)(const TaskInfo&, const Hyper&);
   using HeadFn = PolicyHead (*)(const TaskInfo&, const Hyper&);
-  SettingsOf(MakeFn make, CheckFn check, HeadFn head) : make_(make), check_(check), head_(head) {}
+  using ApplyHeadFn = void (*)(const PolicyHead&, const TaskInfo&, Hyper&);
+  SettingsOf(MakeFn make, CheckFn check, HeadFn head, ApplyHeadFn apply_head)
+      : make_(make), check_(check), head_(head), apply_head_(apply_head) {}
   Hyper values;
   std::unique_ptr<LearnerSettings> clone() const override {
     return std::make_unique<SettingsOf>(*this);
@@ -53,11 +61,15 @@ class SettingsOf : public LearnerSettings {
     return make_(info, values, seed);
   }
   PolicyHead head(const TaskInfo& info) const override { return head_(info, values); }
+  void apply_head(const PolicyHead& recorded, const TaskInfo& info) override {
+    apply_head_(recorded, info, values);
+  }
 
  private:
   MakeFn make_;
   CheckFn check_;
   HeadFn head_;
+  ApplyHeadFn apply_head_;
 };
 
 struct LearnerSpec {

@@ -28,6 +28,7 @@ constexpr uint32_t kMaxLayers = 64;
 constexpr uint32_t kMaxWidth = 1024;
 constexpr uint64_t kMaxPayload = 1ull << 32;
 constexpr int64_t kMaxEpisode = 1ll << 40;
+constexpr uint32_t kMaxScores = 64;  // the head's scores text
 // the longest possible header: magic, version, two strings, the shape, three u64
 constexpr size_t kMaxHeader = 8 + 4 + 2 * (4 + kMaxString) + 4 + 2 * 4 * kMaxLayers + 3 * 8;
 
@@ -63,8 +64,57 @@ uint64_t nparams_of(const std::vector<int>& sizes) {
   return n;
 }
 
+// the "HEAD" section's content (format in checkpoint.h)
+std::string encode_head(const PolicyHead& head) {
+  Writer w;
+  w.u32(static_cast<uint32_t>(head.kind));
+  w.u32(static_cast<uint32_t>(head.nact));
+  w.u32(head.dueling ? 1 : 0);
+  w.u32(static_cast<uint32_t>(head.atoms));
+  w.f64(head.vmin);
+  w.f64(head.vmax);
+  w.str(head.scores);
+  return w.take();
+}
+
+// the "HEAD" section of a network whose last layer is `nout` wide; fails naming the field
+PolicyHead decode_head(Reader& r, int nout) {
+  PolicyHead h;
+  const uint32_t kind = r.u32("head kind");
+  if (kind > static_cast<uint32_t>(PolicyHead::Kind::kDistributional))
+    r.fail("unknown head kind " + std::to_string(kind));
+  h.kind = static_cast<PolicyHead::Kind>(kind);
+  const uint32_t nact = r.u32("head actions"), dueling = r.u32("head dueling flag"),
+                 atoms = r.u32("head atoms");
+  if (nact == 0 || nact > kMaxWidth) r.fail("a head of " + std::to_string(nact) + " actions");
+  if (dueling > 1) r.fail("head dueling flag " + std::to_string(dueling));
+  if (atoms == 0 || atoms > kMaxWidth) r.fail("a head of " + std::to_string(atoms) + " atoms");
+  h.nact = static_cast<int>(nact);
+  h.dueling = dueling == 1;
+  h.atoms = static_cast<int>(atoms);
+  h.vmin = r.f64("head vmin");
+  h.vmax = r.f64("head vmax");
+  h.scores = r.str("head scores", kMaxScores);
+  if (h.scores.empty() || printable(h.scores) != h.scores)
+    r.fail("head scores '" + printable(h.scores) + "' are not a printable name");
+  r.finish();
+  const std::string problem = h.problem();
+  if (!problem.empty()) r.fail("malformed head: " + problem);
+  // the head and the network's shape say the same, or the file cannot be read either way
+  if (h.nout() != nout)
+    r.fail("its head (" + h.describe() + ") reads " + std::to_string(h.nout()) +
+           " network outputs but the network has " + std::to_string(nout) +
+           " (corrupt checkpoint)");
+  return h;
+}
+
 std::string encode(const PolicyCheckpoint& c, int64_t episode, const std::string* state) {
   SUPERL_CHECK(c.sizes.size() >= 2 && c.acts.size() + 1 == c.sizes.size(), "checkpoint shape");
+  // every checkpoint of this format describes its head, as decode_head() reads it back
+  SUPERL_CHECK(c.head && c.head->problem().empty() && c.head->nout() == c.sizes.back() &&
+                   !c.head->scores.empty() && c.head->scores.size() <= kMaxScores &&
+                   printable(c.head->scores) == c.head->scores,
+               "checkpoint policy head");
   // sections: tag, u64 size, content; the policy section is the bare floats
   std::string body;
   auto section = [&body](const char* tag, const char* data, uint64_t n) {
@@ -73,6 +123,8 @@ std::string encode(const PolicyCheckpoint& c, int64_t episode, const std::string
     body.append(data, n);
   };
   section("PLCY", reinterpret_cast<const char*>(c.genome.data()), c.genome.size() * sizeof(float));
+  const std::string head = encode_head(*c.head);
+  section("HEAD", head.data(), head.size());
   if (state) section("TRAN", state->data(), state->size());
 
   Writer h;
@@ -190,6 +242,10 @@ Decoded decode(const std::string& bytes, const std::string& label) {
                 "network's " + std::to_string(nparams) + " parameters");
   std::memcpy(d.policy.genome.data(), policy.cursor(), policy.left());
   check_finite(d.policy.genome, where);
+  if (h.version >= 4) {
+    Reader head = r.section("HEAD", "policy head");
+    d.policy.head = decode_head(head, h.sizes.back());
+  }
   if (r.left() > 0) {
     Reader state = r.section("TRAN", "training state");
     d.has_state = true;

@@ -3,9 +3,9 @@
 // bounded by the header's sizes and every field is checked before anything is used: a
 // truncated, corrupt, foreign or mismatched file is a clear error naming the file.
 //
-// format version 3 (all numbers in the machine's byte order, little-endian on x86 and arm):
+// format version 4 (all numbers in the machine's byte order, little-endian on x86 and arm):
 //   char[8]  magic "SUPERLCK"
-//   u32      version (3)
+//   u32      version (4)
 //   u32+str  task, algo                              (each at most 256 bytes)
 //   u32      nsizes; u32 sizes[nsizes]               acting network widths, input first
 //   u32      acts[nsizes - 1]                        Activation after each layer
@@ -14,23 +14,38 @@
 //   u64      checksum: FNV-1a 64 of every header byte before it, then of the payload
 //   payload  sections, each char[4] tag, u64 size, content:
 //     "PLCY" the acting network's flat parameters, float[nparams]   (always, first)
+//     "HEAD" how the network's outputs read as action scores (rl/learner.h PolicyHead),
+//            36 + length(scores) bytes:                              (always, second)
+//              u32 kind        0 direct, 1 dueling (V + A - mean A), 2 distributional (C51)
+//              u32 nact        actions scored (discrete) or action values (continuous)
+//              u32 dueling     1: the outputs are [V, A...] (kind 1; kind 2 per atom), else 0
+//              u32 atoms       C51 support size K (kind 2, >= 2), else 1
+//              f64 vmin, vmax  C51 support [vmin, vmax] (kind 2), else 0, 0
+//              u32+str scores  what the scores are: "Q values", "logits", "mean actions"
+//                              (at most 64 printable bytes)
+//            the head reads (dueling ? 1 + nact : nact) * atoms outputs: the network's last
+//            width, or the file is refused
 //     "TRAN" the training state (run/trainer.cc)                     (training checkpoints)
-// eval, render and verify read the policy section only; `train --resume` needs both.
-// Version 2 is the same file with another trainer section inside TRAN (a hash of config.toml's
-// text instead of the numerics version and the config values, run/trainer.cc): read as it is,
-// and resumed when the run's config.toml is the one it was written with. Version 1 files (the same header without `episode`, the payload the bare parameters) are
-// still read as policies.
+// eval, render and verify read the policy and head sections only; `train --resume` needs all.
+// Version 3 is the same file without "HEAD": the head is the run's config's (config.toml), or
+// the algorithm's defaults for a bare checkpoint, as it was before version 4. Version 2 is
+// version 3 with another trainer section inside TRAN (a hash of config.toml's text instead of
+// the numerics version and the config values, run/trainer.cc): read as it is, and resumed when
+// the run's config.toml is the one it was written with. Version 1 files (the same header
+// without `episode`, the payload the bare parameters) are still read as policies.
 #pragma once
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "nn/mlp.h"
+#include "rl/learner.h"
 
 namespace superl {
 
 constexpr char kCheckpointMagic[8] = {'S', 'U', 'P', 'E', 'R', 'L', 'C', 'K'};
-constexpr uint32_t kCheckpointVersion = 3;
+constexpr uint32_t kCheckpointVersion = 4;
 
 struct PolicyCheckpoint {
   std::string task;                 // registry name
@@ -38,6 +53,8 @@ struct PolicyCheckpoint {
   std::vector<int> sizes;           // acting network widths, input first
   std::vector<Activation> acts;     // (sizes-1)
   std::vector<float> genome;        // the acting network's flat parameters
+  // how the network's outputs read as scores: always written; absent in files of format 1 to 3
+  std::optional<PolicyHead> head;
 };
 
 // a checkpoint a run can continue from

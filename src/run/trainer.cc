@@ -394,6 +394,7 @@ PolicyCheckpoint policy_checkpoint(const RunSettings& s, const Policy& policy) {
   SUPERL_CHECK(net != nullptr, "policy exposes its network");
   c.sizes = net->sizes();
   c.acts = net->activations();
+  c.head = policy.output_head();
   c.genome.assign(policy.genome(), policy.genome() + policy.genome_size());
   return c;
 }

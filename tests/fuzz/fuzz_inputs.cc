@@ -11,6 +11,7 @@
 #include "run/algorithms.h"
 #include "run/checkpoint.h"
 #include "sim/registry.h"
+#include "cli/policy.h"
 #include "cli/verify.h"
 
 // src/cli/main.cc built a second time with -DSUPERL_FUZZ_CLI -Dmain=superl_cli_main: parses and
@@ -53,8 +54,18 @@ void checkpoint_input(const uint8_t* data, size_t size) {
     std::copy(ck.genome.begin(), ck.genome.end(), net.params());
     std::vector<float> x(net.nin(), 0.5f), y(net.nout());
     net.forward(x.data(), y.data());
-    // verify's acting network of it, on its task (rejects shapes that do not fit)
     const TaskInfo& info = task_info(ck.task);
+    // eval's and render's greedy policy of it: the learner built with its recorded head
+    // (rejects shapes and heads the algorithm does not build), then one action
+    try {
+      const std::unique_ptr<Policy> policy = checkpoint_policy(ck, nullptr, info, "fuzz.ckpt");
+      std::vector<float> obs(info.nobs, 0.5f), values(info.nact);
+      int index = 0;
+      policy->act(obs.data(), &index, values.data());
+    } catch (const Error& e) {
+      check_not_internal(e);
+    }
+    // verify's acting network of it, on its task (rejects shapes that do not fit)
     const VerifyTarget target = make_verify_target(ck, nullptr, info, "fuzz.ckpt");
     std::vector<double> xd(info.nobs, 0.0);
     std::vector<float> out(info.nact + 1);

@@ -118,8 +118,8 @@ namespace {
 
 class PpoPolicy final : public Policy {
  public:
-  PpoPolicy(const Mlp& actor, bool discrete)
-      : actor_(actor), discrete_(discrete), out_(actor.nout(), 0.0f) {}
+  PpoPolicy(const Mlp& actor, bool discrete, const PolicyHead& head)
+      : actor_(actor), discrete_(discrete), head_(head), out_(actor.nout(), 0.0f) {}
   int genome_size() const override { return actor_.nparams(); }
   float* genome() override { return actor_.params(); }
   const float* genome() const override { return actor_.params(); }
@@ -132,14 +132,16 @@ class PpoPolicy final : public Policy {
     }
   }
   std::unique_ptr<Policy> clone() const override {
-    return std::make_unique<PpoPolicy>(actor_, discrete_);
+    return std::make_unique<PpoPolicy>(actor_, discrete_, head_);
   }
   // the actor: tanh outputs are the greedy action itself (continuous), or the logits (discrete)
   const Mlp* network() const override { return &actor_; }
+  PolicyHead output_head() const override { return head_; }
 
  private:
   Mlp actor_;
   bool discrete_;
+  PolicyHead head_;  // ppo_head of the learner's task and config
   std::vector<float> out_;  // (nact) logits scratch
 };
 
@@ -497,7 +499,7 @@ void PpoLearner::update() {
 }
 
 std::unique_ptr<Policy> PpoLearner::make_policy() const {
-  return std::make_unique<PpoPolicy>(actor_, discrete_);
+  return std::make_unique<PpoPolicy>(actor_, discrete_, ppo_head(info_, cfg_));
 }
 
 void PpoLearner::genetic_update(const float* best, GeneticRule rule, double tau) {
@@ -626,9 +628,17 @@ void PpoLearner::load_state(Reader& r) {
 }
 
 PolicyHead ppo_head(const TaskInfo& info, const PpoConfig& cfg) {
-  PolicyHead h;
+  PolicyHead h;  // direct: the actor's outputs are the scores
+  h.nact = info.nact;
   h.scores = info.discrete ? "logits" : "mean actions";
   return h;
+}
+
+void ppo_apply_head(const PolicyHead& recorded, const TaskInfo& info, PpoConfig& cfg) {
+  const PolicyHead own = ppo_head(info, cfg);
+  if (recorded != own)
+    throw Error("its head (" + recorded.describe() + ") is not ppo's on task " + info.name +
+                " (" + own.describe() + ")");
 }
 
 std::unique_ptr<Learner> make_ppo(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed) {

@@ -156,6 +156,8 @@ QHead::QHead(int nact_, bool dueling_, bool c51, int natoms_, double vmin, doubl
   SUPERL_CHECK(nact >= 1 && natoms >= 1, "q head shape");
   if (c51) {
     SUPERL_CHECK(natoms >= 2 && natoms <= kMaxAtoms && vmax > vmin, "c51 support");
+    this->vmin = vmin;
+    this->vmax = vmax;
     const double dz = (vmax - vmin) / (natoms - 1);
     support.resize(natoms);
     for (int k = 0; k < natoms; ++k) support[k] = static_cast<float>(vmin + k * dz);
@@ -303,12 +305,59 @@ std::unique_ptr<Policy> RainbowPolicy::clone() const {
 // ---------------------------------------------------------------------------------------------
 // learner
 
-PolicyHead rainbow_head(const TaskInfo& info, const RainbowConfig& cfg) {
+namespace {
+
+// the one place where Rainbow's switches become a PolicyHead (the settings' head and the
+// policy's recorded one must agree field for field)
+PolicyHead head_of(int nact, bool dueling, bool c51, int atoms, double vmin, double vmax) {
   PolicyHead h;
-  h.kind = cfg.c51 ? PolicyHead::Kind::kDistributional
-                   : cfg.dueling ? PolicyHead::Kind::kDueling : PolicyHead::Kind::kDirect;
+  h.kind = c51 ? PolicyHead::Kind::kDistributional
+               : dueling ? PolicyHead::Kind::kDueling : PolicyHead::Kind::kDirect;
+  h.nact = nact;
+  h.dueling = dueling;
+  if (c51) {
+    h.atoms = atoms;
+    h.vmin = vmin;
+    h.vmax = vmax;
+  }
   h.scores = "Q values";
   return h;
+}
+
+}  // namespace
+
+PolicyHead RainbowPolicy::output_head() const {
+  return head_of(head_.nact, head_.dueling, head_.natoms > 1, head_.natoms, head_.vmin,
+                 head_.vmax);
+}
+
+PolicyHead rainbow_head(const TaskInfo& info, const RainbowConfig& cfg) {
+  return head_of(info.nact, cfg.dueling, cfg.c51, cfg.atoms, cfg.vmin, cfg.vmax);
+}
+
+void rainbow_apply_head(const PolicyHead& recorded, const TaskInfo& info, RainbowConfig& cfg) {
+  const std::string problem = recorded.problem();
+  if (!problem.empty()) throw Error("rainbow: its head is malformed: " + problem);
+  if (recorded.scores != "Q values")
+    throw Error("rainbow scores Q values, not " + recorded.scores);
+  if (recorded.nact != info.nact)
+    throw Error("its head scores " + std::to_string(recorded.nact) + " actions but task " +
+                info.name + " has " + std::to_string(info.nact));
+  const bool c51 = recorded.kind == PolicyHead::Kind::kDistributional;
+  // the ranges RainbowConfig::bind gives these keys
+  if (c51 && (recorded.atoms > kMaxAtoms || recorded.vmin < -1e6 || recorded.vmax > 1e6))
+    throw Error("a C51 head of " + std::to_string(recorded.atoms) + " atoms on [" +
+                std::to_string(recorded.vmin) + ", " + std::to_string(recorded.vmax) +
+                "] is outside rainbow.atoms <= " + std::to_string(kMaxAtoms) +
+                " and [-1e6, 1e6]");
+  cfg.dueling = recorded.dueling;
+  cfg.c51 = c51;
+  // without c51 the support keys are not read: they keep the config's values
+  if (c51) {
+    cfg.atoms = recorded.atoms;
+    cfg.vmin = recorded.vmin;
+    cfg.vmax = recorded.vmax;
+  }
 }
 
 void check_rainbow(const TaskInfo& info, const RainbowConfig& cfg) {

@@ -116,6 +116,10 @@ std::unique_ptr<Learner> make_rainbow(const TaskInfo& info, const RainbowConfig&
 void check_rainbow(const TaskInfo& info, const RainbowConfig& cfg);
 // the Q head: dueling or plain, or C51's distributions
 PolicyHead rainbow_head(const TaskInfo& info, const RainbowConfig& cfg);
+// cfg's dueling, c51, atoms, vmin and vmax set to a recorded head's (a checkpoint's); throws
+// Error with the reason for a head Rainbow does not build on the task (scores other than Q
+// values, another action count, a support out of the config's ranges)
+void rainbow_apply_head(const PolicyHead& recorded, const TaskInfo& info, RainbowConfig& cfg);
 
 // the shape of the Q head and its fixed maps (dueling combination, c51 expectation)
 struct QHead {
@@ -123,6 +127,7 @@ struct QHead {
   int natoms = 1;       // 1 without c51
   bool dueling = true;
   std::vector<float> support;  // (natoms) z_k, c51 only
+  double vmin = 0.0, vmax = 0.0;  // c51 only: the support's ends as configured (0 without)
 
   QHead() = default;
   QHead(int nact, bool dueling, bool c51, int natoms, double vmin, double vmax);
@@ -155,6 +160,7 @@ class RainbowPolicy : public Policy {
   const float* genome() const override { return net_.params(); }
   void act(const float* obs, int* index, float* values) override;
   std::unique_ptr<Policy> clone() const override;
+  PolicyHead output_head() const override;
   // q (nact) for obs (nobs)
   void q_values(const float* obs, float* q);
   // the dueling network whose parameters are the genome (Policy interface)

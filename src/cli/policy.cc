@@ -1,0 +1,100 @@
+#include "cli/policy.h"
+
+#include <algorithm>
+
+#include "core/error.h"
+#include "core/fs.h"
+
+namespace superl {
+
+namespace {
+
+std::string shape_text(const std::vector<int>& sizes) {
+  std::string s;
+  for (size_t i = 0; i < sizes.size(); ++i) s += (i ? "-" : "") + std::to_string(sizes[i]);
+  return s;
+}
+
+}  // namespace
+
+RunConfig checkpoint_settings(const PolicyCheckpoint& ck, const RunConfig* cfg,
+                              const TaskInfo& info, const std::string& label) {
+  const std::string where = "checkpoint " + label + ": ";
+  const AlgoSpec& algo = algo_spec(ck.algo);
+  RunConfig settings;
+  if (cfg) {
+    if (cfg->run.algo != ck.algo)
+      throw Error(where + "it is for algo " + ck.algo + " but the run's config says " +
+                  cfg->run.algo);
+    settings = *cfg;
+  } else {
+    settings.apply_algo_defaults(algo, info);
+  }
+  if (!ck.head) return settings;  // format 1 to 3: the config's head, or the defaults'
+  // the recorded head describes the floats of this file: it wins over the config's
+  try {
+    settings.learner().apply_head(*ck.head, info);
+  } catch (const Error& e) {
+    throw Error(where + e.what());
+  }
+  const PolicyHead made = settings.learner().head(info);
+  if (made != *ck.head)
+    throw Error(where + "its head (" + ck.head->describe() + ") is not one algo " + ck.algo +
+                " builds on task " + info.name + " (" + made.describe() + ")");
+  return settings;
+}
+
+std::unique_ptr<Policy> checkpoint_policy(const PolicyCheckpoint& ck, const RunConfig* cfg,
+                                          const TaskInfo& info, const std::string& label) {
+  const std::string where = "checkpoint " + label + ": ";
+  const RunConfig settings = checkpoint_settings(ck, cfg, info, label);
+  auto learner = make_learner(algo_spec(ck.algo), info, settings);
+  std::unique_ptr<Policy> policy = learner->make_policy();
+  const Mlp* net = policy->network();
+  if (!net || net->sizes() != ck.sizes || net->activations() != ck.acts ||
+      policy->genome_size() != static_cast<int>(ck.genome.size()))
+    throw Error(where + "network shape does not match task " + info.name + " with algo " +
+                ck.algo + " (the file's " + shape_text(ck.sizes) + ", the algo's " +
+                (net ? shape_text(net->sizes()) : std::string("none")) + ")");
+  // checkpoint_settings made the learner's head the recorded one
+  SUPERL_CHECK(!ck.head || policy->output_head() == *ck.head,
+               "a learner's policy head differs from its settings' head");
+  std::copy(ck.genome.begin(), ck.genome.end(), policy->genome());
+  return policy;
+}
+
+LoadedPolicy load_policy(const std::string& command, const std::string& run,
+                         const std::string& checkpoint, const std::string& scene_flag) {
+  if (run.empty() == checkpoint.empty())
+    throw UsageError(command + " needs exactly one of --run FOLDER or --checkpoint FILE");
+  std::string ckpt_path = checkpoint;
+  if (!checkpoint.empty() && !path_exists(checkpoint))
+    throw UsageError("--checkpoint " + checkpoint + ": no such file");
+  RunConfig cfg;
+  if (!run.empty()) {
+    if (!is_directory(run)) throw UsageError("--run " + run + ": not a folder");
+    ckpt_path = run + "/checkpoints/final.ckpt";
+    if (!path_exists(ckpt_path))
+      throw UsageError("--run " + run + ": no checkpoints/final.ckpt (not a finished run)");
+    cfg = load_run_config_file(run + "/config.toml");
+  }
+  const PolicyCheckpoint ck = load_checkpoint(ckpt_path);
+  if (run.empty()) {
+    cfg.run.task = ck.task;
+    cfg.run.algo = ck.algo;
+  }
+  if (ck.task != cfg.run.task || ck.algo != cfg.run.algo)
+    throw Error("checkpoint " + ckpt_path + " is " + ck.task + "/" + ck.algo +
+                " but the run's config says " + cfg.run.task + "/" + cfg.run.algo);
+  LoadedPolicy out;
+  out.algo = &algo_spec(ck.algo);
+  out.spec = &task_spec(ck.task);
+  const std::string scene = scene_flag.empty() ? cfg.run.scene : scene_flag;
+  out.loaded = load_task(out.spec->name, scene);
+  // a bare checkpoint: the algorithm's defaults, with the file's head over them
+  out.policy = checkpoint_policy(ck, run.empty() ? nullptr : &cfg, out.loaded.task->info(),
+                                 ckpt_path);
+  return out;
+}
+
+}  // namespace superl

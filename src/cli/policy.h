@@ -1,0 +1,40 @@
+// a checkpoint's policy for `eval`, `render` and `verify`: the run's settings (its config.toml,
+// or the algorithm's defaults for a bare --checkpoint) with the head the checkpoint records
+// (format 4 on, run/checkpoint.h) applied through the learner registry, so that the learner's
+// make_policy() reads the network's outputs as the run that wrote it did
+#pragma once
+#include <memory>
+#include <string>
+
+#include "rl/learner.h"
+#include "run/algorithms.h"
+#include "run/checkpoint.h"
+#include "sim/registry.h"
+
+namespace superl {
+
+// the settings a checkpoint's policy is built with: `cfg` (the run's resolved config; null: the
+// algorithm's defaults on the task) with the checkpoint's recorded head applied. Files of format
+// 1 to 3 record no head and keep the settings' own. Throws Error "checkpoint LABEL: <reason>"
+// for a head the algorithm's learner does not build on the task.
+RunConfig checkpoint_settings(const PolicyCheckpoint& ck, const RunConfig* cfg,
+                              const TaskInfo& info, const std::string& label);
+
+// the checkpoint's genome in a greedy Policy of its algorithm's learner, built with
+// checkpoint_settings(); throws Error naming the checkpoint when the learner's network has
+// another shape or head than the file's
+std::unique_ptr<Policy> checkpoint_policy(const PolicyCheckpoint& ck, const RunConfig* cfg,
+                                          const TaskInfo& info, const std::string& label);
+
+// a trained policy from --run FOLDER (its checkpoints/final.ckpt and config.toml) or
+// --checkpoint FILE, on its task's scene (or `scene`); `command` names the subcommand in messages
+struct LoadedPolicy {
+  const AlgoSpec* algo = nullptr;
+  const TaskSpec* spec = nullptr;
+  LoadedTask loaded;
+  std::unique_ptr<Policy> policy;
+};
+LoadedPolicy load_policy(const std::string& command, const std::string& run,
+                         const std::string& checkpoint, const std::string& scene);
+
+}  // namespace superl
