@@ -4,6 +4,7 @@
 
 #include "core/error.h"
 #include "core/fs.h"
+#include "run/run_folder.h"
 
 namespace superl {
 
@@ -83,9 +84,7 @@ LoadedPolicy load_policy(const std::string& command, const std::string& run,
     cfg.run.task = ck.task;
     cfg.run.algo = ck.algo;
   }
-  if (ck.task != cfg.run.task || ck.algo != cfg.run.algo)
-    throw Error("checkpoint " + ckpt_path + " is " + ck.task + "/" + ck.algo +
-                " but the run's config says " + cfg.run.task + "/" + cfg.run.algo);
+  check_checkpoint_run(ckpt_path, ck.task, ck.algo, cfg.run, "the run's config");
   LoadedPolicy out;
   out.algo = &algo_spec(ck.algo);
   out.spec = &task_spec(ck.task);

@@ -10,6 +10,7 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/fs.h"
+#include "run/run_folder.h"
 #include "run/algorithms.h"
 #include "rl/rainbow/rainbow.h"
 #include "sim/registry.h"
@@ -158,9 +159,7 @@ int run_verify(const VerifyOptions& opt) {
   const bool have_config = !folder.empty() && path_exists(folder + "/config.toml");
   if (have_config) {
     cfg = load_run_config_file(folder + "/config.toml");
-    if (cfg.run.task != ck.task || cfg.run.algo != ck.algo)
-      throw Error("checkpoint " + ckpt + " is " + ck.task + "/" + ck.algo + " but " + folder +
-                  "/config.toml says " + cfg.run.task + "/" + cfg.run.algo);
+    check_checkpoint_run(ckpt, ck.task, ck.algo, cfg.run, folder + "/config.toml");
   } else if (!ck.head) {
     // format 1 to 3 record no head: the algorithm's defaults say how to read the outputs
     std::fprintf(stderr, "verify: no config.toml for %s: assuming the %s defaults\n",

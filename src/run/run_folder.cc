@@ -96,6 +96,14 @@ double last_column(const std::string& row) {
   return comma == std::string::npos ? 0.0 : std::atof(row.c_str() + comma + 1);
 }
 
+void check_checkpoint_run(const std::string& path, const std::string& task,
+                          const std::string& algo, const RunSettings& run,
+                          const std::string& config) {
+  if (task != run.task || algo != run.algo)
+    throw Error("checkpoint " + path + " is " + task + "/" + algo + " but " + config + " says " +
+                run.task + "/" + run.algo);
+}
+
 void prune_checkpoints(const std::string& folder, int keep) {
   if (keep <= 0) return;
   const auto all = periodic_checkpoints(folder);

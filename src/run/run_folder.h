@@ -32,6 +32,12 @@ std::string config_text(const RunConfig& cfg);
 // the resolved config of a run folder (its config.toml); UsageError when the folder is not a run
 RunConfig read_run_config(const std::string& folder);
 
+// a checkpoint belongs to the run whose config names its task and algo: throws superl::Error
+// "checkpoint PATH is T/A but CONFIG says T'/A'" otherwise (`config` names the config file)
+void check_checkpoint_run(const std::string& path, const std::string& task,
+                          const std::string& algo, const RunSettings& run,
+                          const std::string& config);
+
 // the last column of a CSV row (wall_s)
 double last_column(const std::string& row);
 

@@ -134,9 +134,7 @@ void Trainer::resume() {
                      "/checkpoints to continue from (the run stopped before its first one)");
   const std::string path = folder + "/" + rel;
   TrainingCheckpoint ck = load_training_checkpoint(path);
-  if (ck.policy.task != rs.task || ck.policy.algo != rs.algo)
-    throw Error("checkpoint " + path + " is " + ck.policy.task + "/" + ck.policy.algo +
-                " but the run's config.toml says " + rs.task + "/" + rs.algo);
+  check_checkpoint_run(path, ck.policy.task, ck.policy.algo, rs, "the run's config.toml");
   const auto policy = learner_->make_policy();
   const Mlp* net = policy->network();
   if (ck.policy.sizes != net->sizes() || ck.policy.acts != net->activations())
