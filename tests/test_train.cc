@@ -13,6 +13,7 @@
 #include "run/algorithms.h"
 #include "run/checkpoint.h"
 #include "run/trainer.h"
+#include "evo/supe_rl/supe_rl.h"
 #include "run_helpers.h"
 
 using namespace superl;

@@ -2,7 +2,7 @@
 #pragma once
 #include <string>
 
-#include "evo/supe_rl/supe_rl.h"
+#include "evo/strategy.h"
 #include "rl/learner.h"
 
 namespace superl {
