@@ -15,7 +15,8 @@ namespace superl {
 namespace {
 
 // defaults < algorithm defaults < --config file < --set < explicit flags
-RunConfig resolve_config(const TrainFlags& f, std::string* toml_out) {
+RunConfig resolve_config(const TrainFlags& f, std::string* toml_out,
+                         std::shared_ptr<const Scene>* scene_out) {
   // the file may name the task and algorithm; flags win
   RunConfig probe;
   {
@@ -45,9 +46,10 @@ RunConfig resolve_config(const TrainFlags& f, std::string* toml_out) {
   cfg.run.scene = scene;
   if (f.seed_opt->count()) cfg.run.seed = f.seed;
   if (f.episodes_opt->count()) cfg.run.episodes = f.episodes;
-  if (cfg.run.episodes <= 0) cfg.run.episodes = spec.default_episodes;
+  cfg.resolve_defaults();
   validate_run_config(algo, info, cfg);  // before any run folder exists
   if (toml_out) *toml_out = c.to_toml();
+  if (scene_out) *scene_out = loaded.scene;  // compiled once: the trainer takes it
   return cfg;
 }
 
@@ -132,7 +134,7 @@ TrainOptions train_options(const TrainFlags& f) {
     opt.resume = f.resume;
     opt.episodes = f.episodes_opt->count() ? f.episodes : 0;
   } else {
-    opt.config = resolve_config(f, &opt.config_text);
+    opt.config = resolve_config(f, &opt.config_text, &opt.scene);
     opt.out = f.out;
   }
   opt.threads = f.threads;

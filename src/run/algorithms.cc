@@ -102,6 +102,10 @@ const StrategySettings* RunConfig::strategy() const {
   return const_cast<RunConfig*>(this)->strategy();
 }
 
+void RunConfig::resolve_defaults() {
+  if (run.episodes <= 0) run.episodes = task_spec(run.task).default_episodes;
+}
+
 void RunConfig::apply_algo_defaults(const AlgoSpec& algo, const TaskInfo& info) {
   run.algo = algo.name;
   run.task = info.name;

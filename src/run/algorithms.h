@@ -53,6 +53,8 @@ class RunConfig {
   RunConfig(RunConfig&&) = default;
   RunConfig& operator=(RunConfig&&) = default;
 
+  // the defaults that depend on the task, in one place: run.episodes 0 becomes the task's budget
+  void resolve_defaults();
   // run.algo and run.task set, the algorithm's parts at their defaults and its presets applied
   void apply_algo_defaults(const AlgoSpec& algo, const TaskInfo& info);
   // the [run] keys and the sections run.algo reads; the other algorithms' sections are ignored

@@ -94,7 +94,9 @@ Trainer::Trainer(const TrainOptions& opt)
       cfg_(opt.resume.empty() ? opt.config : read_run_config(opt.resume)),
       algo_(algo_spec(cfg_.run.algo)),
       spec_(task_spec(cfg_.run.task)),
-      loaded_(load_task(cfg_.run.task, cfg_.run.scene)),
+      loaded_(opt.scene && opt.resume.empty()
+                  ? LoadedTask{opt.scene, spec_.make(opt.scene)}
+                  : load_task(cfg_.run.task, cfg_.run.scene)),
       seed_(static_cast<uint64_t>(cfg_.run.seed)) {
   if (opt.checkpoint_every < 0)
     throw UsageError("--checkpoint-every must be >= 0 (got " +
@@ -109,8 +111,7 @@ Trainer::Trainer(const TrainOptions& opt)
     SUPERL_CHECK(opt.videos != nullptr, "--video-every without a renderer");
     opt.videos->check(*loaded_.scene);
   }
-  // the one place a run's defaults are resolved: the task's episode budget
-  if (cfg_.run.episodes <= 0) cfg_.run.episodes = spec_.default_episodes;
+  cfg_.resolve_defaults();
   const TaskInfo& info = loaded_.task->info();
   learner_ = make_learner(algo_, info, cfg_);
   const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();

@@ -29,6 +29,9 @@ class EpisodeVideos {
 struct TrainOptions {
   RunConfig config;             // resolved hyper-parameters (and task, algo, seed, episodes)
   std::string config_text;      // the resolved config.toml
+  // the compiled scene of config.run.scene when the caller has it (the CLI compiled it to read
+  // the task's sizes), so that a run compiles its scene once; null: train() loads it
+  std::shared_ptr<const Scene> scene;
   std::string out = "runs";     // parent folder of run folders
   // resume: continue this run folder from its newest checkpoint, with the hyper-parameters of
   // its config.toml (config, config_text and out are then not used), truncating its CSVs back
