@@ -243,6 +243,17 @@ GeneticConfig scripted_config() {
   return cfg;
 }
 
+// a script of 2-step episodes: member m reaches successes[m] targets and ends each episode
+// with reward last_reward[m]
+std::shared_ptr<Script> script_of(const std::vector<int>& successes,
+                                  const std::vector<double>& last_reward) {
+  auto script = std::make_shared<Script>();
+  script->episode_length = 2;
+  script->successes = successes;
+  script->last_reward = last_reward;
+  return script;
+}
+
 constexpr uint64_t kSeed = 77;
 
 // one generation with the script's successes and rewards
@@ -275,10 +286,7 @@ TEST_CASE("genetic selection: a tie with the agent keeps the agent", "[genetic-r
   };
   for (const Case& c : cases) {
     DYNAMIC_SECTION(c.name) {
-      auto script = std::make_shared<Script>();
-      script->episode_length = 2;
-      script->successes = c.successes;
-      script->last_reward = c.last_reward;
+      auto script = script_of(c.successes, c.last_reward);
       const TaskSpec spec = stub_spec(script);
       const GeneticConfig cfg = scripted_config();
       SupeRl ev(spec, nullptr, cfg, kSeed, 1);
@@ -324,10 +332,7 @@ TEST_CASE("genetic selection among children: most targets, then higher reward, t
   };
   for (const Case& c : cases) {
     DYNAMIC_SECTION(c.name) {
-      auto script = std::make_shared<Script>();
-      script->episode_length = 2;
-      script->successes = c.successes;
-      script->last_reward = c.last_reward;
+      auto script = script_of(c.successes, c.last_reward);
       const TaskSpec spec = stub_spec(script);
       const GeneticConfig cfg = scripted_config();
       SupeRl ev(spec, nullptr, cfg, kSeed, 1);
