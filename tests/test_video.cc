@@ -138,7 +138,9 @@ class ScopedPath {
 }  // namespace
 
 TEST_CASE("both scenes render non-blank frames that change over time", "[video]") {
-  for (const TaskSpec& spec : task_specs()) {
+  // the two tasks by name: what is expected (a laser, a moving sea, motion at rest) is theirs
+  for (const char* name : {"indoor", "aquatic"}) {
+    const TaskSpec& spec = task_spec(name);
     DYNAMIC_SECTION(spec.name) {
       LoadedTask lt = load_task(spec.name);
       Task& task = *lt.task;
