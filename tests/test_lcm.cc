@@ -376,7 +376,7 @@ TEST_CASE("lcm sink publishes one message per record over memq", "[lcm]") {
   CHECK(g.episode == 10);
   CHECK(g.mut_p == 0.75);
   CHECK(g.n_members == 4);
-  CHECK(g.member_fitness == std::vector<int32_t>{3, 1, 6, 6});
+  CHECK(g.member_fitness == std::vector<double>{3, 1, 6, 6});
   CHECK(g.member_reward == std::vector<double>{-1.5, -0.5, 0.5, 1.5});
   CHECK(g.member_dense_reward == std::vector<double>{0.0, 0.25, 0.5, 0.75});
   CHECK(g.agent_fitness == 3);

@@ -233,20 +233,15 @@ class LcmSink : public MetricsSink {
     m.member_fitness.resize(o.members.size());
     m.member_reward.resize(o.members.size());
     m.member_dense_reward.resize(o.members.size());
-    // the message's fitness fields are whole numbers (int32): exact for targets reached; a
-    // task scored by its return would need a double field in tools/lcmtypes/genetic_t.lcm (it
-    // is rounded here until then)
-    auto whole = [](double f) {
-      return static_cast<int32_t>(std::lround(std::max(-2e9, std::min(2e9, f))));
-    };
-    m.best_fitness = o.members.empty() ? 0 : whole(o.members[0].fitness);
+    // fitness as the task scores it: whole for targets reached, any value for a return
+    m.best_fitness = o.members.empty() ? 0.0 : o.members[0].fitness;
     for (size_t i = 0; i < o.members.size(); ++i) {
-      m.member_fitness[i] = whole(o.members[i].fitness);
+      m.member_fitness[i] = o.members[i].fitness;
       m.member_reward[i] = o.members[i].reward;
       m.member_dense_reward[i] = o.members[i].dense_reward;
       m.best_fitness = std::max(m.best_fitness, m.member_fitness[i]);
     }
-    m.agent_fitness = o.members.empty() ? 0 : whole(o.members[0].fitness);
+    m.agent_fitness = o.members.empty() ? 0.0 : o.members[0].fitness;
     m.winner = o.winner;
     m.updated = o.updated;
     m.cumulative_updates = g.cumulative_updates;
