@@ -668,7 +668,7 @@ TEST_CASE("no sharing when share_experience is off or the learner is on-policy",
 }
 
 // ---------------------------------------------------------------------------------------------
-// presets (rl/algos.cc) and the rules' arithmetic
+// presets (run/algorithms.cc) and the rules' arithmetic
 
 TEST_CASE("each algorithm's genetic preset", "[genetic-rules]") {
   struct Preset {

@@ -11,7 +11,7 @@
 //
 // A change that moves numbers on purpose refreshes the table in the same commit: run
 //   SUPERL_GOLDEN_PRINT=1 build/superl_tests "[golden]"
-// and paste the printed rows (and raise kNumericsVersion in the trainer, so that runs do not
+// and paste the printed rows (and raise kNumericsVersion in run/run_state.h, so that runs do not
 // resume across the change).
 #include <catch2/catch.hpp>
 
