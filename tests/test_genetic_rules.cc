@@ -243,12 +243,13 @@ GeneticConfig scripted_config() {
   return cfg;
 }
 
-// a script of 2-step episodes: member m reaches successes[m] targets and ends each episode
-// with reward last_reward[m]
+// a script of `episode_length`-step episodes: member m reaches successes[m] targets and ends
+// each episode with reward last_reward[m]
 std::shared_ptr<Script> script_of(const std::vector<int>& successes,
-                                  const std::vector<double>& last_reward) {
+                                  const std::vector<double>& last_reward,
+                                  int episode_length = 2) {
   auto script = std::make_shared<Script>();
-  script->episode_length = 2;
+  script->episode_length = episode_length;
   script->successes = successes;
   script->last_reward = last_reward;
   return script;
@@ -554,10 +555,7 @@ TEST_CASE("genetic.csv writes whole fitness values as integers, returns with 6 d
 TEST_CASE("trans_p = 1 shares every transition of the winner and none of the others",
           "[genetic-rules]") {
   // 3 children, 3 episodes of 5 steps; child 2 wins (2 targets against 1); two threads
-  auto script = std::make_shared<Script>();
-  script->episode_length = 5;
-  script->successes = {0, 1, 2, 1};
-  script->last_reward = {0.0, 0.5, 0.5, 1.0};
+  auto script = script_of({0, 1, 2, 1}, {0.0, 0.5, 0.5, 1.0}, 5);
   GeneticConfig cfg = scripted_config();
   cfg.population = 3;
   cfg.eval_episodes = 3;
@@ -594,10 +592,7 @@ TEST_CASE("trans_p = 0.1 shares about a tenth of the winner's transitions, only 
   // 10 generations, child 1 wins each; 5 episodes x 1000 steps = 5000 winner transitions each,
   // T = 50000 in all. Shared ~ Binomial(T, 0.1): mean 5000, sd sqrt(T*0.1*0.9) = 67.1;
   // tolerance 4 sd = 268
-  auto script = std::make_shared<Script>();
-  script->episode_length = 1000;
-  script->successes = {0, 2, 1, 1};
-  script->last_reward = {0.0, 0.0, 0.0, 0.0};
+  auto script = script_of({0, 2, 1, 1}, {0.0, 0.0, 0.0, 0.0}, 1000);
   GeneticConfig cfg = scripted_config();
   cfg.population = 3;
   cfg.eval_episodes = 5;
@@ -629,10 +624,7 @@ TEST_CASE("trans_p = 0.1 shares about a tenth of the winner's transitions, only 
 
 TEST_CASE("no sharing when share_experience is off or the learner is on-policy",
           "[genetic-rules]") {
-  auto script = std::make_shared<Script>();
-  script->episode_length = 3;
-  script->successes = {0, 0, 0, 1};
-  script->last_reward = {0.0, 0.0, 0.0, 0.0};
+  auto script = script_of({0, 0, 0, 1}, {0.0, 0.0, 0.0, 0.0}, 3);
   GeneticConfig cfg = scripted_config();
   cfg.population = 3;
   cfg.eval_episodes = 2;

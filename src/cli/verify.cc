@@ -9,6 +9,7 @@
 #include "cli/policy.h"
 #include "core/config.h"
 #include "core/error.h"
+#include "core/json.h"
 #include "core/fs.h"
 #include "run/run_folder.h"
 #include "run/algorithms.h"
@@ -25,18 +26,6 @@ std::string parent(const std::string& path) {
   return s == std::string::npos ? "." : (s == 0 ? "/" : path.substr(0, s));
 }
 
-std::string json_string(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\', o += c;
-    else if (static_cast<unsigned char>(c) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-      o += buf;
-    } else o += c;
-  }
-  return o + "\"";
-}
 
 std::string num(double v, int precision = 17) {
   if (!std::isfinite(v)) return "null";

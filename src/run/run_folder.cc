@@ -8,6 +8,7 @@
 
 #include "core/build_info.h"
 #include "core/error.h"
+#include "core/json.h"
 #include "core/fs.h"
 #include "run/checkpoint.h"
 #include "run/trainer.h"
@@ -25,23 +26,6 @@ std::string timestamp() {
   return buf;
 }
 
-// a JSON string literal: quotes, backslashes and control characters escaped
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (unsigned char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += static_cast<char>(c);
-    } else if (c < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", c);
-      out += buf;
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  return out + "\"";
-}
 
 }  // namespace
 
@@ -133,8 +117,8 @@ std::string summary_json(const TrainResult& r, const RunSettings& s) {
   std::ostringstream os;
   os.precision(6);
   os << "{\n"
-     << "  \"task\": \"" << s.task << "\",\n"
-     << "  \"algo\": \"" << s.algo << "\",\n"
+     << "  \"task\": " << json_string(s.task) << ",\n"
+     << "  \"algo\": " << json_string(s.algo) << ",\n"
      << "  \"seed\": " << s.seed << ",\n"
      << "  \"episodes\": " << r.episodes << ",\n"
      << "  \"final_success_rate\": " << r.final_success_rate << ",\n"

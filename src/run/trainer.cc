@@ -79,6 +79,7 @@ class Trainer {
   TrainResult result_;
   int episodes_ = 0;           // the episode target
   double wall_offset_ = 0.0;   // wall seconds of the sessions before this one (resume)
+  uint32_t resumed_format_ = 0;  // the format of the checkpoint a resumed run started from
   std::unique_ptr<CsvSink> csv_;
   std::vector<MetricsSink*> sinks_;
   std::unique_ptr<RolloutScratch> scratch_;
@@ -142,6 +143,7 @@ void Trainer::resume() {
     throw Error("checkpoint " + path + ": network " +
                 Mlp(ck.policy.sizes, ck.policy.acts).describe() + " does not match task " +
                 rs.task + " with algo " + rs.algo + " (" + net->describe() + ")");
+  resumed_format_ = ck.version;
   ResumeCheck check;
   check.format = ck.version;
   check.values = config_values_;
@@ -182,10 +184,8 @@ void Trainer::resume() {
 
 void Trainer::open() {
   const bool resuming = !opt_.resume.empty();
-  int upgrade_from = 0;
   if (resuming) {
     resume();
-    upgrade_from = load_checkpoint_header(result_.folder + "/" + result_.checkpoint).version;
   } else {
     // the run folder first, so the user knows where to look
     result_.folder = make_run_folder(opt_.out, cfg_.run);
@@ -207,7 +207,7 @@ void Trainer::open() {
   run_info.seed = cfg_.run.seed;
   run_info.episodes = episodes_;
   for (MetricsSink* s : sinks_) s->begin(run_info);
-  if (resuming && upgrade_from < 3) write_checkpoint(result_.checkpoint);
+  if (resuming && resumed_format_ < 3) write_checkpoint(result_.checkpoint);
   wall_.reset();
 }
 
