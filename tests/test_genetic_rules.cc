@@ -258,10 +258,10 @@ std::shared_ptr<Script> script_of(const std::vector<int>& successes,
 constexpr uint64_t kSeed = 77;
 
 // one generation with the script's successes and rewards
-GeneticOutcome run_scripted(SupeRl& ev, StubLearner& learner, Script& script,
+SupeRlOutcome run_scripted(SupeRl& ev, StubLearner& learner, Script& script,
                             const GeneticConfig& cfg, int generation) {
   script.new_generation(member_genomes(agent_genome(), cfg, kSeed, generation, 0.0));
-  GeneticOutcome out = ev.generation(learner, 0.0, generation);
+  SupeRlOutcome out = ev.step(learner, 0.0, generation);
   INFO("stub errors: a genome not found (mutation key changed?) or a bad action");
   REQUIRE(script.errors.load() == 0);
   REQUIRE(static_cast<int>(out.members.size()) == cfg.population + 1);
@@ -292,7 +292,7 @@ TEST_CASE("genetic selection: a tie with the agent keeps the agent", "[genetic-r
       const GeneticConfig cfg = scripted_config();
       SupeRl ev(spec, nullptr, cfg, kSeed, 1);
       StubLearner learner(agent_genome(), script, true);
-      GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 3);
+      SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, 3);
       // the bookkeeping: targets, summed reward (4 episodes x last_reward), 4 x 2 steps
       for (int m = 0; m <= cfg.population; ++m) {
         INFO("member " << m);
@@ -338,7 +338,7 @@ TEST_CASE("genetic selection among children: most targets, then higher reward, t
       const GeneticConfig cfg = scripted_config();
       SupeRl ev(spec, nullptr, cfg, kSeed, 1);
       StubLearner learner(agent_genome(), script, true);
-      GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 5);
+      SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, 5);
       for (int m = 0; m <= cfg.population; ++m) {
         INFO("member " << m);
         CHECK(out.members[m].fitness == c.successes[m]);
@@ -371,7 +371,7 @@ TEST_CASE("the genetic update gets the preset's rule and tau' (grainbow)", "[gen
   const TaskSpec spec = stub_spec(script);
   SupeRl ev(spec, nullptr, cfg, kSeed, 1);
   StubLearner learner(agent_genome(), script, true);
-  GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 0);
+  SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, 0);
   CHECK(out.winner == 2);
   REQUIRE(learner.genetic_updates == 1);
   CHECK(learner.last_rule == GeneticRule::kCopyAgentSoftTarget);
@@ -393,7 +393,7 @@ TEST_CASE("a non-finite winner is never applied", "[genetic-rules]") {
       const TaskSpec spec = stub_spec(script);
       SupeRl ev(spec, nullptr, cfg, kSeed, 1);
       StubLearner learner(agent_genome(), script, true);
-      GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 2);
+      SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, 2);
       // the precondition: the winner really carries one non-finite weight
       int nonfinite = 0;
       for (float w : script->genomes[2]) nonfinite += std::isfinite(w) ? 0 : 1;
@@ -500,7 +500,7 @@ TEST_CASE("Supe-RL over a return-scored task: the highest return wins, ties keep
       const GeneticConfig cfg = scripted_config();
       SupeRl ev(spec, nullptr, cfg, kSeed, 1);
       StubLearner learner(agent_genome(), script, false);
-      GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 1);
+      SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, 1);
       for (int m = 0; m <= cfg.population; ++m) {
         INFO("member " << m);
         CHECK(out.members[m].fitness == 4.0 * c.last_reward[m]);
@@ -516,24 +516,31 @@ TEST_CASE("genetic.csv writes whole fitness values as integers, returns with 6 d
   test::TempRoot tmp;
   auto record = [](int episode, int generation, double mut_p, std::vector<double> fitness,
                    int winner) {
-    GeneticRecord g;
-    g.episode = episode;
-    g.cumulative_updates = 1;
-    g.evaluations = generation + 1;
-    g.outcome.generation = generation;
-    g.outcome.mut_p = mut_p;
+    SupeRlOutcome o;
+    o.generation = generation;
+    o.mut_p = mut_p;
     for (double f : fitness) {
       MemberResult m;
       m.fitness = f;
-      g.outcome.members.push_back(m);
+      o.members.push_back(m);
     }
-    g.outcome.winner = winner;
-    g.outcome.updated = winner != 0;
-    g.outcome.wall_seconds = 0.25;
+    o.winner = winner;
+    o.updated = winner != 0;
+    o.wall_seconds = 0.25;
+    GeneticRecord g;
+    g.strategy = "supe_rl";
+    g.episode = episode;
+    g.generation = generation;
+    g.cumulative_updates = 1;
+    g.evaluations = generation + 1;
+    g.report = SupeRl::report(o, o.updated ? 0 : 1);
     return g;
   };
+  const std::vector<std::string> columns = {
+      "generation", "mut_p",   "agent_fitness",      "best_fitness", "winner",
+      "updated",    "cumulative_updates", "transitions_shared", "eval_wall_s"};
   {
-    CsvSink sink(tmp.path, true);
+    CsvSink sink(tmp.path, columns);
     sink.genetic(record(10, 0, 0.75, {7, 3, 7}, 0));             // targets reached
     sink.genetic(record(20, 1, 0.4, {-12.5, -3.25, -20.0}, 1));  // returns, all negative
     sink.genetic(record(30, 2, 0.1, {0, 0}, 0));
@@ -541,7 +548,8 @@ TEST_CASE("genetic.csv writes whole fitness values as integers, returns with 6 d
   }
   const std::vector<std::string> rows = test::lines_of(tmp.path + "/genetic.csv");
   REQUIRE(rows.size() == 4u);
-  CHECK(rows[0] == std::string(CsvSink::genetic_header()));
+  CHECK(rows[0] == "episode,generation,mut_p,agent_fitness,best_fitness,winner,updated,"
+                   "cumulative_updates,transitions_shared,eval_wall_s");
   // episode,generation,mut_p,agent_fitness,best_fitness,winner,updated,cumulative_updates,
   // transitions_shared,eval_wall_s
   CHECK(rows[1] == "10,0,0.750,7,7,0,0,1,0,0.250");
@@ -563,7 +571,7 @@ TEST_CASE("trans_p = 1 shares every transition of the winner and none of the oth
   const TaskSpec spec = stub_spec(script);
   SupeRl ev(spec, nullptr, cfg, kSeed, 2);
   StubLearner learner(agent_genome(), script, true);
-  GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 4);
+  SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, 4);
   REQUIRE(out.winner == 2);
   REQUIRE(out.updated);
   CHECK(learner.add_calls == 1);
@@ -603,7 +611,7 @@ TEST_CASE("trans_p = 0.1 shares about a tenth of the winner's transitions, only 
   long total = 0;
   for (int g = 0; g < 10; ++g) {
     learner.shared.clear();
-    GeneticOutcome out = run_scripted(ev, learner, *script, cfg, g);
+    SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, g);
     REQUIRE(out.winner == 1);
     REQUIRE(out.updated);
     CHECK(out.transitions_shared == static_cast<int>(learner.shared.size()));
@@ -634,7 +642,7 @@ TEST_CASE("no sharing when share_experience is off or the learner is on-policy",
     cfg.share_experience = false;
     SupeRl ev(spec, nullptr, cfg, kSeed, 1);
     StubLearner learner(agent_genome(), script, true);
-    GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 1);
+    SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, 1);
     CHECK(out.winner == 3);
     CHECK(out.updated);
     CHECK(learner.add_calls == 0);
@@ -644,7 +652,7 @@ TEST_CASE("no sharing when share_experience is off or the learner is on-policy",
     cfg.trans_p = 0.0;
     SupeRl ev(spec, nullptr, cfg, kSeed, 1);
     StubLearner learner(agent_genome(), script, true);
-    GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 1);
+    SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, 1);
     CHECK(out.updated);
     CHECK(learner.add_calls == 0);
     CHECK(out.transitions_shared == 0);
@@ -652,7 +660,7 @@ TEST_CASE("no sharing when share_experience is off or the learner is on-policy",
   SECTION("add_experience refuses (on-policy)") {
     SupeRl ev(spec, nullptr, cfg, kSeed, 1);
     StubLearner learner(agent_genome(), script, false);
-    GeneticOutcome out = run_scripted(ev, learner, *script, cfg, 1);
+    SupeRlOutcome out = run_scripted(ev, learner, *script, cfg, 1);
     CHECK(out.updated);
     CHECK(learner.add_calls == 1);
     CHECK(out.transitions_shared == 0);  // offered, refused, not counted

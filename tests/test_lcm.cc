@@ -55,21 +55,21 @@ genetic_t sample_genetic() {
   genetic_t m;
   m.utime = 1700000000654321;
   m.run_id = "indoor__sgrainbow__3__x";
+  m.strategy = "supe_rl";
   m.episode = 50;
   m.generation = 4;
-  m.mut_p = 0.4;
   m.n_members = 3;
   m.member_fitness = {2, 5, 1};
   m.member_reward = {0.5, 3.5, -1.0};
   m.member_dense_reward = {1.25, 2.5, -0.5};
-  m.agent_fitness = 2;
   m.best_fitness = 5;
-  m.winner = 1;
   m.updated = 1;
   m.cumulative_updates = 3;
   m.evaluations = 5;
-  m.transitions_shared = 17;
   m.eval_wall_s = 0.75;
+  m.n_values = 2;
+  m.names = {"mut_p", "winner"};
+  m.values = {0.4, 1};
   return m;
 }
 
@@ -183,22 +183,24 @@ EpisodeRecord sample_record(int episode) {
 
 GeneticRecord sample_genetic_record() {
   GeneticRecord g;
+  g.strategy = "supe_rl";
   g.episode = 10;
+  g.generation = 0;
   g.cumulative_updates = 1;
   g.evaluations = 1;
-  g.outcome.generation = 0;
-  g.outcome.mut_p = 0.75;
-  g.outcome.members.resize(4);
+  GenerationReport& r = g.report;
+  r.members.resize(4);
   const int fitness[] = {3, 1, 6, 6};
   for (int i = 0; i < 4; ++i) {
-    g.outcome.members[i].fitness = fitness[i];
-    g.outcome.members[i].reward = i - 1.5;
-    g.outcome.members[i].dense_reward = 0.25 * i;
+    r.members[i].fitness = fitness[i];
+    r.members[i].reward = i - 1.5;
+    r.members[i].dense_reward = 0.25 * i;
   }
-  g.outcome.winner = 2;
-  g.outcome.updated = true;
-  g.outcome.transitions_shared = 30;
-  g.outcome.wall_seconds = 1.5;
+  r.updated = true;
+  r.wall_seconds = 1.5;
+  using F = MetricValue::Format;
+  r.row = {{"mut_p", 0.75, F::kFixed3}, {"winner", 2, F::kInteger},
+           {"transitions_shared", 30, F::kInteger}};
   return g;
 }
 
@@ -260,20 +262,20 @@ TEST_CASE("lcm types round-trip through encode and decode", "[lcm]") {
     CHECK(b.utime == a.utime);
     CHECK(b.run_id == a.run_id);
     CHECK(b.episode == a.episode);
+    CHECK(b.strategy == "supe_rl");
     CHECK(b.generation == a.generation);
-    CHECK(b.mut_p == a.mut_p);
     CHECK(b.n_members == 3);
     CHECK(b.member_fitness == a.member_fitness);
     CHECK(b.member_reward == a.member_reward);
     CHECK(b.member_dense_reward == a.member_dense_reward);
-    CHECK(b.agent_fitness == a.agent_fitness);
     CHECK(b.best_fitness == a.best_fitness);
-    CHECK(b.winner == a.winner);
     CHECK(b.updated == a.updated);
     CHECK(b.cumulative_updates == a.cumulative_updates);
     CHECK(b.evaluations == a.evaluations);
-    CHECK(b.transitions_shared == a.transitions_shared);
     CHECK(b.eval_wall_s == a.eval_wall_s);
+    CHECK(b.n_values == 2);
+    CHECK(b.names == a.names);
+    CHECK(b.values == a.values);
   }
   {
     const learner_t a = sample_learner();
@@ -373,20 +375,22 @@ TEST_CASE("lcm sink publishes one message per record over memq", "[lcm]") {
   REQUIRE(c.genetics.size() == 1);
   const genetic_t& g = c.genetics[0];
   CHECK(g.run_id == run.run_id);
+  CHECK(g.strategy == "supe_rl");
   CHECK(g.episode == 10);
-  CHECK(g.mut_p == 0.75);
+  CHECK(g.generation == 0);
   CHECK(g.n_members == 4);
   CHECK(g.member_fitness == std::vector<double>{3, 1, 6, 6});
   CHECK(g.member_reward == std::vector<double>{-1.5, -0.5, 0.5, 1.5});
   CHECK(g.member_dense_reward == std::vector<double>{0.0, 0.25, 0.5, 0.75});
-  CHECK(g.agent_fitness == 3);
   CHECK(g.best_fitness == 6);
-  CHECK(g.winner == 2);
   CHECK(g.updated == 1);
   CHECK(g.cumulative_updates == 1);
   CHECK(g.evaluations == 1);
-  CHECK(g.transitions_shared == 30);
   CHECK(g.eval_wall_s == 1.5);
+  // the strategy's row, in its order
+  CHECK(g.n_values == 3);
+  CHECK(g.names == std::vector<std::string>{"mut_p", "winner", "transitions_shared"});
+  CHECK(g.values == std::vector<double>{0.75, 2, 30});
   REQUIRE(c.learners.size() == 1);
   const learner_t& l = c.learners[0];
   CHECK(l.episode == 10);
@@ -615,5 +619,24 @@ TEST_CASE("a training run over memq publishes one episode message per episodes.c
     CHECK(m.success_rate == Approx(std::stod(rows[i][7])).margin(1e-4));
     CHECK(m.run_id == r.folder.substr(r.folder.find_last_of('/') + 1));
   }
-  CHECK(c.genetics.size() == 2);  // evaluations after episodes 4 and 8
+  REQUIRE(c.genetics.size() == 2);  // evaluations after episodes 4 and 8
+  // SUPERL_GENETIC carries genetic.csv's columns by name, with the same values
+  const auto genetic = csv_rows(r.folder + "/genetic.csv");
+  std::vector<std::string> header;
+  {
+    std::stringstream ss(test::lines_of(r.folder + "/genetic.csv").at(0));
+    for (std::string c; std::getline(ss, c, ',');) header.push_back(c);
+  }
+  REQUIRE(genetic.size() == 2);
+  for (size_t i = 0; i < 2; ++i) {
+    const genetic_t& m = c.genetics[i];
+    CHECK(m.strategy == "supe_rl");
+    CHECK(m.episode == std::stoi(genetic[i][0]));
+    REQUIRE(m.n_values + 1 == static_cast<int>(header.size()));
+    for (int v = 0; v < m.n_values; ++v) {
+      INFO("column " << header[v + 1]);
+      CHECK(m.names[v] == header[v + 1]);
+      CHECK(m.values[v] == Approx(std::stod(genetic[i][v + 1])).margin(1e-3));
+    }
+  }
 }

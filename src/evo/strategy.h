@@ -18,25 +18,44 @@ namespace superl {
 class Writer;
 class Reader;
 
-// what a generation did, as genetic.csv and SUPERL_GENETIC report it
-struct GeneticOutcome {
-  int generation = 0;
-  double mut_p = 0.0;
-  std::vector<MemberResult> members;  // [0] is the agent, [1..N] the children
-  int winner = 0;                     // index into members; 0 when the agent keeps its place
-  bool updated = false;               // the learner moved towards a member
-  int transitions_shared = 0;         // transitions the learner took from the evaluation
-  double wall_seconds = 0.0;
+// one column of a strategy's metrics row: genetic.csv writes it after the trainer's "episode"
+// column, SUPERL_GENETIC carries it in names/values
+struct MetricValue {
+  enum class Format {
+    kInteger,  // "%d" of the rounded value
+    kFixed3,   // "%.3f"
+    kFitness,  // a whole number (targets reached) as an integer, any other with 6 decimals
+  };
+  std::string name;
+  double value = 0.0;
+  Format format = Format::kFixed3;
+};
+
+// what the trainer tells a generation
+struct GenerationContext {
+  int generation = 0;         // counts from 0 and keys every random stream of the generation
+  double success_rate = 0.0;  // the learner's over the last 100 training episodes
+  int updates_so_far = 0;     // generations before this one that moved the learner
+};
+
+// what a generation did, as every population strategy reports it
+struct GenerationReport {
+  std::vector<MemberResult> members;  // every member evaluated, in the strategy's own order
+  bool updated = false;               // the learner moved (the run counts genetic updates)
+  std::vector<MetricValue> row;       // the strategy's columns, as columns() names them
+  double wall_seconds = 0.0;          // of the whole generation
 };
 
 class PopulationStrategy {
  public:
   virtual ~PopulationStrategy() = default;
+  // the names of its metrics row (genetic.csv's header after "episode"), the same every
+  // generation
+  virtual std::vector<std::string> columns() const = 0;
   // whether a generation follows training episode `episode` (1-based)
   virtual bool due(int episode) const = 0;
-  // one generation over `learner`; success_rate is the learner's over the last 100 episodes;
-  // `generation` counts from 0 and keys every random stream of the generation
-  virtual GeneticOutcome generation(Learner& learner, double success_rate, int generation) = 0;
+  // one generation over `learner`
+  virtual GenerationReport generation(Learner& learner, const GenerationContext& context) = 0;
   // what carries over from one generation to the next (the trainer keeps the counters),
   // for checkpoints; load_state() throws superl::Error naming the field that does not fit
   virtual void save_state(Writer& w) const = 0;

@@ -222,32 +222,34 @@ class LcmSink : public MetricsSink {
 
   void genetic(const GeneticRecord& g) override {
     if (!lcm_) return;
-    const GeneticOutcome& o = g.outcome;
+    const GenerationReport& r = g.report;
     genetic_t m;
     m.utime = now_utime();
     m.run_id = run_.run_id;
+    m.strategy = g.strategy;
     m.episode = g.episode;
-    m.generation = o.generation;
-    m.mut_p = o.mut_p;
-    m.n_members = static_cast<int32_t>(o.members.size());
-    m.member_fitness.resize(o.members.size());
-    m.member_reward.resize(o.members.size());
-    m.member_dense_reward.resize(o.members.size());
+    m.generation = g.generation;
+    m.n_members = static_cast<int32_t>(r.members.size());
+    m.member_fitness.resize(r.members.size());
+    m.member_reward.resize(r.members.size());
+    m.member_dense_reward.resize(r.members.size());
     // fitness as the task scores it: whole for targets reached, any value for a return
-    m.best_fitness = o.members.empty() ? 0.0 : o.members[0].fitness;
-    for (size_t i = 0; i < o.members.size(); ++i) {
-      m.member_fitness[i] = o.members[i].fitness;
-      m.member_reward[i] = o.members[i].reward;
-      m.member_dense_reward[i] = o.members[i].dense_reward;
+    m.best_fitness = r.members.empty() ? 0.0 : r.members[0].fitness;
+    for (size_t i = 0; i < r.members.size(); ++i) {
+      m.member_fitness[i] = r.members[i].fitness;
+      m.member_reward[i] = r.members[i].reward;
+      m.member_dense_reward[i] = r.members[i].dense_reward;
       m.best_fitness = std::max(m.best_fitness, m.member_fitness[i]);
     }
-    m.agent_fitness = o.members.empty() ? 0.0 : o.members[0].fitness;
-    m.winner = o.winner;
-    m.updated = o.updated;
+    m.updated = r.updated;
     m.cumulative_updates = g.cumulative_updates;
     m.evaluations = g.evaluations;
-    m.transitions_shared = o.transitions_shared;
-    m.eval_wall_s = o.wall_seconds;
+    m.eval_wall_s = r.wall_seconds;
+    m.n_values = static_cast<int32_t>(r.row.size());
+    for (const MetricValue& v : r.row) {
+      m.names.push_back(v.name);
+      m.values.push_back(v.value);
+    }
     publish(genetic_channel_, m);
   }
 

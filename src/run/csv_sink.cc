@@ -12,10 +12,10 @@
 namespace superl {
 
 namespace {
-std::FILE* open_csv(const std::string& path, const char* header, bool append) {
+std::FILE* open_csv(const std::string& path, const std::string& header, bool append) {
   std::FILE* f = std::fopen(path.c_str(), append ? "a" : "w");
   if (!f) throw Error("cannot write " + path + ": " + std::strerror(errno));
-  if (!append) std::fprintf(f, "%s\n", header);
+  if (!append) std::fprintf(f, "%s\n", header.c_str());
   if (std::fflush(f) != 0) {
     const int err = errno;
     std::fclose(f);
@@ -43,15 +43,19 @@ const char* CsvSink::episodes_header() {
   return "episode,env_steps,steps,reward,dense_reward,success,reason,success_rate,exploration,"
          "wall_s";
 }
-const char* CsvSink::genetic_header() {
-  return "episode,generation,mut_p,agent_fitness,best_fitness,winner,updated,cumulative_updates,"
-         "transitions_shared,eval_wall_s";
+std::string CsvSink::genetic_header(const std::vector<std::string>& columns) {
+  std::string header = "episode";
+  for (const std::string& c : columns) header += "," + c;
+  return header;
 }
 
-CsvSink::CsvSink(const std::string& folder, bool genetic, bool append) : folder_(folder) {
+CsvSink::CsvSink(const std::string& folder, const std::vector<std::string>& genetic_columns,
+                 bool append)
+    : folder_(folder), genetic_columns_(genetic_columns) {
   episodes_ = open_csv(folder + "/episodes.csv", episodes_header(), append);
   try {
-    if (genetic) genetic_ = open_csv(folder + "/genetic.csv", genetic_header(), append);
+    if (!genetic_columns.empty())
+      genetic_ = open_csv(folder + "/genetic.csv", genetic_header(genetic_columns), append);
   } catch (...) {
     std::fclose(episodes_);
     throw;
@@ -81,14 +85,27 @@ void CsvSink::episode(const EpisodeRecord& e) {
 
 void CsvSink::genetic(const GeneticRecord& g) {
   if (!genetic_) return;
-  const GeneticOutcome& o = g.outcome;
-  // the best member's fitness (a return may be negative: the maximum over members, not over 0)
-  double best = o.members.empty() ? 0.0 : o.members[0].fitness;
-  for (const auto& m : o.members) best = std::max(best, m.fitness);
-  const double agent = o.members.empty() ? 0.0 : o.members[0].fitness;
-  std::fprintf(genetic_, "%d,%d,%.3f,%s,%s,%d,%d,%d,%d,%.3f\n", g.episode, o.generation, o.mut_p,
-               fitness_text(agent).c_str(), fitness_text(best).c_str(), o.winner,
-               o.updated ? 1 : 0, g.cumulative_updates, o.transitions_shared, o.wall_seconds);
+  const std::vector<MetricValue>& row = g.report.row;
+  SUPERL_CHECK(row.size() == genetic_columns_.size(), "a metrics row of other columns");
+  std::string line = std::to_string(g.episode);
+  char buf[64];
+  for (size_t i = 0; i < row.size(); ++i) {
+    SUPERL_CHECK(row[i].name == genetic_columns_[i], "a metrics row of other columns");
+    switch (row[i].format) {
+      case MetricValue::Format::kInteger:
+        std::snprintf(buf, sizeof buf, "%lld", std::llround(row[i].value));
+        break;
+      case MetricValue::Format::kFixed3:
+        std::snprintf(buf, sizeof buf, "%.3f", row[i].value);
+        break;
+      case MetricValue::Format::kFitness:
+        std::snprintf(buf, sizeof buf, "%s", fitness_text(row[i].value).c_str());
+        break;
+    }
+    line += ",";
+    line += buf;
+  }
+  std::fprintf(genetic_, "%s\n", line.c_str());
   check(genetic_, folder_ + "/genetic.csv");
 }
 
@@ -97,13 +114,13 @@ void CsvSink::end() {
   if (genetic_) check(genetic_, folder_ + "/genetic.csv");
 }
 
-CsvPrefix read_csv_prefix(const std::string& path, const char* header, long rows) {
+CsvPrefix read_csv_prefix(const std::string& path, const std::string& header, long rows) {
   const std::string text = read_file(path);
   CsvPrefix out;
   const size_t line_end = text.find('\n');
   if (line_end == std::string::npos || text.compare(0, line_end, header) != 0)
     throw Error(path + ": not the CSV this run writes (its first line is not the header '" +
-                std::string(header) + "')");
+                header + "')");
   size_t end = line_end + 1;
   while (static_cast<long>(out.rows.size()) < rows) {
     const size_t next = text.find('\n', end);

@@ -11,8 +11,11 @@ namespace superl {
 
 class CsvSink : public MetricsSink {
  public:
-  // append: go on writing existing files (cut back to a checkpoint by truncate_csv), no header
-  CsvSink(const std::string& folder, bool genetic, bool append = false);
+  // genetic_columns: the population strategy's metrics row (PopulationStrategy::columns()),
+  // empty for a run without one (no genetic.csv); append: go on writing existing files (cut
+  // back to a checkpoint by truncate_csv), no header
+  CsvSink(const std::string& folder, const std::vector<std::string>& genetic_columns,
+          bool append = false);
   ~CsvSink() override;
   // fsyncs both files, so that every row written survives a power loss (before a checkpoint)
   void sync();
@@ -21,12 +24,14 @@ class CsvSink : public MetricsSink {
   void end() override;
 
   static const char* episodes_header();
-  static const char* genetic_header();
+  // "episode," then the strategy's columns
+  static std::string genetic_header(const std::vector<std::string>& columns);
 
  private:
   std::FILE* episodes_ = nullptr;
   std::FILE* genetic_ = nullptr;
   std::string folder_;
+  std::vector<std::string> genetic_columns_;
 };
 
 // the first `rows` complete rows of the CSV at `path` (the count a checkpoint recorded), and the
@@ -36,6 +41,6 @@ struct CsvPrefix {
   std::vector<std::string> rows;
   long bytes = 0;
 };
-CsvPrefix read_csv_prefix(const std::string& path, const char* header, long rows);
+CsvPrefix read_csv_prefix(const std::string& path, const std::string& header, long rows);
 
 }  // namespace superl

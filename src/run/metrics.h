@@ -29,11 +29,14 @@ struct EpisodeRecord {
   double steps_per_s = 0.0;    // env steps / wall_s
 };
 
+// one generation of the population strategy (genetic.csv, SUPERL_GENETIC)
 struct GeneticRecord {
-  int episode = 0;
-  int cumulative_updates = 0;
-  int evaluations = 0;
-  GeneticOutcome outcome;
+  std::string strategy;        // its registry name: supe_rl
+  int episode = 0;             // the training episode it followed
+  int generation = 0;          // 0-based
+  int cumulative_updates = 0;  // generations so far that moved the learner, this one included
+  int evaluations = 0;         // generations so far, this one included
+  GenerationReport report;
 };
 
 class MetricsSink {

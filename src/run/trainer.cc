@@ -162,12 +162,12 @@ void Trainer::resume() {
   const CsvPrefix episodes_csv =
       read_csv_prefix(folder + "/episodes.csv", CsvSink::episodes_header(), st_.episode_rows);
   CsvPrefix genetic_csv;
-  if (algo_.genetic())
-    genetic_csv =
-        read_csv_prefix(folder + "/genetic.csv", CsvSink::genetic_header(), st_.genetic_rows);
+  if (strategy_)
+    genetic_csv = read_csv_prefix(folder + "/genetic.csv",
+                                  CsvSink::genetic_header(strategy_->columns()), st_.genetic_rows);
 
   truncate_file(folder + "/episodes.csv", episodes_csv.bytes);
-  if (algo_.genetic()) truncate_file(folder + "/genetic.csv", genetic_csv.bytes);
+  if (strategy_) truncate_file(folder + "/genetic.csv", genetic_csv.bytes);
   remove_stale_temporaries(folder);
   write_file_atomic(folder + "/config.toml", config_text(cfg_));
   if (!episodes_csv.rows.empty()) wall_offset_ = last_column(episodes_csv.rows.back());
@@ -196,7 +196,8 @@ void Trainer::open() {
   std::fflush(stdout);
   episodes_ = cfg_.run.episodes;
   const std::string& folder = result_.folder;
-  csv_ = std::make_unique<CsvSink>(folder, algo_.genetic(), resuming);
+  csv_ = std::make_unique<CsvSink>(
+      folder, strategy_ ? strategy_->columns() : std::vector<std::string>{}, resuming);
   sinks_ = {csv_.get()};
   for (MetricsSink* s : opt_.sinks) sinks_.push_back(s);
   RunInfo run_info;
@@ -261,9 +262,13 @@ void Trainer::report(EpisodeRecord& rec) {
 // Algorithm 1, lines 10-17: the population strategy's generation
 void Trainer::generation(int episode) {
   GeneticRecord g;
-  g.outcome = strategy_->generation(*learner_, st_.window.rate(), st_.generation++);
+  g.strategy = algo_.strategy;
+  g.generation = st_.generation;
+  g.report = strategy_->generation(*learner_, {st_.generation, st_.window.rate(),
+                                               st_.genetic_updates});
+  st_.generation += 1;
   st_.evaluations += 1;
-  st_.genetic_updates += g.outcome.updated ? 1 : 0;
+  st_.genetic_updates += g.report.updated ? 1 : 0;
   g.episode = episode;
   g.evaluations = st_.evaluations;
   g.cumulative_updates = st_.genetic_updates;

@@ -69,9 +69,40 @@ std::vector<MemberResult> SupeRl::evaluate(const Policy& prototype,
       .members;
 }
 
-GeneticOutcome SupeRl::generation(Learner& learner, double success_rate, int generation) {
+std::vector<std::string> SupeRl::columns() const {
+  return {"generation", "mut_p",  "agent_fitness",      "best_fitness", "winner",
+          "updated",    "cumulative_updates", "transitions_shared", "eval_wall_s"};
+}
+
+GenerationReport SupeRl::generation(Learner& learner, const GenerationContext& context) {
+  return report(step(learner, context.success_rate, context.generation), context.updates_so_far);
+}
+
+GenerationReport SupeRl::report(const SupeRlOutcome& o, int updates_so_far) {
+  GenerationReport r;
+  r.members = o.members;
+  r.updated = o.updated;
+  r.wall_seconds = o.wall_seconds;
+  // the best member's fitness (a return may be negative: the maximum over members, not over 0)
+  double best = o.members.empty() ? 0.0 : o.members[0].fitness;
+  for (const MemberResult& m : o.members) best = std::max(best, m.fitness);
+  using F = MetricValue::Format;
+  r.row = {{"generation", static_cast<double>(o.generation), F::kInteger},
+           {"mut_p", o.mut_p, F::kFixed3},
+           {"agent_fitness", o.members.empty() ? 0.0 : o.members[0].fitness, F::kFitness},
+           {"best_fitness", best, F::kFitness},
+           {"winner", static_cast<double>(o.winner), F::kInteger},
+           {"updated", o.updated ? 1.0 : 0.0, F::kInteger},
+           {"cumulative_updates", static_cast<double>(updates_so_far + o.updated),
+            F::kInteger},
+           {"transitions_shared", static_cast<double>(o.transitions_shared), F::kInteger},
+           {"eval_wall_s", o.wall_seconds, F::kFixed3}};
+  return r;
+}
+
+SupeRlOutcome SupeRl::step(Learner& learner, double success_rate, int generation) {
   Timer timer;
-  GeneticOutcome out;
+  SupeRlOutcome out;
   out.generation = generation;
   out.mut_p = cfg_.mut_p(success_rate);
   const int n = learner.genome_size();

@@ -36,15 +36,32 @@ struct GeneticConfig {
   GeneticRule genetic_rule() const;
 };
 
+// what one Supe-RL generation did (its metrics row is made from it)
+struct SupeRlOutcome {
+  int generation = 0;
+  double mut_p = 0.0;
+  std::vector<MemberResult> members;  // [0] is the agent, [1..N] the children
+  int winner = 0;                     // index into members; 0 when the agent keeps its place
+  bool updated = false;               // the learner moved towards a member
+  int transitions_shared = 0;         // transitions the learner took from the evaluation
+  double wall_seconds = 0.0;
+};
+
 // Supe-RL's periodical genetic evaluation over the shared population evaluator: members are
 // the agent (an explicit genome) and N children (the agent plus a keyed mutation each)
 class SupeRl : public PopulationStrategy {
  public:
   SupeRl(const TaskSpec& spec, std::shared_ptr<const Scene> scene, const GeneticConfig& cfg,
          uint64_t seed, int threads);
+  // genetic.csv: generation, mut_p, agent_fitness, best_fitness, winner, updated,
+  // cumulative_updates, transitions_shared, eval_wall_s
+  std::vector<std::string> columns() const override;
   bool due(int episode) const override { return episode % cfg_.every == 0; }
+  GenerationReport generation(Learner& learner, const GenerationContext& context) override;
   // the whole step: children, parallel evaluation, selection, genetic update of `learner`
-  GeneticOutcome generation(Learner& learner, double success_rate, int generation) override;
+  SupeRlOutcome step(Learner& learner, double success_rate, int generation);
+  // the generation's report: its members and its row of columns()
+  static GenerationReport report(const SupeRlOutcome& o, int updates_so_far);
   // Supe-RL keeps nothing between generations: every evaluation episode restarts its task and
   // is keyed by (generation, member, episode), and the children by (generation, child)
   void save_state(Writer& w) const override {}
