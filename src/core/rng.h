@@ -18,6 +18,7 @@ enum class Stream : uint64_t {
   kTest = 7,       // tests and benchmarks
   kBench = 8,
   kNoise = 9,      // noisy-network weight noise during training
+  kSelection = 10, // population methods' parent choices
 };
 
 // splitmix64: a bijective mixer, used to turn keys into well-spread states

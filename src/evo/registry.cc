@@ -2,6 +2,8 @@
 // joins here with one row
 #include "core/registry.h"
 #include "evo/strategy.h"
+#include "core/error.h"
+#include "evo/ga/ga.h"
 #include "evo/supe_rl/supe_rl.h"
 
 namespace superl {
@@ -11,8 +13,24 @@ const std::vector<StrategySpec>& strategy_specs() {
       {"supe_rl", "genetic",
        "Supe-RL: every GE episodes N mutated children of the agent, the best one soft-updates it",
        [] { return std::make_unique<SupeRlSettings>(); }},
+      {"ga", "ga",
+       "deep GA (Such et al. 2017): truncation selection, Gaussian mutation, re-evaluated elite",
+       [] { return std::make_unique<GaSettings>(); }},
   };
   return specs;
+}
+
+// a strategy over a learner has no network of its own: these are never called for it
+PolicyHead StrategySettings::head(const TaskInfo&) const {
+  SUPERL_CHECK(false, "the network of a strategy over a learner");
+  return {};
+}
+void StrategySettings::apply_head(const PolicyHead&, const TaskInfo&) {
+  SUPERL_CHECK(false, "the network of a strategy over a learner");
+}
+std::unique_ptr<Policy> StrategySettings::make_policy(const TaskInfo&, uint64_t) const {
+  SUPERL_CHECK(false, "the network of a strategy over a learner");
+  return nullptr;
 }
 
 const StrategySpec& strategy_spec(const std::string& name) {

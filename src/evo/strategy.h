@@ -44,6 +44,10 @@ struct GenerationReport {
   bool updated = false;               // the learner moved (the run counts genetic updates)
   std::vector<MetricValue> row;       // the strategy's columns, as columns() names them
   double wall_seconds = 0.0;          // of the whole generation
+  // a standalone strategy (no learner): every episode the generation played, in the order it
+  // reports them; they are the run's episodes (episodes.csv, the success window, the budget)
+  std::vector<EpisodeStats> episodes;
+  double exploration = 0.0;           // ... and their exploration column (the GA's sigma)
 };
 
 class PopulationStrategy {
@@ -52,10 +56,14 @@ class PopulationStrategy {
   // the names of its metrics row (genetic.csv's header after "episode"), the same every
   // generation
   virtual std::vector<std::string> columns() const = 0;
-  // whether a generation follows training episode `episode` (1-based)
+  // whether a generation follows training episode `episode` (1-based); a standalone strategy's
+  // run is its generations, one after the other
   virtual bool due(int episode) const = 0;
-  // one generation over `learner`
-  virtual GenerationReport generation(Learner& learner, const GenerationContext& context) = 0;
+  // one generation over `learner` (null for a standalone strategy)
+  virtual GenerationReport generation(Learner* learner, const GenerationContext& context) = 0;
+  // a standalone strategy: the run's policy now (its best member), for checkpoints, videos and
+  // eval; null for a strategy over a learner (the learner's policy is the run's)
+  virtual std::unique_ptr<Policy> policy() const { return nullptr; }
   // what carries over from one generation to the next (the trainer keeps the counters),
   // for checkpoints; load_state() throws superl::Error naming the field that does not fit
   virtual void save_state(Writer& w) const = 0;
@@ -73,6 +81,17 @@ class StrategySettings {
   virtual void adapt_to(const LearnerSpec& learner) {}
   // cross-key checks; throws UsageError naming the keys
   virtual void validate() const {}
+
+  // a standalone strategy runs without a learner (its algorithm names none) and owns its
+  // members' network, as a learner's settings own the acting network: the checks of the
+  // network on a task (UsageError naming the key), how its outputs read, the head a checkpoint
+  // recorded applied (superl::Error with the reason when this strategy builds no such head),
+  // and a policy with freshly initialised weights
+  virtual bool standalone() const { return false; }
+  virtual void validate(const TaskInfo& info) const {}
+  virtual PolicyHead head(const TaskInfo& info) const;
+  virtual void apply_head(const PolicyHead& recorded, const TaskInfo& info);
+  virtual std::unique_ptr<Policy> make_policy(const TaskInfo& info, uint64_t seed) const;
   // the strategy of a run: per-thread evaluation tasks on `scene`, every stream keyed by seed
   virtual std::unique_ptr<PopulationStrategy> make(const TaskSpec& spec,
                                                    std::shared_ptr<const Scene> scene,

@@ -28,12 +28,18 @@ const std::vector<AlgoSpec>& algo_specs() {
       for (const AlgoSpec& a : combined)
         if (a.learner == l.name) out.push_back(a);
     }
+    // then every standalone strategy (no learner) as an algorithm of its own name
+    for (const StrategySpec& s : strategy_specs())
+      if (s.settings()->standalone()) out.push_back({s.name, "", s.name, {}, s.description});
     return out;
   }();
   return specs;
 }
 
-const LearnerSpec& AlgoSpec::learner_spec() const { return superl::learner_spec(learner); }
+const LearnerSpec& AlgoSpec::learner_spec() const {
+  SUPERL_CHECK(has_learner(), "the learner of algo " + name + ", which has none");
+  return superl::learner_spec(learner);
+}
 
 std::string algo_names() { return names_of(algo_specs()); }
 
@@ -55,7 +61,8 @@ std::vector<std::string> all_sections() {
 const AlgoSpec& algo_spec(const std::string& name) { return spec_named(algo_specs(), name, "algo"); }
 
 std::vector<std::string> algo_sections(const AlgoSpec& algo) {
-  std::vector<std::string> out = {"run", algo.learner};
+  std::vector<std::string> out = {"run"};
+  if (algo.has_learner()) out.push_back(algo.learner);
   if (algo.genetic()) out.push_back(strategy_spec(algo.strategy).section);
   return out;
 }
@@ -74,16 +81,20 @@ RunConfig& RunConfig::operator=(const RunConfig& o) {
 void RunConfig::make_parts() {
   const AlgoSpec* algo = find_algo(run.algo);
   if (!algo || parts_algo_ == algo->name) return;
-  const LearnerSpec& learner = algo->learner_spec();
-  learner_ = learner.settings();
+  learner_ = algo->has_learner() ? algo->learner_spec().settings() : nullptr;
   strategy_ = algo->genetic() ? strategy_spec(algo->strategy).settings() : nullptr;
-  if (strategy_) strategy_->adapt_to(learner);
+  if (strategy_ && learner_) strategy_->adapt_to(algo->learner_spec());
   parts_algo_ = algo->name;
   // the presets, through the parts' own keys (a preset naming no key is a bug of its row)
   Config c;
-  learner_->bind(c);
+  if (learner_) learner_->bind(c);
   if (strategy_) strategy_->bind(c);
   for (const std::string& p : algo->presets) c.set(p);
+}
+
+bool RunConfig::has_learner() const {
+  const_cast<RunConfig*>(this)->make_parts();
+  return learner_ != nullptr;
 }
 
 LearnerSettings& RunConfig::learner() {
@@ -132,7 +143,7 @@ void RunConfig::bind(Config& c) {
   const AlgoSpec* algo = find_algo(run.algo);
   if (!algo) return;
   make_parts();
-  learner_->bind(c);
+  if (learner_) learner_->bind(c);
   if (strategy_) strategy_->bind(c);
   const std::vector<std::string> mine = algo_sections(*algo);
   std::vector<std::string> others;
@@ -161,12 +172,14 @@ RunConfig load_run_config_file(const std::string& path) {
 namespace {
 // the learner handles the task's action space; throws UsageError naming the algos that do
 void check_action_space(const AlgoSpec& algo, const TaskInfo& info) {
+  if (!algo.has_learner()) return;  // a standalone strategy's network fits either space
   const LearnerSpec& learner = algo.learner_spec();
   if (info.discrete ? !learner.discrete : !learner.continuous) {
     std::string others;
     for (const auto& a : algo_specs()) {
-      const LearnerSpec& l = a.learner_spec();
-      if (info.discrete ? l.discrete : l.continuous) others += (others.empty() ? "" : ", ") + a.name;
+      const bool fits = !a.has_learner() || (info.discrete ? a.learner_spec().discrete
+                                                           : a.learner_spec().continuous);
+      if (fits) others += (others.empty() ? "" : ", ") + a.name;
     }
     throw UsageError("--algo " + algo.name + " needs a " +
                      (info.discrete ? "continuous" : "discrete") + "-action task; " + info.name +
@@ -187,9 +200,27 @@ void validate_run_config(const AlgoSpec& algo, const TaskInfo& info, const RunCo
                     info.nobs);
   check_layer_width("task " + info.name + "'s " + std::to_string(info.nact) + " actions",
                     info.nact);
-  if (const StrategySettings* s = cfg.strategy()) s->validate();
+  if (const StrategySettings* s = cfg.strategy()) {
+    s->validate();
+    if (s->standalone()) s->validate(info);
+  }
   check_action_space(algo, info);
-  cfg.learner().validate(info);
+  if (cfg.has_learner()) cfg.learner().validate(info);
+}
+
+PolicyHead policy_head(const RunConfig& cfg, const TaskInfo& info) {
+  return cfg.has_learner() ? cfg.learner().head(info) : cfg.strategy()->head(info);
+}
+
+void apply_policy_head(RunConfig& cfg, const PolicyHead& recorded, const TaskInfo& info) {
+  if (cfg.has_learner()) cfg.learner().apply_head(recorded, info);
+  else cfg.strategy()->apply_head(recorded, info);
+}
+
+std::unique_ptr<Policy> make_policy(const AlgoSpec& algo, const TaskInfo& info,
+                                    const RunConfig& cfg) {
+  if (!algo.has_learner()) return cfg.strategy()->make_policy(info, cfg.run.seed);
+  return make_learner(algo, info, cfg)->make_policy();
 }
 
 }  // namespace superl

@@ -18,13 +18,14 @@ namespace superl {
 
 struct AlgoSpec {
   std::string name;      // "sgrainbow"
-  std::string learner;   // learner registry name: "rainbow"
+  std::string learner;   // learner registry name: "rainbow"; "" for a standalone strategy (ga)
   std::string strategy;  // population strategy registry name, "" for none: "supe_rl"
   // "key=value" defaults of this algorithm over its parts' own (GRainbow's SGD, tau' = 0.1)
   std::vector<std::string> presets;
   std::string description;  // one line for `superl list`
   bool genetic() const { return !strategy.empty(); }
-  const LearnerSpec& learner_spec() const;
+  bool has_learner() const { return !learner.empty(); }
+  const LearnerSpec& learner_spec() const;  // an internal error without a learner
 };
 
 const std::vector<AlgoSpec>& algo_specs();
@@ -64,7 +65,8 @@ class RunConfig {
   // the [run] keys alone, every other section ignored: to read run.algo from a file first
   void bind_run(Config& c);
 
-  LearnerSettings& learner();
+  bool has_learner() const;  // false for a standalone strategy's algorithm (ga)
+  LearnerSettings& learner();  // an internal error without a learner
   const LearnerSettings& learner() const;
   StrategySettings* strategy();  // null when the algorithm has no population strategy
   const StrategySettings* strategy() const;
@@ -108,6 +110,15 @@ RunConfig load_run_config_file(const std::string& path);
 
 std::unique_ptr<Learner> make_learner(const AlgoSpec& algo, const TaskInfo& info,
                                       const RunConfig& cfg);
+
+// the run's network, whichever part owns it: the learner's acting network, or a standalone
+// strategy's members' network. Its head on a task; the head a checkpoint recorded applied to
+// the settings (superl::Error with the reason when the algorithm builds no such head); a
+// policy with freshly initialised weights (the caller copies a genome in)
+PolicyHead policy_head(const RunConfig& cfg, const TaskInfo& info);
+void apply_policy_head(RunConfig& cfg, const PolicyHead& recorded, const TaskInfo& info);
+std::unique_ptr<Policy> make_policy(const AlgoSpec& algo, const TaskInfo& info,
+                                    const RunConfig& cfg);
 
 // every check of `cfg` for `algo` on a task, before anything is written: the action space, a
 // network wider than the MLP allows, crossed bounds, ... Throws UsageError naming the key.

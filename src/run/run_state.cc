@@ -65,7 +65,7 @@ uint64_t legacy_fingerprint(const std::string& toml) {
 // ("TASK"), learner ("LRNR")
 std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,
                          const PopulationStrategy* strategy, const Task& task,
-                         const Learner& learner) {
+                         const Learner* learner) {
   Writer w;
   w.begin("TRNR");
   w.str(rs.task);
@@ -92,15 +92,15 @@ std::string encode_state(const RunSettings& rs, const std::string& values, const
   w.begin("TASK");
   task.save_state(w);
   w.end();
-  w.begin("LRNR");
-  learner.save_state(w);
+  w.begin("LRNR");  // empty for a standalone strategy's run
+  if (learner) learner->save_state(w);
   w.end();
   return w.take();
 }
 
 void decode_state(const std::string& bytes, const std::string& path, const RunSettings& rs,
                   const ResumeCheck& check, int64_t header_episode, RunState& st,
-                  PopulationStrategy* strategy, Task& task, Learner& learner) {
+                  PopulationStrategy* strategy, Task& task, Learner* learner) {
   Reader all(bytes, "checkpoint " + path);
   Reader r = all.section("TRNR", "trainer");
   const std::string task_name = r.str("task"), algo = r.str("algo");
@@ -154,7 +154,7 @@ void decode_state(const std::string& bytes, const std::string& path, const RunSe
   task.load_state(t);
   t.finish();
   Reader l = all.section("LRNR", "learner");
-  learner.load_state(l);
+  if (learner) learner->load_state(l);
   l.finish();
   all.finish();
 }

@@ -92,11 +92,11 @@ struct ResumeCheck {
 // config.toml text (comments and all) where the numerics version and the values now are.
 std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,
                          const PopulationStrategy* strategy, const Task& task,
-                         const Learner& learner);
+                         const Learner* learner);
 // reads what encode_state wrote (or format 2's layout) into st, the strategy, the task and the
 // learner; throws superl::Error naming the checkpoint, the section and the field
 void decode_state(const std::string& bytes, const std::string& path, const RunSettings& rs,
                   const ResumeCheck& check, int64_t header_episode, RunState& st,
-                  PopulationStrategy* strategy, Task& task, Learner& learner);
+                  PopulationStrategy* strategy, Task& task, Learner* learner);
 
 }  // namespace superl

@@ -54,13 +54,19 @@ class Trainer {
   explicit Trainer(const TrainOptions& opt);
   void open();
   bool done() const { return st_.episode >= episodes_ || result_.interrupted != 0; }
-  void episode();
+  // one training episode and what follows it; for a standalone strategy one generation,
+  // whose episodes are the run's
+  void step();
   TrainResult finish();
 
  private:
   EpisodeRecord play(int episode);
+  EpisodeRecord count(int episode, const EpisodeStats& played);
   void report(EpisodeRecord& rec);
-  void generation(int episode);
+  GenerationReport generation();
+  void record(GenerationReport report);
+  void after(int before, const EpisodeRecord& last);
+  std::unique_ptr<Policy> run_policy() const;
   void video(int episode);
   void progress(const EpisodeRecord& rec, int episode);
   void resume();
@@ -71,7 +77,7 @@ class Trainer {
   const AlgoSpec& algo_;
   const TaskSpec& spec_;
   LoadedTask loaded_;
-  std::unique_ptr<Learner> learner_;
+  std::unique_ptr<Learner> learner_;  // null for a standalone strategy
   std::unique_ptr<PopulationStrategy> strategy_;  // null for an algorithm without one
   uint64_t seed_;
   std::string config_values_;  // run_config_values(cfg_), kept in every checkpoint
@@ -114,10 +120,11 @@ Trainer::Trainer(const TrainOptions& opt)
   }
   cfg_.resolve_defaults();
   const TaskInfo& info = loaded_.task->info();
-  learner_ = make_learner(algo_, info, cfg_);
+  if (cfg_.has_learner()) learner_ = make_learner(algo_, info, cfg_);
   const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
   if (const StrategySettings* s = cfg_.strategy())
     strategy_ = s->make(spec_, loaded_.scene, seed_, threads);
+  SUPERL_CHECK(learner_ || strategy_, "a run with neither a learner nor a strategy");
   config_values_ = run_config_values(cfg_);
   st_.action_rng = Rng(seed_, Stream::kAction);
   loaded_.task->restart();
@@ -137,7 +144,7 @@ void Trainer::resume() {
   const std::string path = folder + "/" + rel;
   TrainingCheckpoint ck = load_training_checkpoint(path);
   check_checkpoint_run(path, ck.policy.task, ck.policy.algo, rs, "the run's config.toml");
-  const auto policy = learner_->make_policy();
+  const auto policy = run_policy();
   const Mlp* net = policy->network();
   if (ck.policy.sizes != net->sizes() || ck.policy.acts != net->activations())
     throw Error("checkpoint " + path + ": network " +
@@ -149,7 +156,7 @@ void Trainer::resume() {
   check.values = config_values_;
   if (ck.version < 3) check.legacy_toml = read_file(folder + "/config.toml", size_t(4) << 20);
   decode_state(ck.state, path, rs, check, ck.episode, st_, strategy_.get(), *loaded_.task,
-               *learner_);
+               learner_.get());
   const int target = opt_.episodes > 0 ? opt_.episodes : rs.episodes;
   if (target < st_.episode)
     throw UsageError("--episodes " + std::to_string(target) + " is fewer than the " +
@@ -223,6 +230,14 @@ EpisodeRecord Trainer::play(int episode) {
         learner_->act(obs, st_.action_rng, index, values);
       },
       [&](const Transition& t, const StepResult&) { learner_->observe(t); });
+  EpisodeRecord rec = count(episode, played);
+  learner_->end_episode(rec.success, st_.window.rate());
+  rec.exploration = learner_->exploration();
+  return rec;
+}
+
+// an episode played, as the run counts it
+EpisodeRecord Trainer::count(int episode, const EpisodeStats& played) {
   EpisodeRecord rec;
   rec.episode = episode;
   rec.steps = played.steps;
@@ -231,7 +246,6 @@ EpisodeRecord Trainer::play(int episode) {
   rec.success = played.success();
   rec.reason = terminal_name(played.terminal);
   st_.window.push(rec.success);
-  learner_->end_episode(rec.success, st_.window.rate());
   st_.env_steps += rec.steps;
   st_.diverged += played.diverged();
   return rec;
@@ -241,7 +255,6 @@ EpisodeRecord Trainer::play(int episode) {
 void Trainer::report(EpisodeRecord& rec) {
   rec.env_steps = st_.env_steps;
   rec.success_rate = st_.window.rate();
-  rec.exploration = learner_->exploration();
   rec.wall_s = wall_offset_ + wall_.seconds();
   rec.steps_per_s = rec.wall_s > 0 ? st_.env_steps / rec.wall_s : 0.0;
   for (MetricsSink* s : sinks_) s->episode(rec);
@@ -260,20 +273,30 @@ void Trainer::report(EpisodeRecord& rec) {
 }
 
 // Algorithm 1, lines 10-17: the population strategy's generation
-void Trainer::generation(int episode) {
+GenerationReport Trainer::generation() {
+  return strategy_->generation(learner_.get(),
+                               {st_.generation, st_.window.rate(), st_.genetic_updates});
+}
+
+// the generation's row to every sink, after the episode it followed
+void Trainer::record(GenerationReport report) {
   GeneticRecord g;
   g.strategy = algo_.strategy;
   g.generation = st_.generation;
-  g.report = strategy_->generation(*learner_, {st_.generation, st_.window.rate(),
-                                               st_.genetic_updates});
   st_.generation += 1;
   st_.evaluations += 1;
-  st_.genetic_updates += g.report.updated ? 1 : 0;
-  g.episode = episode;
+  st_.genetic_updates += report.updated ? 1 : 0;
+  g.episode = st_.episode;
   g.evaluations = st_.evaluations;
   g.cumulative_updates = st_.genetic_updates;
+  g.report = std::move(report);
   for (MetricsSink* s : sinks_) s->genetic(g);
   ++st_.genetic_rows;
+}
+
+// the policy of the run now: the learner's, or a standalone strategy's best member
+std::unique_ptr<Policy> Trainer::run_policy() const {
+  return learner_ ? learner_->make_policy() : strategy_->policy();
 }
 
 // a video of the agent as it is now: a greedy copy on its own task and episode seed, so
@@ -283,7 +306,7 @@ void Trainer::video(int episode) {
   const std::string path = folder + "/videos/episode_" + std::to_string(episode) + ".mp4";
   try {
     make_dirs(folder + "/videos");
-    auto policy = learner_->make_policy();
+    auto policy = run_policy();
     opt_.videos->render(spec_, loaded_.scene, *policy, seed_, path, cfg_.run.algo);
   } catch (const UsageError&) {
     throw;
@@ -297,10 +320,10 @@ void Trainer::video(int episode) {
 void Trainer::write_checkpoint(const std::string& rel) {
   csv_->sync();
   TrainingCheckpoint ck;
-  ck.policy = policy_checkpoint(cfg_.run, *learner_->make_policy());
+  ck.policy = policy_checkpoint(cfg_.run, *run_policy());
   ck.episode = st_.episode;
   ck.state = encode_state(cfg_.run, config_values_, st_, strategy_.get(), *loaded_.task,
-                          *learner_);
+                          learner_.get());
   try {
     save_checkpoint(result_.folder + "/" + rel, ck);
   } catch (const Error& e) {
@@ -316,12 +339,13 @@ void Trainer::write_checkpoint(const std::string& rel) {
 // a live line on a terminal, a plain line every 10 s otherwise
 void Trainer::progress(const EpisodeRecord& rec, int episode) {
   const double now = wall_.seconds();
-  if (opt_.quiet || (now - last_progress_ < (tty_ ? 0.25 : 10.0) && episode != episodes_)) return;
+  if (opt_.quiet || (now - last_progress_ < (tty_ ? 0.25 : 10.0) && episode < episodes_)) return;
   const double eta = (episodes_ - episode) * now / (episode - result_.start_episode);
   const std::string updates =
-      strategy_ ? "updates " + std::to_string(st_.genetic_updates) + "/" +
-                      std::to_string(st_.evaluations)
-                : "";
+      !learner_   ? "generation " + std::to_string(st_.generation)
+      : strategy_ ? "updates " + std::to_string(st_.genetic_updates) + "/" +
+                        std::to_string(st_.evaluations)
+                  : "";
   char line[256];
   std::snprintf(line, sizeof line,
                 "episode %d/%d  success %5.1f%%  reward %7.2f  %6.0f steps/s  %s  ETA %s",
@@ -335,23 +359,42 @@ void Trainer::progress(const EpisodeRecord& rec, int episode) {
   episodes_since_ = 0;
 }
 
-void Trainer::episode() {
-  const int episode = ++st_.episode;
-  EpisodeRecord rec = play(episode);
-  report(rec);
-  if (strategy_ && strategy_->due(episode)) generation(episode);
-  if (episode % 10 == 0 || episode == episodes_)
-    for (MetricsSink* s : sinks_) s->learner(episode, learner_->updates(), learner_->stats());
-  if (opt_.video_every > 0 && episode % opt_.video_every == 0) video(episode);
+void Trainer::step() {
+  const int before = st_.episode;
+  EpisodeRecord last;
+  if (learner_) {
+    last = play(++st_.episode);
+    report(last);
+    if (strategy_ && strategy_->due(st_.episode)) record(generation());
+    if (st_.episode % 10 == 0 || st_.episode == episodes_)
+      for (MetricsSink* s : sinks_) s->learner(st_.episode, learner_->updates(), learner_->stats());
+  } else {
+    GenerationReport g = generation();
+    SUPERL_CHECK(!g.episodes.empty(), "a standalone generation that played no episode");
+    for (const EpisodeStats& played : g.episodes) {
+      last = count(++st_.episode, played);
+      last.exploration = g.exploration;
+      report(last);
+    }
+    record(std::move(g));
+  }
+  after(before, last);
+}
+
+// videos, checkpoints and progress once the run has passed episode `before`: every K
+// episodes means every multiple of K crossed (a generation of a standalone strategy plays many)
+void Trainer::after(int before, const EpisodeRecord& last) {
+  const int episode = st_.episode;
+  auto crossed = [&](int every) { return every > 0 && episode / every > before / every; };
+  if (crossed(opt_.video_every)) video(episode);
   // checkpoints between episodes: periodic ones (the last episode writes final.ckpt), and one
   // when asked to stop
   const bool stop = opt_.stop && opt_.stop->load() != 0 && episode < episodes_;
-  const bool periodic = opt_.checkpoint_every > 0 && episode % opt_.checkpoint_every == 0;
-  if (episode < episodes_ && (periodic || stop)) {
+  if (episode < episodes_ && (crossed(opt_.checkpoint_every) || stop)) {
     write_checkpoint(checkpoint_name(episode));
     prune_checkpoints(result_.folder, opt_.keep_checkpoints);
   }
-  progress(rec, episode);
+  progress(last, episode);
   if (stop) result_.interrupted = opt_.stop->load();
 }
 
@@ -381,9 +424,10 @@ TrainResult Trainer::finish() {
     log_line("done: " + std::to_string(r.episodes) + " episodes, success rate " +
              std::to_string(100.0 * r.final_success_rate).substr(0, 5) + "%, " +
              format_duration(r.wall_seconds) +
-             (strategy_ ? ", genetic updates " + std::to_string(r.genetic_updates) + "/" +
-                              std::to_string(r.evaluations)
-                        : ""));
+             (!learner_   ? ", generations " + std::to_string(r.evaluations)
+              : strategy_ ? ", genetic updates " + std::to_string(r.genetic_updates) + "/" +
+                                std::to_string(r.evaluations)
+                          : ""));
   return r;
 }
 
@@ -392,7 +436,7 @@ TrainResult Trainer::finish() {
 TrainResult train(const TrainOptions& opt) {
   Trainer trainer(opt);
   trainer.open();
-  while (!trainer.done()) trainer.episode();
+  while (!trainer.done()) trainer.step();
   return trainer.finish();
 }
 

@@ -74,8 +74,9 @@ std::vector<std::string> SupeRl::columns() const {
           "updated",    "cumulative_updates", "transitions_shared", "eval_wall_s"};
 }
 
-GenerationReport SupeRl::generation(Learner& learner, const GenerationContext& context) {
-  return report(step(learner, context.success_rate, context.generation), context.updates_so_far);
+GenerationReport SupeRl::generation(Learner* learner, const GenerationContext& context) {
+  SUPERL_CHECK(learner != nullptr, "Supe-RL without a learner");
+  return report(step(*learner, context.success_rate, context.generation), context.updates_so_far);
 }
 
 GenerationReport SupeRl::report(const SupeRlOutcome& o, int updates_so_far) {

@@ -57,7 +57,7 @@ class SupeRl : public PopulationStrategy {
   // cumulative_updates, transitions_shared, eval_wall_s
   std::vector<std::string> columns() const override;
   bool due(int episode) const override { return episode % cfg_.every == 0; }
-  GenerationReport generation(Learner& learner, const GenerationContext& context) override;
+  GenerationReport generation(Learner* learner, const GenerationContext& context) override;
   // the whole step: children, parallel evaluation, selection, genetic update of `learner`
   SupeRlOutcome step(Learner& learner, double success_rate, int generation);
   // the generation's report: its members and its row of columns()
