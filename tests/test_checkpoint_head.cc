@@ -1,7 +1,9 @@
 // the policy head a checkpoint records (format 4, "HEAD" after "PLCY"): its bytes, its checks
 // against the network's shape, the learners' round trip through it (settings -> head -> settings
 // -> make_policy), and bare --checkpoint files of C51 and plain Rainbow runs read without their
-// config.toml by eval's loader and by verify. Files of format 3 keep the old inference.
+// config.toml by eval's loader and by verify, bare files of non-default hidden widths read with
+// the file's widths (and refused with the reason when no setting builds them). Files of format 3
+// keep the old inference of the head.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstring>
@@ -496,4 +498,166 @@ TEST_CASE("bare checkpoints of C51 and plain Rainbow runs act and verify by thei
       CHECK(checkpoint_policy(old, &cfg, info, bare)->network()->sizes() == ck.sizes);
     }
   }
+}
+
+namespace {
+
+// a checkpoint of `policy` as a run of `algo` on `task` writes it (the trainer's fields)
+PolicyCheckpoint checkpoint_of(const Policy& policy, const std::string& task,
+                               const std::string& algo) {
+  PolicyCheckpoint c;
+  c.task = task;
+  c.algo = algo;
+  c.sizes = policy.network()->sizes();
+  c.acts = policy.network()->activations();
+  c.genome.assign(policy.genome(), policy.genome() + policy.genome_size());
+  c.head = policy.output_head();
+  return c;
+}
+
+// the policy of `algo` on the task of `info` with some --set assignments over its defaults
+std::unique_ptr<Policy> policy_with(const std::string& algo, const TaskInfo& info,
+                                    const std::vector<std::string>& sets) {
+  RunConfig cfg;
+  cfg.apply_algo_defaults(algo_spec(algo), info);
+  Config c;
+  cfg.bind(c);
+  for (const std::string& s : sets) c.set(s);
+  return make_learner(algo_spec(algo), info, cfg)->make_policy();
+}
+
+}  // namespace
+
+TEST_CASE("a bare checkpoint of non-default hidden widths loads with the file's widths",
+          "[checkpoint][verify]") {
+  TempRoot tmp;
+  using A = Activation;
+  struct Case {
+    const char* name;
+    const char* task;
+    const char* algo;
+    std::vector<std::string> sets;
+    std::vector<int> sizes;  // by hand: nobs, the set widths, the head's outputs
+    std::vector<Activation> acts;
+  };
+  const std::vector<Case> cases = {
+      // three hidden layers of 24 and the dueling head [V, A_0 .. A_4]: 6 outputs
+      {"rainbow", "indoor", "sgrainbow", {"rainbow.hidden_layers=3", "rainbow.hidden_size=24"},
+       {21, 24, 24, 24, 6}, {A::kRelu, A::kRelu, A::kRelu, A::kLinear}},
+      // one hidden layer, a plain head of 5 Q values
+      {"rainbow-1", "indoor", "rainbow", {"rainbow.hidden_layers=1", "rainbow.hidden_size=40",
+                                          "rainbow.dueling=false"},
+       {21, 40, 5}, {A::kRelu, A::kLinear}},
+      {"ppo-discrete", "indoor", "ppo", {"ppo.discrete_hidden=20"}, {21, 20, 20, 5},
+       {A::kRelu, A::kRelu, A::kLinear}},
+      {"gppo", "aquatic", "gppo", {"ppo.actor_hidden=12"}, {3, 12, 12, 2},
+       {A::kTanh, A::kTanh, A::kTanh}},
+  };
+  for (const Case& k : cases) {
+    DYNAMIC_SECTION(k.name) {
+      LoadedTask loaded = load_task(k.task);
+      const TaskInfo& info = loaded.task->info();
+      const std::unique_ptr<Policy> original = policy_with(k.algo, info, k.sets);
+      REQUIRE(original->network()->sizes() == k.sizes);
+      const std::string path = tmp.path + "/" + k.name + ".ckpt";
+      save_checkpoint(path, checkpoint_of(*original, k.task, k.algo));
+      const PolicyCheckpoint ck = load_checkpoint(path);
+
+      // eval's and render's loader, with no config.toml: the file's widths, not the defaults'
+      LoadedPolicy bare = load_policy("eval", "", path, "");
+      REQUIRE(bare.policy->network() != nullptr);
+      CHECK(bare.policy->network()->sizes() == k.sizes);
+      CHECK(bare.policy->network()->activations() == k.acts);
+      const VerifyTarget target = make_verify_target(ck, nullptr, info, path);
+      REQUIRE(target.policy != nullptr);
+      CHECK(target.policy->network()->sizes() == k.sizes);
+      // the same greedy actions as the policy that was saved, bit for bit (the same floats
+      // through the same network): 20 random observations
+      Rng rng(6, Stream::kTest);
+      for (int s = 0; s < 20; ++s) {
+        std::vector<float> obs(info.nobs);
+        std::vector<double> obs_d(info.nobs);
+        for (int i = 0; i < info.nobs; ++i)
+          obs_d[i] = obs[i] = static_cast<float>(rng.uniform(-1, 2));
+        int want = -7, got = -7;
+        std::vector<float> want_v(info.nact, 0.0f), got_v(info.nact, 1.0f);
+        original->act(obs.data(), &want, want_v.data());
+        bare.policy->act(obs.data(), &got, got_v.data());
+        INFO("observation " << s);
+        if (info.discrete) {
+          CHECK(got == want);
+          CHECK(target.policy_greedy(obs_d.data()) == want);
+        } else {
+          CHECK(got_v == want_v);
+        }
+      }
+      // a run's config.toml still decides: the defaults' widths refuse this file
+      RunConfig defaults;
+      defaults.apply_algo_defaults(algo_spec(k.algo), info);
+      CHECK_THROWS_WITH(checkpoint_policy(ck, &defaults, info, path),
+                        Catch::Contains("network shape does not match"));
+    }
+  }
+}
+
+TEST_CASE("a bare checkpoint whose hidden layers no setting builds is refused with the reason",
+          "[checkpoint][verify]") {
+  using A = Activation;
+  // a network of any shape with zero weights: only its shape is read before the refusal
+  auto file = [](const char* task, const char* algo, std::vector<int> sizes,
+                 std::vector<Activation> acts) {
+    PolicyCheckpoint c;
+    c.task = task;
+    c.algo = algo;
+    c.sizes = sizes;
+    c.acts = acts;
+    long n = 0;
+    for (size_t l = 0; l + 1 < sizes.size(); ++l)
+      n += static_cast<long>(sizes[l] + 1) * sizes[l + 1];  // W (out, in) and b (out)
+    c.genome.assign(n, 0.0f);
+    return c;
+  };
+  LoadedTask indoor = load_task("indoor"), aquatic = load_task("aquatic");
+  const TaskInfo& di = indoor.task->info();
+  const TaskInfo& ci = aquatic.task->info();
+  // rainbow's hidden layers are one width, ReLU, at most 8 (rainbow.hidden_layers' range)
+  CHECK_THROWS_WITH(
+      checkpoint_policy(file("indoor", "sgrainbow", {21, 24, 32, 6},
+                             {A::kRelu, A::kRelu, A::kLinear}), nullptr, di, "u.ckpt"),
+      Catch::Contains("checkpoint u.ckpt: its network (21-24-32-6 relu,relu,linear) has hidden "
+                      "layers rainbow does not build on task indoor: rainbow.hidden_layers of "
+                      "one width (rainbow.hidden_size), relu"));
+  CHECK_THROWS_WITH(
+      checkpoint_policy(file("indoor", "rainbow", {21, 16, 16, 6},
+                             {A::kTanh, A::kTanh, A::kLinear}), nullptr, di, "t.ckpt"),
+      Catch::Contains("(21-16-16-6 tanh,tanh,linear) has hidden layers rainbow does not build"));
+  const std::vector<int> nine = {21, 8, 8, 8, 8, 8, 8, 8, 8, 8, 6};
+  std::vector<Activation> relu9(9, A::kRelu);
+  relu9.push_back(A::kLinear);
+  CHECK_THROWS_WITH(
+      checkpoint_policy(file("indoor", "rainbow", nine, relu9), nullptr, di, "n.ckpt"),
+      Catch::Contains("checkpoint n.ckpt: its network (21-8-8-8-8-8-8-8-8-8-6 "
+                      "relu,relu,relu,relu,relu,relu,relu,relu,relu,linear) has hidden layers "
+                      "outside rainbow's settings: 'rainbow.hidden_layers': 9 is outside [0, 8]"));
+  // ppo's actor is two hidden layers of one width: tanh on aquatic, ReLU on indoor, <= 1024
+  CHECK_THROWS_WITH(
+      checkpoint_policy(file("aquatic", "gppo", {3, 8, 8, 8, 2},
+                             {A::kTanh, A::kTanh, A::kTanh, A::kTanh}), nullptr, ci, "p.ckpt"),
+      Catch::Contains("checkpoint p.ckpt: its network (3-8-8-8-2 tanh,tanh,tanh,tanh) has hidden "
+                      "layers ppo does not build on task aquatic: two of one width "
+                      "(ppo.actor_hidden), tanh"));
+  CHECK_THROWS_WITH(
+      checkpoint_policy(file("indoor", "ppo", {21, 16, 16, 5}, {A::kTanh, A::kTanh, A::kLinear}),
+                        nullptr, di, "q.ckpt"),
+      Catch::Contains("two of one width (ppo.discrete_hidden), relu"));
+  CHECK_THROWS_WITH(
+      checkpoint_policy(file("indoor", "ppo", {21, 1100, 1100, 5},
+                             {A::kRelu, A::kRelu, A::kLinear}), nullptr, di, "w.ckpt"),
+      Catch::Contains("hidden layers outside ppo's settings: 'ppo.discrete_hidden': 1100 is "
+                      "outside [1, 1024]"));
+  // verify refuses them by the same words (it reads the head through the same settings)
+  CHECK_THROWS_WITH(make_verify_target(file("indoor", "sgrainbow", {21, 24, 32, 6},
+                                            {A::kRelu, A::kRelu, A::kLinear}),
+                                       nullptr, di, "u.ckpt"),
+                    Catch::Contains("rainbow.hidden_layers of one width"));
 }

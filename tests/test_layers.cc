@@ -1,7 +1,7 @@
 // the architecture as the includes draw it: no file includes a file of a higher layer
 // (core -> nn, sim -> rl -> evo -> run -> io -> verify -> cli; nn and sim do not include each
 // other), and a task, learner or strategy folder is included from outside it only by its
-// registry and by the few files listed here with their reason
+// registry
 #include <catch2/catch.hpp>
 
 #include <filesystem>
@@ -70,12 +70,8 @@ TEST_CASE("a task, learner or strategy folder is known only to its registry", "[
   // the plug-in folders and who may include them from outside
   const std::vector<std::string> plugins = {"sim/tasks/", "rl/ppo/", "rl/rainbow/",
                                             "evo/supe_rl/"};
-  const std::vector<std::string> allowed = {
-      "sim/registry.cc", "rl/registry.cc", "evo/registry.cc",
-      // bench measures the paper's own genetic evaluation (Supe-RL's children and episodes)
-      "run/bench.cc",
-      // verify cross-checks its folded dueling layer against Rainbow's own greedy Q
-      "cli/verify.cc"};
+  const std::vector<std::string> allowed = {"sim/registry.cc", "rl/registry.cc",
+                                            "evo/registry.cc"};
   for (const Include& i : includes_of_src()) {
     for (const std::string& p : plugins) {
       if (i.target.compare(0, p.size(), p) != 0) continue;

@@ -68,14 +68,34 @@ int cmd_list() {
   return 0;
 }
 
-struct EvalFlags {
+// the flags of the commands that run a trained policy on seeded episodes (eval, render)
+struct PolicyFlags {
   std::string run, checkpoint, scene;
-  int episodes = 100, seed = 12345, threads = 0;
+  int episodes = 1, seed = 12345;
+  // the policy of --run or --checkpoint (load_policy), after the episode count is checked
+  LoadedPolicy load(const std::string& command) const {
+    if (episodes <= 0)
+      throw UsageError("--episodes must be positive (got " + std::to_string(episodes) + ")");
+    return load_policy(command, run, checkpoint, scene);
+  }
+};
+
+// --run, --checkpoint, --episodes, --seed and --scene on `cmd`
+void add_policy_flags(CLI::App* cmd, PolicyFlags& f, const std::string& episodes_doc) {
+  cmd->add_option("--run", f.run, "run folder (uses checkpoints/final.ckpt)");
+  cmd->add_option("--checkpoint", f.checkpoint, "checkpoint file");
+  cmd->add_option("--episodes", f.episodes, episodes_doc);
+  cmd->add_option("--seed", f.seed, "seed of the episode set (default 12345)");
+  cmd->add_option("--scene", f.scene, "MJCF scene file instead of the run's");
+}
+
+struct EvalFlags : PolicyFlags {
+  EvalFlags() { episodes = 100; }
+  int threads = 0;
 };
 
 int cmd_eval(const EvalFlags& f) {
-  if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
-  LoadedPolicy lp = load_policy("eval", f.run, f.checkpoint, f.scene);
+  LoadedPolicy lp = f.load("eval");
   const AlgoSpec& algo = *lp.algo;
   const TaskSpec& spec = *lp.spec;
   LoadedTask& loaded = lp.loaded;
@@ -92,16 +112,14 @@ int cmd_eval(const EvalFlags& f) {
   return 0;
 }
 
-struct RenderFlags {
-  std::string run, checkpoint, scene, out;
-  int episodes = 1, seed = 12345;
+struct RenderFlags : PolicyFlags {
+  std::string out;
   VideoOptions video;
 };
 
 // `superl render`: greedy episodes of a trained policy as one MP4 (headless: OSMesa + ffmpeg)
 int cmd_render(const RenderFlags& f) {
-  if (f.episodes <= 0) throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
-  LoadedPolicy lp = load_policy("render", f.run, f.checkpoint, f.scene);
+  LoadedPolicy lp = f.load("render");
   validate_video_options(f.video, lp.loaded.scene->model());
   find_ffmpeg();  // before anything is made: a missing ffmpeg leaves the run folder as it was
   std::string out = f.out;
@@ -162,20 +180,13 @@ int main(int argc, char** argv) {
   EvalFlags eval_flags;
   CLI::App* eval_cmd =
       app.add_subcommand("eval", "run a trained policy greedily on a fixed set of episodes");
-  eval_cmd->add_option("--run", eval_flags.run, "run folder (uses checkpoints/final.ckpt)");
-  eval_cmd->add_option("--checkpoint", eval_flags.checkpoint, "checkpoint file");
-  eval_cmd->add_option("--episodes", eval_flags.episodes, "episodes (default 100)");
-  eval_cmd->add_option("--seed", eval_flags.seed, "seed of the episode set (default 12345)");
+  add_policy_flags(eval_cmd, eval_flags, "episodes (default 100)");
   eval_cmd->add_option("--threads", eval_flags.threads, "threads (default: all cores)");
-  eval_cmd->add_option("--scene", eval_flags.scene, "MJCF scene file instead of the run's");
 
   RenderFlags render_flags;
   CLI::App* render_cmd =
       app.add_subcommand("render", "MP4 video of a trained policy's greedy episodes (headless)");
-  render_cmd->add_option("--run", render_flags.run, "run folder (uses checkpoints/final.ckpt)");
-  render_cmd->add_option("--checkpoint", render_flags.checkpoint, "checkpoint file");
-  render_cmd->add_option("--episodes", render_flags.episodes, "episodes, one after the other (default 1)");
-  render_cmd->add_option("--seed", render_flags.seed, "seed of the episode set (default 12345)");
+  add_policy_flags(render_cmd, render_flags, "episodes, one after the other (default 1)");
   render_cmd->add_option("--out", render_flags.out,
                          "MP4 file (default RUN/videos/render_seedS.mp4, or render.mp4)");
   render_cmd->add_option("--width", render_flags.video.width, "pixels, even, <= the scene's offwidth (default 640)");
@@ -187,7 +198,6 @@ int main(int argc, char** argv) {
                          "follow (default: keeps robot and target in view) or a camera of the scene");
   render_cmd->add_flag("--hq", render_flags.video.high_quality,
                        "the scene's multisampling, shadows and reflections (about 3x slower)");
-  render_cmd->add_option("--scene", render_flags.scene, "MJCF scene file instead of the run's");
 
   CLI::App* list_cmd = app.add_subcommand("list", "tasks and algorithms");
   BenchOptions bench;

@@ -30,6 +30,13 @@ RunConfig checkpoint_settings(const PolicyCheckpoint& ck, const RunConfig* cfg,
     settings = *cfg;
   } else {
     settings.apply_algo_defaults(algo, info);
+    // no config: the hidden layers are the file's, as its head is (the input width is the
+    // task's, the output width the head's: checkpoint_policy() checks the whole shape)
+    try {
+      settings.learner().apply_hidden(ck.sizes, ck.acts, info);
+    } catch (const Error& e) {
+      throw Error(where + e.what());
+    }
   }
   if (!ck.head) return settings;  // format 1 to 3: the config's head, or the defaults'
   // the recorded head describes the floats of this file: it wins over the config's

@@ -1,7 +1,8 @@
 // a checkpoint's policy for `eval`, `render` and `verify`: the run's settings (its config.toml,
-// or the algorithm's defaults for a bare --checkpoint) with the head the checkpoint records
-// (format 4 on, run/checkpoint.h) applied through the learner registry, so that the learner's
-// make_policy() reads the network's outputs as the run that wrote it did
+// or the algorithm's defaults with the file's hidden layers for a bare --checkpoint) with the
+// head the checkpoint records (format 4 on, run/checkpoint.h) applied through the learner
+// registry, so that the learner's make_policy() reads the network's outputs as the run that
+// wrote it did
 #pragma once
 #include <memory>
 #include <string>
@@ -14,9 +15,10 @@
 namespace superl {
 
 // the settings a checkpoint's policy is built with: `cfg` (the run's resolved config; null: the
-// algorithm's defaults on the task) with the checkpoint's recorded head applied. Files of format
-// 1 to 3 record no head and keep the settings' own. Throws Error "checkpoint LABEL: <reason>"
-// for a head the algorithm's learner does not build on the task.
+// algorithm's defaults on the task, with the hidden layers of the file's network) with the
+// checkpoint's recorded head applied. Files of format 1 to 3 record no head and keep the
+// settings' own. Throws Error "checkpoint LABEL: <reason>" for a head, or (no cfg) hidden
+// layers, the algorithm's learner does not build on the task.
 RunConfig checkpoint_settings(const PolicyCheckpoint& ck, const RunConfig* cfg,
                               const TaskInfo& info, const std::string& label);
 

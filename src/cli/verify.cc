@@ -13,7 +13,6 @@
 #include "core/fs.h"
 #include "run/run_folder.h"
 #include "run/algorithms.h"
-#include "rl/rainbow/rainbow.h"
 #include "sim/registry.h"
 #include "verify/property.h"
 
@@ -52,13 +51,28 @@ std::string vec_text(const std::vector<double>& v, int precision = 4) {
 void VerifyTarget::float_outputs(const double* x, float* y) const {
   std::vector<float> xf(mlp.nin());
   for (int i = 0; i < mlp.nin(); ++i) xf[i] = static_cast<float>(x[i]);
-  if (dueling) {
-    // the greedy policy's own Q computation (rl/rainbow.h)
-    RainbowPolicy policy(mlp, QHead(mlp.nout() - 1, true, false, 1, 0.0, 0.0));
-    policy.q_values(xf.data(), y);
-  } else {
+  if (!dueling) {
     mlp.forward(xf.data(), y);
+    return;
   }
+  // the head's own combination in float, not the fold: Q_a = V + A_a - mean_b A_b over the
+  // network's outputs [V, A_0 .. A_{nact-1}]
+  std::vector<float> head(mlp.nout());
+  mlp.forward(xf.data(), head.data());
+  const int nact = mlp.nout() - 1;
+  float mean = 0.0f;
+  for (int a = 0; a < nact; ++a) mean += head[1 + a];
+  mean /= static_cast<float>(nact);
+  for (int a = 0; a < nact; ++a) y[a] = head[0] + head[1 + a] - mean;
+}
+
+int VerifyTarget::policy_greedy(const double* x) const {
+  std::vector<float> xf(mlp.nin());
+  for (int i = 0; i < mlp.nin(); ++i) xf[i] = static_cast<float>(x[i]);
+  int index = -1;
+  std::vector<float> values(mlp.nout());  // unused by a discrete policy
+  policy->act(xf.data(), &index, values.data());
+  return index;
 }
 
 VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg,
@@ -105,6 +119,9 @@ VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg
       t.net = verify_net_from_mlp(t.mlp);
       break;
   }
+  // the policy its learner builds from the file, as eval runs it: its greedy actions are
+  // reported beside the verifier's
+  t.policy = checkpoint_policy(ck, cfg, info, label);
   return t;
 }
 
@@ -267,13 +284,10 @@ int run_verify(const VerifyOptions& opt) {
       js << (e ? "," : "") << "\n        {\"input\": " << json_array(c.input)
          << ", \"outputs\": " << json_array(c.output)
          << ", \"outputs_float\": " << json_array(yfd, 9);
-      if (p.discrete) {
-        int gf = 0;
-        for (int a = 1; a < static_cast<int>(yf.size()); ++a)
-          if (yf[a] > yf[gf]) gf = a;
-        js << ", \"greedy\": " << json_string(action_text(c.greedy))
-           << ", \"greedy_float\": " << json_string(action_text(gf));
-      }
+      // greedy_float: the policy's own choice, as eval and render run it
+      if (p.discrete)
+        js << ", \"greedy\": " << json_string(action_text(c.greedy)) << ", \"greedy_float\": "
+           << json_string(action_text(target.policy_greedy(c.input.data())));
       js << ", \"depth\": " << c.depth << ", \"in\": "
          << json_string(c.from_violated_box ? "violated box" : "undecided box") << "}";
     }

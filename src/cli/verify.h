@@ -12,10 +12,12 @@
 // sampled violation rate beside the proof) followed by counterexamples, and writes verify.json
 // (crash-safe, replacing any earlier one) in the run folder.
 #pragma once
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "nn/mlp.h"
+#include "rl/learner.h"
 #include "run/checkpoint.h"
 #include "sim/task.h"
 #include "verify/network.h"
@@ -48,16 +50,21 @@ int run_verify(const VerifyOptions& opt);
 struct VerifyTarget {
   VerifyNet net;           // outputs: Q (rainbow family), logits (discrete ppo), tanh means (ppo)
   Mlp mlp;                 // the checkpoint's network in float, as the policy runs it
-  bool dueling = false;    // mlp's last layer is [V, A...]: float outputs are folded by QHead
+  bool dueling = false;    // mlp's last layer is [V, A...], read as V + A_a - mean_b A_b
   std::string outputs;     // "Q values", "logits", "mean actions"
   std::string head;        // the head the outputs were read with (PolicyHead::describe())
-  // the policy's own float outputs (nout) at x (nin), for counterexample reports
+  // the checkpoint's greedy policy, built by its algorithm's learner (cli/policy.h)
+  std::shared_ptr<Policy> policy;
+  // the outputs (nout) at x (nin) in float, the head combined as its description says, for
+  // counterexample reports
   void float_outputs(const double* x, float* y) const;
+  // the policy's own greedy action at x (nin) on a discrete task; -1 for non-finite scores
+  int policy_greedy(const double* x) const;
 };
 // the head: the checkpoint's recorded one (format 4 on), else cfg's, the run's resolved config
 // (null: the algorithm's defaults). Throws Error naming the checkpoint for a network that does
 // not fit the task, a head the algorithm does not build, a C51 head (its Q is not a piecewise-
-// linear function of the network) or an unknown algorithm.
+// linear function of the network) or an unknown algorithm, and what checkpoint_policy() throws.
 VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg,
                                 const TaskInfo& info, const std::string& label);
 

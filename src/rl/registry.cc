@@ -1,5 +1,6 @@
 #include "rl/registry.h"
 
+#include "core/error.h"
 #include "core/registry.h"
 #include "rl/ppo/ppo.h"
 #include "rl/rainbow/rainbow.h"
@@ -10,13 +11,35 @@ const std::vector<LearnerSpec>& learner_specs() {
   static const std::vector<LearnerSpec> specs = {
       {"ppo", "clipped PPO with GAE, Gaussian (or categorical) policy", true, true, false,
        [] { return std::make_unique<SettingsOf<PpoConfig>>(make_ppo, nullptr, ppo_head,
-                                                       ppo_apply_head); }},
+                                                       ppo_apply_head, ppo_apply_hidden); }},
       {"rainbow", "double + dueling DQN with prioritized replay (n-step, C51, noisy as switches)",
        true, false, true,
        [] { return std::make_unique<SettingsOf<RainbowConfig>>(make_rainbow, check_rainbow,
-                                                           rainbow_head, rainbow_apply_head); }},
+                                                           rainbow_head, rainbow_apply_head,
+                                                           rainbow_apply_hidden); }},
   };
   return specs;
+}
+
+std::string network_text(const std::vector<int>& sizes, const std::vector<Activation>& acts) {
+  std::string s;
+  for (size_t i = 0; i < sizes.size(); ++i) s += (i ? "-" : "") + std::to_string(sizes[i]);
+  s += " ";
+  for (size_t i = 0; i < acts.size(); ++i)
+    s += std::string(i ? "," : "") + activation_name(acts[i]);
+  return s;
+}
+
+void set_keys(Config& bound, const std::vector<std::string>& changes, const std::string& what) {
+  try {
+    for (const std::string& change : changes) bound.set(change);
+  } catch (const UsageError& e) {
+    // the value came from a file, not from a --set flag
+    const std::string message = e.what(), flag = "--set ";
+    throw Error(what + ": " +
+                (message.compare(0, flag.size(), flag) == 0 ? message.substr(flag.size())
+                                                            : message));
+  }
 }
 
 const LearnerSpec& learner_spec(const std::string& name) {

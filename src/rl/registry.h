@@ -34,11 +34,18 @@ class LearnerSettings {
   // throws superl::Error with the reason when this learner builds no such head on the task (a
   // dueling head for PPO, another action count, a support out of range)
   virtual void apply_head(const PolicyHead& recorded, const TaskInfo& info) = 0;
+  // the settings changed so that make(info, seed)->make_policy()'s network has the hidden
+  // layers of a recorded shape (a checkpoint's sizes, nobs first, and its activations, one per
+  // layer): the widths, their count and activations where the learner's keys set them. The
+  // first and last widths are the task's and the head's, left to the caller's shape check.
+  // Throws superl::Error with the reason when no setting of this learner builds those layers
+  virtual void apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
+                            const TaskInfo& info) = 0;
 };
 
 // the settings of a learner whose hyper-parameters are the struct Hyper (with bind(Config&)),
 // built by `make`; `check` adds checks beyond what make() itself throws (may be null); `head`
-// and `apply_head` read and set the settings' policy head
+// and `apply_head` read and set the settings' policy head, `apply_hidden` its hidden layers
 template <class Hyper>
 class SettingsOf : public LearnerSettings {
  public:
@@ -46,8 +53,12 @@ class SettingsOf : public LearnerSettings {
   using CheckFn = void (*)(const TaskInfo&, const Hyper&);
   using HeadFn = PolicyHead (*)(const TaskInfo&, const Hyper&);
   using ApplyHeadFn = void (*)(const PolicyHead&, const TaskInfo&, Hyper&);
-  SettingsOf(MakeFn make, CheckFn check, HeadFn head, ApplyHeadFn apply_head)
-      : make_(make), check_(check), head_(head), apply_head_(apply_head) {}
+  using ApplyHiddenFn = void (*)(const std::vector<int>&, const std::vector<Activation>&,
+                                 const TaskInfo&, Hyper&);
+  SettingsOf(MakeFn make, CheckFn check, HeadFn head, ApplyHeadFn apply_head,
+             ApplyHiddenFn apply_hidden)
+      : make_(make), check_(check), head_(head), apply_head_(apply_head),
+        apply_hidden_(apply_hidden) {}
   Hyper values;
   std::unique_ptr<LearnerSettings> clone() const override {
     return std::make_unique<SettingsOf>(*this);
@@ -64,13 +75,34 @@ class SettingsOf : public LearnerSettings {
   void apply_head(const PolicyHead& recorded, const TaskInfo& info) override {
     apply_head_(recorded, info, values);
   }
+  void apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
+                    const TaskInfo& info) override {
+    apply_hidden_(sizes, acts, info, values);
+  }
 
  private:
   MakeFn make_;
   CheckFn check_;
   HeadFn head_;
   ApplyHeadFn apply_head_;
+  ApplyHiddenFn apply_hidden_;
 };
+
+// for apply_hidden: a recorded network as "21-32-32-5 relu,relu,linear"
+std::string network_text(const std::vector<int>& sizes, const std::vector<Activation>& acts);
+// for apply_hidden: `changes` ("key=value") set on `values` through its own config keys, so a
+// recorded width outside a key's range is refused as a config file's would be; `values` is left
+// as it was and Error "<what>: '<key>': <value> is outside [lo, hi]" thrown
+void set_keys(Config& bound, const std::vector<std::string>& changes, const std::string& what);
+template <class Hyper>
+void set_through_keys(Hyper& values, const std::vector<std::string>& changes,
+                      const std::string& what) {
+  Hyper changed = values;
+  Config c;
+  changed.bind(c);
+  set_keys(c, changes, what);
+  values = changed;
+}
 
 struct LearnerSpec {
   std::string name;         // "ppo": --algo rows refer to it; its config section is [name]

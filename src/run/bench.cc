@@ -9,8 +9,9 @@
 
 #include "core/error.h"
 #include "core/timer.h"
-#include "evo/supe_rl/supe_rl.h"
+#include "evo/evaluator.h"
 #include "nn/mlp.h"
+#include "rl/registry.h"
 #include "run/algorithms.h"
 #include "sim/rollout.h"
 #include "sim/registry.h"
@@ -121,35 +122,57 @@ void bench_mlp(double seconds) {
               flops / (us * 1e-6) / 1e9);
 }
 
-// one genetic evaluation (the agent and N children, the paper's sizes) on 1 and on `threads`
-// threads: wall time and speed-up; the medians of `repeats` runs
+// one genetic evaluation of the paper's sizes (appendix D): the agent and N = 10 children, every
+// member on the same 10 episodes (the paper runs 10-20), the children mutated at the first rate
+// of Algorithm 2 (a fraction 0.75 of the weights, each += N(0, 0.1)). Fixed here, whatever a
+// strategy's settings say, so that the figures of different builds and configs compare
+constexpr int kBenchChildren = 10;
+constexpr int kBenchEpisodes = 10;
+constexpr double kBenchMutP = 0.75;
+constexpr double kBenchMutV = 0.1;
+
+// the acting policy, at its defaults, of the first algorithm in the registry that has a
+// population strategy and a learner for the task's actions (today gppo: 3-32-32-2 on aquatic,
+// the paper's 21-64-64-5 on indoor)
+std::unique_ptr<Policy> genetic_policy(const TaskInfo& info) {
+  for (const AlgoSpec& algo : algo_specs()) {
+    const LearnerSpec& learner = algo.learner_spec();
+    if (!algo.genetic() || !(info.discrete ? learner.discrete : learner.continuous)) continue;
+    RunConfig cfg;
+    cfg.apply_algo_defaults(algo, info);
+    return make_learner(algo, info, cfg)->make_policy();
+  }
+  throw Error("bench: no algorithm with a population strategy runs task " + info.name);
+}
+
+// the genetic evaluation above on 1 and on `threads` threads through the shared population
+// evaluator: wall time and speed-up, the medians of `repeats` runs. The children are mutated
+// before the clock starts: the figure is the evaluation's, episodes only
 void bench_genetic(const TaskSpec& spec, const std::shared_ptr<const Scene>& scene, int threads,
                    int repeats) {
-  RunConfig cfg;
   auto probe = spec.make(scene);
-  const TaskInfo& info = probe->info();
-  const AlgoSpec& algo = algo_spec(info.discrete ? "sgrainbow" : "gppo");
-  cfg.apply_algo_defaults(algo, info);
-  auto learner = make_learner(algo, info, cfg);
-  auto policy = learner->make_policy();
-  const GeneticConfig& genetic = cfg.strategy_as<SupeRlSettings>().values;
-  const int n = policy->genome_size(), nmembers = genetic.population + 1;
-  std::vector<float> genomes(static_cast<size_t>(n) * nmembers);
+  const std::unique_ptr<Policy> policy = genetic_policy(probe->info());
+  const int n = policy->genome_size(), nmembers = kBenchChildren + 1;
+  // members[0] = the agent, members[1..N] = its children
+  std::vector<Member> members;
   for (int c = 0; c < nmembers; ++c) {
     Rng rng(4, Stream::kBench, c);
-    mutate(policy->genome(), genomes.data() + static_cast<size_t>(c) * n, n, c ? 0.75 : 0.0,
-           genetic.mut_v, rng);
+    std::vector<float> genome(n);
+    mutate(policy->genome(), genome.data(), n, c ? kBenchMutP : 0.0, kBenchMutV, rng);
+    members.push_back(Member::explicit_genome(std::move(genome)));
   }
   auto median_wall = [&](int nthreads) {
-    SupeRl ev(spec, scene, genetic, 5, nthreads);
+    PopulationEvaluator evaluator(spec, scene, nthreads);
     std::vector<double> walls;
     long steps = 0;
     for (int r = 0; r < repeats; ++r) {
       Timer t;
-      auto res = ev.evaluate(*policy, genomes, nmembers, genetic.eval_episodes, r, false);
+      const Evaluation res =
+          evaluator.evaluate(*policy, {}, members, {5, static_cast<uint64_t>(r), kBenchEpisodes},
+                             false);
       walls.push_back(t.seconds());
       steps = 0;
-      for (const auto& m : res) steps += m.steps;
+      for (const MemberResult& m : res.members) steps += m.steps;
     }
     std::sort(walls.begin(), walls.end());
     return std::make_pair(walls[walls.size() / 2], steps);
@@ -159,8 +182,7 @@ void bench_genetic(const TaskSpec& spec, const std::shared_ptr<const Scene>& sce
   (void)steps_many;
   std::printf("%-8s genetic evaluation (%d members x %d episodes, %ld steps): %.3f s on 1 thread, "
               "%.3f s on %d, speed-up %.2fx\n",
-              spec.name.c_str(), nmembers, genetic.eval_episodes, steps, one, many, threads,
-              one / many);
+              spec.name.c_str(), nmembers, kBenchEpisodes, steps, one, many, threads, one / many);
 }
 
 }  // namespace

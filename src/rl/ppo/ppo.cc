@@ -7,6 +7,7 @@
 #include "core/error.h"
 #include "core/serial.h"
 #include "rl/distributions.h"
+#include "rl/registry.h"
 
 namespace superl {
 
@@ -639,6 +640,21 @@ void ppo_apply_head(const PolicyHead& recorded, const TaskInfo& info, PpoConfig&
   if (recorded != own)
     throw Error("its head (" + recorded.describe() + ") is not ppo's on task " + info.name +
                 " (" + own.describe() + ")");
+}
+
+void ppo_apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
+                      const TaskInfo& info, PpoConfig& cfg) {
+  // the actor is nobs-H-H-nact, H of one key per action space, ReLU (discrete) or tanh hidden
+  const Activation hidden = info.discrete ? Activation::kRelu : Activation::kTanh;
+  const std::string key = info.discrete ? "ppo.discrete_hidden" : "ppo.actor_hidden";
+  const std::string have = "its network (" + network_text(sizes, acts) + ")";
+  const bool fits = sizes.size() == 4 && acts.size() == 3 && sizes[1] == sizes[2] &&
+                    acts[0] == hidden && acts[1] == hidden;
+  if (!fits)
+    throw Error(have + " has hidden layers ppo does not build on task " + info.name +
+                ": two of one width (" + key + "), " + activation_name(hidden));
+  set_through_keys(cfg, {key + "=" + std::to_string(sizes[1])},
+                   have + " has hidden layers outside ppo's settings");
 }
 
 std::unique_ptr<Learner> make_ppo(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed) {

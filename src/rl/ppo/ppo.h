@@ -229,5 +229,10 @@ PolicyHead ppo_head(const TaskInfo& info, const PpoConfig& cfg);
 // a recorded head (a checkpoint's) over cfg: PPO's actor has one head per task, ppo_head's,
 // so nothing changes; throws Error with the reason for any other head
 void ppo_apply_head(const PolicyHead& recorded, const TaskInfo& info, PpoConfig& cfg);
+// a recorded network's hidden layers (a checkpoint's) over cfg: the actor's width key of the task
+// (discrete_hidden or actor_hidden); throws Error with the reason for layers PPO does not build
+// (not two, of unequal widths, another activation, a width outside the key's range)
+void ppo_apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
+                      const TaskInfo& info, PpoConfig& cfg);
 
 }  // namespace superl

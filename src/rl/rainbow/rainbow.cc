@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/serial.h"
+#include "rl/registry.h"
 
 #if defined(__SSE__)
 #include <xmmintrin.h>
@@ -358,6 +359,23 @@ void rainbow_apply_head(const PolicyHead& recorded, const TaskInfo& info, Rainbo
     cfg.vmin = recorded.vmin;
     cfg.vmax = recorded.vmax;
   }
+}
+
+void rainbow_apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
+                          const TaskInfo& info, RainbowConfig& cfg) {
+  // nobs - H x hidden_layers - nhead, ReLU hidden (the learner's constructor)
+  bool fits = sizes.size() >= 2 && acts.size() + 1 == sizes.size();
+  for (size_t l = 1; fits && l + 1 < sizes.size(); ++l)
+    fits = sizes[l] == sizes[1] && acts[l - 1] == Activation::kRelu;
+  const std::string have = "its network (" + network_text(sizes, acts) + ")";
+  if (!fits)
+    throw Error(have + " has hidden layers rainbow does not build on task " + info.name +
+                ": rainbow.hidden_layers of one width (rainbow.hidden_size), relu");
+  const int layers = static_cast<int>(sizes.size()) - 2;
+  std::vector<std::string> changes = {"rainbow.hidden_layers=" + std::to_string(layers)};
+  // without hidden layers the width is not read: it keeps the config's value
+  if (layers > 0) changes.push_back("rainbow.hidden_size=" + std::to_string(sizes[1]));
+  set_through_keys(cfg, changes, have + " has hidden layers outside rainbow's settings");
 }
 
 void check_rainbow(const TaskInfo& info, const RainbowConfig& cfg) {

@@ -120,6 +120,11 @@ PolicyHead rainbow_head(const TaskInfo& info, const RainbowConfig& cfg);
 // Error with the reason for a head Rainbow does not build on the task (scores other than Q
 // values, another action count, a support out of the config's ranges)
 void rainbow_apply_head(const PolicyHead& recorded, const TaskInfo& info, RainbowConfig& cfg);
+// cfg's hidden_layers and hidden_size set to a recorded network's (a checkpoint's); throws Error
+// with the reason for hidden layers Rainbow does not build (unequal widths, another activation
+// than ReLU, a count or width outside the keys' ranges)
+void rainbow_apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
+                          const TaskInfo& info, RainbowConfig& cfg);
 
 // the shape of the Q head and its fixed maps (dueling combination, c51 expectation)
 struct QHead {
