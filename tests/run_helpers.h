@@ -103,7 +103,10 @@ inline TrainOptions tiny_run(const std::string& task, const std::string& algo, i
   c.set("run.seed=" + std::to_string(seed));
   c.set("run.episodes=" + std::to_string(episodes));
   set_read(c, {"genetic.every=2", "genetic.population=3", "genetic.eval_episodes=2",
-               "ppo.horizon=64", "ppo.minibatch=32", "rainbow.warmup_steps=50"});
+               "ppo.horizon=64", "ppo.minibatch=32", "rainbow.warmup_steps=50",
+               // a GA generation of 4 members on 1 episode, the top 2 again on 2: 8 episodes
+               "ga.population=4", "ga.truncation=2", "ga.elite_candidates=2",
+               "ga.elite_episodes=2"});
   opt.config_text = c.to_toml();
   opt.out = out;
   opt.threads = threads;

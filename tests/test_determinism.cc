@@ -12,23 +12,26 @@ TEST_CASE("every algorithm: 1, 2 and 4 threads give byte-identical runs, seeds d
   TempRoot tmp;
   for (const AlgoSpec& algo : algo_specs()) {
     DYNAMIC_SECTION(algo.name) {
-      const std::string task = !algo.learner_spec().continuous ? "indoor" : "aquatic";
+      const std::string task =
+          algo.has_learner() && !algo.learner_spec().continuous ? "indoor" : "aquatic";
+      // a standalone strategy (ga) plays 8 episodes a generation in tiny_run: 2 generations
+      const int episodes = algo.has_learner() ? 6 : 16, every = episodes / 2;
+      const std::string periodic = "/" + checkpoint_name(every);
       std::vector<TrainResult> runs;
       for (int threads : {1, 2, 4}) {
-        TrainOptions opt = tiny_run(task, algo.name, 6, tmp.path, 7, threads);
-        opt.checkpoint_every = 3;
+        TrainOptions opt = tiny_run(task, algo.name, episodes, tmp.path, 7, threads);
+        opt.checkpoint_every = every;
         runs.push_back(train(opt));
       }
-      TrainOptions other = tiny_run(task, algo.name, 6, tmp.path, 8, 2);
-      other.checkpoint_every = 3;
+      TrainOptions other = tiny_run(task, algo.name, episodes, tmp.path, 8, 2);
+      other.checkpoint_every = every;
       const TrainResult seed8 = train(other);
       const std::string& one = runs[0].folder;
-      if (algo.genetic()) REQUIRE(runs[0].evaluations == 3);
+      if (algo.genetic()) REQUIRE(runs[0].evaluations == (algo.has_learner() ? 3 : 2));
       for (size_t i = 1; i < runs.size(); ++i) {
         const std::string& f = runs[i].folder;
         CHECK(read_file(f + "/checkpoints/final.ckpt") == read_file(one + "/checkpoints/final.ckpt"));
-        CHECK(read_file(f + "/checkpoints/ep000003.ckpt") ==
-              read_file(one + "/checkpoints/ep000003.ckpt"));
+        CHECK(read_file(f + periodic) == read_file(one + periodic));
         CHECK(csv_rows(f + "/episodes.csv") == csv_rows(one + "/episodes.csv"));
         if (algo.genetic()) CHECK(csv_rows(f + "/genetic.csv") == csv_rows(one + "/genetic.csv"));
       }

@@ -20,6 +20,7 @@ class MlpPolicy : public Policy {
   int genome_size() const override { return net_.nparams(); }
   float* genome() override { return net_.params(); }
   const float* genome() const override { return net_.params(); }
+  void scores(const float* obs, float* out) override { net_.forward(obs, out); }
   void act(const float* obs, int* index, float* values) override {
     float out[16];
     net_.forward(obs, out);

@@ -73,6 +73,7 @@ class StubPolicy : public Policy {
     ++script_->errors;
     *index = -1;
   }
+  void scores(const float*, float*) override {}  // no outputs: nothing reads them
   std::unique_ptr<Policy> clone() const override { return std::make_unique<StubPolicy>(*this); }
   PolicyHead output_head() const override { return {}; }  // no network, never in a checkpoint
 
@@ -685,8 +686,10 @@ TEST_CASE("each algorithm's genetic preset", "[genetic-rules]") {
       {"grainbow", true, "copy_agent_soft_target", 0.1},
       {"sgrainbow", true, "soft_both", 0.3},
   };
-  // every registered algorithm has a row here: a new one must state its preset
+  // every registered algorithm alone or over Supe-RL has a row here: a new one must state its
+  // preset (another strategy's algorithms state their defaults in that strategy's tests)
   for (const AlgoSpec& a : algo_specs()) {
+    if (a.genetic() && a.strategy != "supe_rl") continue;
     bool listed = false;
     for (const Preset& p : presets) listed |= a.name == p.algo;
     INFO("algo " << a.name << " has no preset row in this test");

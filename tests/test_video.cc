@@ -40,6 +40,9 @@ class ConstantPolicy final : public Policy {
     *index = index_;
     for (size_t i = 0; i < values_.size(); ++i) values[i] = values_[i];
   }
+  void scores(const float*, float* out) override {
+    for (size_t i = 0; i < values_.size(); ++i) out[i] = values_[i];
+  }
   std::unique_ptr<Policy> clone() const override {
     return std::make_unique<ConstantPolicy>(*this);
   }

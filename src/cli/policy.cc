@@ -33,7 +33,7 @@ RunConfig checkpoint_settings(const PolicyCheckpoint& ck, const RunConfig* cfg,
     // no config: the hidden layers are the file's, as its head is (the input width is the
     // task's, the output width the head's: checkpoint_policy() checks the whole shape)
     try {
-      settings.learner().apply_hidden(ck.sizes, ck.acts, info);
+      apply_policy_hidden(settings, ck.sizes, ck.acts, info);
     } catch (const Error& e) {
       throw Error(where + e.what());
     }
@@ -41,11 +41,11 @@ RunConfig checkpoint_settings(const PolicyCheckpoint& ck, const RunConfig* cfg,
   if (!ck.head) return settings;  // format 1 to 3: the config's head, or the defaults'
   // the recorded head describes the floats of this file: it wins over the config's
   try {
-    settings.learner().apply_head(*ck.head, info);
+    apply_policy_head(settings, *ck.head, info);
   } catch (const Error& e) {
     throw Error(where + e.what());
   }
-  const PolicyHead made = settings.learner().head(info);
+  const PolicyHead made = policy_head(settings, info);
   if (made != *ck.head)
     throw Error(where + "its head (" + ck.head->describe() + ") is not one algo " + ck.algo +
                 " builds on task " + info.name + " (" + made.describe() + ")");
@@ -56,8 +56,7 @@ std::unique_ptr<Policy> checkpoint_policy(const PolicyCheckpoint& ck, const RunC
                                           const TaskInfo& info, const std::string& label) {
   const std::string where = "checkpoint " + label + ": ";
   const RunConfig settings = checkpoint_settings(ck, cfg, info, label);
-  auto learner = make_learner(algo_spec(ck.algo), info, settings);
-  std::unique_ptr<Policy> policy = learner->make_policy();
+  std::unique_ptr<Policy> policy = make_policy(algo_spec(ck.algo), info, settings);
   const Mlp* net = policy->network();
   if (!net || net->sizes() != ck.sizes || net->activations() != ck.acts ||
       policy->genome_size() != static_cast<int>(ck.genome.size()))

@@ -51,19 +51,8 @@ std::string vec_text(const std::vector<double>& v, int precision = 4) {
 void VerifyTarget::float_outputs(const double* x, float* y) const {
   std::vector<float> xf(mlp.nin());
   for (int i = 0; i < mlp.nin(); ++i) xf[i] = static_cast<float>(x[i]);
-  if (!dueling) {
-    mlp.forward(xf.data(), y);
-    return;
-  }
-  // the head's own combination in float, not the fold: Q_a = V + A_a - mean_b A_b over the
-  // network's outputs [V, A_0 .. A_{nact-1}]
-  std::vector<float> head(mlp.nout());
-  mlp.forward(xf.data(), head.data());
-  const int nact = mlp.nout() - 1;
-  float mean = 0.0f;
-  for (int a = 0; a < nact; ++a) mean += head[1 + a];
-  mean /= static_cast<float>(nact);
-  for (int a = 0; a < nact; ++a) y[a] = head[0] + head[1 + a] - mean;
+  // the policy's own scores (a dueling head combined by its learner's code, not by the fold)
+  policy->scores(xf.data(), y);
 }
 
 int VerifyTarget::policy_greedy(const double* x) const {
@@ -95,7 +84,7 @@ VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg
   std::copy(ck.genome.begin(), ck.genome.end(), t.mlp.params());
   // the head the checkpoint records (format 4 on), else the run's own settings', or the
   // algorithm's defaults' for a bare checkpoint
-  const PolicyHead head = checkpoint_settings(ck, cfg, info, label).learner().head(info);
+  const PolicyHead head = policy_head(checkpoint_settings(ck, cfg, info, label), info);
   t.outputs = head.scores;
   t.head = head.describe();
   switch (head.kind) {

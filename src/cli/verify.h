@@ -55,7 +55,7 @@ struct VerifyTarget {
   std::string head;        // the head the outputs were read with (PolicyHead::describe())
   // the checkpoint's greedy policy, built by its algorithm's learner (cli/policy.h)
   std::shared_ptr<Policy> policy;
-  // the outputs (nout) at x (nin) in float, the head combined as its description says, for
+  // the scores at x (nin) in float as the policy computes them (Policy::scores), for
   // counterexample reports
   void float_outputs(const double* x, float* y) const;
   // the policy's own greedy action at x (nin) on a discrete task; -1 for non-finite scores

@@ -28,6 +28,10 @@ PolicyHead StrategySettings::head(const TaskInfo&) const {
 void StrategySettings::apply_head(const PolicyHead&, const TaskInfo&) {
   SUPERL_CHECK(false, "the network of a strategy over a learner");
 }
+void StrategySettings::apply_hidden(const std::vector<int>&, const std::vector<Activation>&,
+                                    const TaskInfo&) {
+  SUPERL_CHECK(false, "the network of a strategy over a learner");
+}
 std::unique_ptr<Policy> StrategySettings::make_policy(const TaskInfo&, uint64_t) const {
   SUPERL_CHECK(false, "the network of a strategy over a learner");
   return nullptr;

@@ -91,6 +91,10 @@ class StrategySettings {
   virtual void validate(const TaskInfo& info) const {}
   virtual PolicyHead head(const TaskInfo& info) const;
   virtual void apply_head(const PolicyHead& recorded, const TaskInfo& info);
+  // as LearnerSettings::apply_hidden: the settings changed to build a recorded shape's hidden
+  // layers, superl::Error with the reason when none does
+  virtual void apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
+                            const TaskInfo& info);
   virtual std::unique_ptr<Policy> make_policy(const TaskInfo& info, uint64_t seed) const;
   // the strategy of a run: per-thread evaluation tasks on `scene`, every stream keyed by seed
   virtual std::unique_ptr<PopulationStrategy> make(const TaskSpec& spec,

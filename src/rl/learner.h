@@ -56,6 +56,10 @@ class Policy {
   // Non-finite network outputs: *index = -1 (discrete) or non-finite values (continuous); the
   // caller ends the episode as diverged (see action_finite())
   virtual void act(const float* obs, int* index, float* values) = 0;
+  // the action scores at obs (nobs) that act() takes its action from, as output_head() reads
+  // the network: Q values, logits or the action itself (nact floats); non-finite network
+  // outputs give non-finite scores. For reports (`verify`'s counterexamples)
+  virtual void scores(const float* obs, float* out) = 0;
   virtual std::unique_ptr<Policy> clone() const = 0;
   // the acting network whose parameters are the genome (shape for checkpoints and the verifier)
   virtual const Mlp* network() const { return nullptr; }

@@ -217,6 +217,12 @@ void apply_policy_head(RunConfig& cfg, const PolicyHead& recorded, const TaskInf
   else cfg.strategy()->apply_head(recorded, info);
 }
 
+void apply_policy_hidden(RunConfig& cfg, const std::vector<int>& sizes,
+                         const std::vector<Activation>& acts, const TaskInfo& info) {
+  if (cfg.has_learner()) cfg.learner().apply_hidden(sizes, acts, info);
+  else cfg.strategy()->apply_hidden(sizes, acts, info);
+}
+
 std::unique_ptr<Policy> make_policy(const AlgoSpec& algo, const TaskInfo& info,
                                     const RunConfig& cfg) {
   if (!algo.has_learner()) return cfg.strategy()->make_policy(info, cfg.run.seed);

@@ -117,6 +117,9 @@ std::unique_ptr<Learner> make_learner(const AlgoSpec& algo, const TaskInfo& info
 // policy with freshly initialised weights (the caller copies a genome in)
 PolicyHead policy_head(const RunConfig& cfg, const TaskInfo& info);
 void apply_policy_head(RunConfig& cfg, const PolicyHead& recorded, const TaskInfo& info);
+// the hidden layers of a recorded shape applied likewise (LearnerSettings::apply_hidden)
+void apply_policy_hidden(RunConfig& cfg, const std::vector<int>& sizes,
+                         const std::vector<Activation>& acts, const TaskInfo& info);
 std::unique_ptr<Policy> make_policy(const AlgoSpec& algo, const TaskInfo& info,
                                     const RunConfig& cfg);
 

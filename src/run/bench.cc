@@ -136,8 +136,9 @@ constexpr double kBenchMutV = 0.1;
 // the paper's 21-64-64-5 on indoor)
 std::unique_ptr<Policy> genetic_policy(const TaskInfo& info) {
   for (const AlgoSpec& algo : algo_specs()) {
+    if (!algo.genetic() || !algo.has_learner()) continue;
     const LearnerSpec& learner = algo.learner_spec();
-    if (!algo.genetic() || !(info.discrete ? learner.discrete : learner.continuous)) continue;
+    if (!(info.discrete ? learner.discrete : learner.continuous)) continue;
     RunConfig cfg;
     cfg.apply_algo_defaults(algo, info);
     return make_learner(algo, info, cfg)->make_policy();

@@ -7,6 +7,7 @@
 #include "core/serial.h"
 #include "core/timer.h"
 #include "rl/distributions.h"
+#include "rl/registry.h"
 
 namespace superl {
 
@@ -75,6 +76,20 @@ void GaSettings::apply_head(const PolicyHead& recorded, const TaskInfo& info) {
     throw Error("the GA's network has a " + mine.describe() + ", not a " + recorded.describe());
 }
 
+void GaSettings::apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
+                              const TaskInfo& info) {
+  // nobs-H-H-nact, H of one key per action space (ga_network)
+  const Activation hidden = info.discrete ? Activation::kRelu : Activation::kTanh;
+  const std::string have = "its network (" + network_text(sizes, acts) + ")";
+  const bool fits = sizes.size() == 4 && acts.size() == 3 && sizes[1] == sizes[2] &&
+                    acts[0] == hidden && acts[1] == hidden;
+  if (!fits)
+    throw Error(have + " has hidden layers the GA does not build on task " + info.name +
+                ": two of one width (" + hidden_key(info) + "), " + activation_name(hidden));
+  set_through_keys(values, {std::string(hidden_key(info)) + "=" + std::to_string(sizes[1])},
+                   have + " has hidden layers outside the GA's settings");
+}
+
 std::unique_ptr<Policy> GaSettings::make_policy(const TaskInfo& info, uint64_t seed) const {
   Rng rng(seed, Stream::kInit, 2, 0);  // member 0 of generation 0
   return std::make_unique<GaPolicy>(ga_network(values, info, rng), info.discrete);
@@ -117,10 +132,7 @@ std::vector<std::string> Ga::columns() const {
           "eval_wall_s"};
 }
 
-namespace {
-// member indices by fitness, best first; ties go to the lower index (the elite, member 0,
-// keeps its place against an equal child)
-std::vector<int> ranking(const std::vector<MemberResult>& members) {
+std::vector<int> ga_ranking(const std::vector<MemberResult>& members) {
   std::vector<int> order(members.size());
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
@@ -128,6 +140,7 @@ std::vector<int> ranking(const std::vector<MemberResult>& members) {
   return order;
 }
 
+namespace {
 void append_items(const Evaluation& ev, const std::vector<int>& members,
                   std::vector<EpisodeStats>& out) {
   for (int m : members)
@@ -167,7 +180,10 @@ GenerationReport Ga::generation(Learner*, const GenerationContext& context) {
   }
   const Evaluation ev =
       evaluator_.evaluate(*prototype_, parents, members, {seed_, g, cfg_.eval_episodes}, false);
-  const std::vector<int> order = ranking(ev.members);
+  const std::vector<int> order = ga_ranking(ev.members);
+  members_.clear();
+  for (int m = 0; m < nmembers; ++m)
+    members_.emplace_back(evaluator_.genome(m), evaluator_.genome(m) + n);
 
   // the next parents: the top T, best first
   std::vector<std::vector<float>> next;
@@ -194,7 +210,7 @@ GenerationReport Ga::generation(Learner*, const GenerationContext& context) {
   std::vector<int> second_all(c);
   std::iota(second_all.begin(), second_all.end(), 0);
   append_items(second, second_all, r.episodes);
-  const int elite_rank = ranking(second.members)[0];
+  const int elite_rank = ga_ranking(second.members)[0];
   const int elite = candidates[elite_rank];
   elite_ = again[elite_rank].genome;
   parents_ = std::move(next);

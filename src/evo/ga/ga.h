@@ -49,6 +49,7 @@ class GaPolicy final : public Policy {
   float* genome() override { return net_.params(); }
   const float* genome() const override { return net_.params(); }
   void act(const float* obs, int* index, float* values) override;
+  void scores(const float* obs, float* out) override { net_.forward(obs, out); }
   std::unique_ptr<Policy> clone() const override;
   const Mlp* network() const override { return &net_; }
   PolicyHead output_head() const override;
@@ -61,6 +62,10 @@ class GaPolicy final : public Policy {
 
 // the members' network on a task with the config's widths, weights initialised from `rng`
 Mlp ga_network(const GaConfig& cfg, const TaskInfo& info, Rng& rng);
+
+// member indices by fitness, best first; ties go to the lower index (so the elite, member 0,
+// keeps its place against an equal child, and the order never depends on sorting details)
+std::vector<int> ga_ranking(const std::vector<MemberResult>& members);
 
 class Ga : public PopulationStrategy {
  public:
@@ -79,6 +84,9 @@ class Ga : public PopulationStrategy {
 
   // the top T of the last generation, best first (empty before generation 0)
   const std::vector<std::vector<float>>& parents() const { return parents_; }
+  // the last generation's members, in their order ([0]: the elite before it, from generation 1)
+  const std::vector<std::vector<float>>& members() const { return members_; }
+  const std::vector<float>& elite() const { return elite_; }
 
  private:
   GaConfig cfg_;
@@ -87,6 +95,7 @@ class Ga : public PopulationStrategy {
   std::unique_ptr<GaPolicy> prototype_;
   std::vector<std::vector<float>> parents_;  // (T) genomes, best first
   std::vector<float> elite_;                 // the best member so far (the run's policy)
+  std::vector<std::vector<float>> members_;  // (N) of the last generation, for tests
 };
 
 class GaSettings : public StrategySettings {
@@ -106,6 +115,8 @@ class GaSettings : public StrategySettings {
   void validate(const TaskInfo& info) const override;
   PolicyHead head(const TaskInfo& info) const override;
   void apply_head(const PolicyHead& recorded, const TaskInfo& info) override;
+  void apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
+                    const TaskInfo& info) override;
   std::unique_ptr<Policy> make_policy(const TaskInfo& info, uint64_t seed) const override;
 };
 

@@ -132,6 +132,7 @@ class PpoPolicy final : public Policy {
       actor_.forward(obs, values);  // tanh outputs: the mean, already in [-1,1]
     }
   }
+  void scores(const float* obs, float* out) override { actor_.forward(obs, out); }
   std::unique_ptr<Policy> clone() const override {
     return std::make_unique<PpoPolicy>(actor_, discrete_, head_);
   }

@@ -164,6 +164,7 @@ class RainbowPolicy : public Policy {
   float* genome() override { return net_.params(); }
   const float* genome() const override { return net_.params(); }
   void act(const float* obs, int* index, float* values) override;
+  void scores(const float* obs, float* out) override { q_values(obs, out); }
   std::unique_ptr<Policy> clone() const override;
   PolicyHead output_head() const override;
   // q (nact) for obs (nobs)
