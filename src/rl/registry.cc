@@ -10,7 +10,7 @@ namespace superl {
 const std::vector<LearnerSpec>& learner_specs() {
   static const std::vector<LearnerSpec> specs = {
       {"ppo", "clipped PPO with GAE, Gaussian (or categorical) policy", true, true, false,
-       [] { return std::make_unique<SettingsOf<PpoConfig>>(make_ppo, nullptr, ppo_head,
+       [] { return std::make_unique<SettingsOf<PpoConfig>>(make_ppo, check_ppo, ppo_head,
                                                        ppo_apply_head, ppo_apply_hidden); }},
       {"rainbow", "double + dueling DQN with prioritized replay (n-step, C51, noisy as switches)",
        true, false, true,

@@ -44,7 +44,8 @@ class LearnerSettings {
 };
 
 // the settings of a learner whose hyper-parameters are the struct Hyper (with bind(Config&)),
-// built by `make`; `check` adds checks beyond what make() itself throws (may be null); `head`
+// built by `make`; `check` makes make()'s checks of the settings without building (may be
+// null when there are none); `head`
 // and `apply_head` read and set the settings' policy head, `apply_hidden` its hidden layers
 template <class Hyper>
 class SettingsOf : public LearnerSettings {
@@ -64,9 +65,10 @@ class SettingsOf : public LearnerSettings {
     return std::make_unique<SettingsOf>(*this);
   }
   void bind(Config& c) override { values.bind(c); }
+  // check_ alone: a learner is not built to be checked (Rainbow's allocates its replay
+  // buffer); its constructor makes the same checks again
   void validate(const TaskInfo& info) const override {
     if (check_) check_(info, values);
-    make_(info, values, 0);  // the learner's own checks (minibatch <= horizon, vmin < vmax, ...)
   }
   std::unique_ptr<Learner> make(const TaskInfo& info, uint64_t seed) const override {
     return make_(info, values, seed);

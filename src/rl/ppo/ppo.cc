@@ -658,6 +658,8 @@ void ppo_apply_hidden(const std::vector<int>& sizes, const std::vector<Activatio
                    have + " has hidden layers outside ppo's settings");
 }
 
+void check_ppo(const TaskInfo&, const PpoConfig& cfg) { cfg.validate(); }
+
 std::unique_ptr<Learner> make_ppo(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed) {
   return std::make_unique<PpoLearner>(info, cfg, seed);
 }

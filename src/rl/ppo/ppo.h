@@ -226,6 +226,8 @@ class PpoLearner final : public Learner {
 std::unique_ptr<Learner> make_ppo(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed);
 // the actor's outputs: softmax logits (discrete) or the Gaussian's mean actions
 PolicyHead ppo_head(const TaskInfo& info, const PpoConfig& cfg);
+// the checks make_ppo makes of the settings, without building a learner
+void check_ppo(const TaskInfo& info, const PpoConfig& cfg);
 // a recorded head (a checkpoint's) over cfg: PPO's actor has one head per task, ppo_head's,
 // so nothing changes; throws Error with the reason for any other head
 void ppo_apply_head(const PolicyHead& recorded, const TaskInfo& info, PpoConfig& cfg);

@@ -61,6 +61,13 @@ std::string fmt(double v) {
   return os.str();
 }
 
+void check_task(const TaskInfo& info) {
+  if (!info.discrete)
+    throw UsageError("rainbow needs a discrete-action task ('" + info.name + "' is continuous)");
+  if (info.nobs < 1 || info.nact < 1)
+    throw UsageError("rainbow: task '" + info.name + "' has no observations or no actions");
+}
+
 void validate(const RainbowConfig& c) {
   auto bad = [](const std::string& key, const std::string& why) {
     throw UsageError("rainbow." + key + ": " + why);
@@ -379,6 +386,8 @@ void rainbow_apply_hidden(const std::vector<int>& sizes, const std::vector<Activ
 }
 
 void check_rainbow(const TaskInfo& info, const RainbowConfig& cfg) {
+  check_task(info);
+  validate(cfg);
   if (!cfg.c51) return;
   const long nhead = static_cast<long>(cfg.dueling ? 1 + info.nact : info.nact) * cfg.atoms;
   check_layer_width("rainbow.atoms = " + std::to_string(cfg.atoms) + " with " +
@@ -394,10 +403,7 @@ std::unique_ptr<Learner> make_rainbow(const TaskInfo& info, const RainbowConfig&
 
 RainbowLearner::RainbowLearner(const TaskInfo& info, const RainbowConfig& cfg, uint64_t seed)
     : info_(info), cfg_(cfg) {
-  if (!info.discrete)
-    throw UsageError("rainbow needs a discrete-action task ('" + info.name + "' is continuous)");
-  if (info.nobs < 1 || info.nact < 1)
-    throw UsageError("rainbow: task '" + info.name + "' has no observations or no actions");
+  check_task(info);
   validate(cfg);
   nobs_ = info.nobs;
   nact_ = info.nact;

@@ -112,7 +112,9 @@ struct RainbowConfig {
 // a discrete-action Rainbow learner; throws UsageError for continuous tasks or a bad config
 std::unique_ptr<Learner> make_rainbow(const TaskInfo& info, const RainbowConfig& cfg,
                                       uint64_t seed);
-// the checks make_rainbow leaves to internal invariants: a C51 head wider than an Mlp takes
+// every check make_rainbow makes of the settings, without building a learner (which allocates
+// its replay buffer), and the ones it leaves to internal invariants: a C51 head wider than an
+// Mlp takes
 void check_rainbow(const TaskInfo& info, const RainbowConfig& cfg);
 // the Q head: dueling or plain, or C51's distributions
 PolicyHead rainbow_head(const TaskInfo& info, const RainbowConfig& cfg);
