@@ -220,3 +220,31 @@ TEST_CASE("eval of a trained policy gives the same numbers on 1 and 2 threads", 
   CHECK(out1.find(percent) != std::string::npos);
   CHECK(out1 == out2);
 }
+
+TEST_CASE("summary.json accounts for the run's time by phase", "[eval-window]") {
+  test::TempRoot tmp;
+  TrainOptions o = test::tiny_run("indoor", "sgrainbow", 8, tmp.path);
+  o.checkpoint_every = 4;
+  const TrainResult r = train(o);
+  const std::string json = read_file(r.folder + "/summary.json");
+  const double wall = json_number(json, "wall_seconds");  // the run's, the first key of that name
+  const TimeAccount& t = r.time;
+  // one process from the start: the account's wall is the run's, and the final checkpoint
+  // written after the run's wall_seconds was taken
+  CHECK(t.wall >= wall * (1 - 1e-5));
+  CHECK(t.wall < wall + 1.0);
+  for (const char* key : {"training_episodes", "learner", "genetic_evaluation", "checkpoints",
+                          "videos", "other", "cpu_seconds"}) {
+    INFO(key);
+    CHECK(json_number(json, key) >= 0.0);
+  }
+  CHECK(json_number(json, "videos") == 0.0);  // none asked for
+  // the parts add up to the wall time (other is what is left)
+  CHECK(t.env + t.learner + t.genetic + t.checkpoints + t.videos + t.other() ==
+        Approx(t.wall).epsilon(1e-9));
+  CHECK(t.genetic > 0.0);       // 4 generations ran
+  CHECK(t.checkpoints > 0.0);   // ep000004 and final
+  CHECK(t.env > 0.0);
+  CHECK(t.other() >= 0.0);
+  CHECK(json_number(json, "since_episode") == 0.0);
+}

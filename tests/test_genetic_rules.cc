@@ -20,6 +20,7 @@
 
 #include "evo/supe_rl/supe_rl.h"
 #include "run/algorithms.h"
+#include "run/checkpoint.h"
 #include "run/csv_sink.h"
 #include "run_helpers.h"
 #include "rl/ppo/ppo.h"
@@ -241,6 +242,7 @@ GeneticConfig scripted_config() {
   cfg.rule = "soft_both";
   cfg.share_experience = true;
   cfg.trans_p = 0.1;
+  cfg.early_exit = false;  // these tests read every member's sums over all its episodes
   return cfg;
 }
 
@@ -307,6 +309,64 @@ TEST_CASE("genetic selection: a tie with the agent keeps the agent", "[genetic-r
       CHECK(out.transitions_shared == 0);
       CHECK(learner.genetic_updates == 0);
       CHECK(learner.add_calls == 0);  // nothing shared when the agent keeps its place
+    }
+  }
+}
+
+TEST_CASE("genetic early exit: a child stops once it cannot beat the agent; the same outcome",
+          "[genetic-rules]") {
+  // the agent reaches 2 of 4 targets; a member with s successes succeeds in its first s
+  // episodes (the script). By hand, stopping before episode e once s_so_far + (4 - e) <= 2:
+  // s = 0 runs 2 episodes, s = 1 runs 3, s >= 2 all 4
+  struct Case {
+    const char* name;
+    std::vector<int> successes;
+    std::vector<int> episodes_run;  // by hand
+    int winner;
+  };
+  const Case cases[] = {
+      {"no child beats the agent", {2, 0, 1, 2, 0, 1}, {4, 2, 3, 4, 2, 3}, 0},
+      {"child 4 beats it", {2, 1, 0, 2, 3, 4}, {4, 3, 2, 4, 4, 4}, 5},
+      // 0 + 4 <= 4 before the first episode: no child can beat a perfect agent, none runs
+      {"an agent with 4 of 4", {4, 4, 3, 0, 2, 1}, {4, 0, 0, 0, 0, 0}, 0},
+  };
+  for (const Case& c : cases) {
+    DYNAMIC_SECTION(c.name) {
+      const std::vector<double> rewards = {0.0, 0.5, 0.25, 1.0, 0.75, 0.5};
+      SupeRlOutcome with, without;
+      for (bool early : {true, false}) {
+        auto script = script_of(c.successes, rewards);
+        const TaskSpec spec = stub_spec(script);
+        GeneticConfig cfg = scripted_config();
+        cfg.early_exit = early;
+        SupeRl ev(spec, nullptr, cfg, kSeed, 2);
+        StubLearner learner(agent_genome(), script, true);
+        (early ? with : without) = run_scripted(ev, learner, *script, cfg, 3);
+      }
+      long skipped = 0;
+      for (int m = 0; m < 6; ++m) {
+        INFO("member " << m);
+        CHECK(with.members[m].episodes == c.episodes_run[m]);
+        CHECK(without.members[m].episodes == 4);
+        CHECK(with.members[m].fitness <= std::max(with.members[0].fitness,
+                                                  without.members[m].fitness));
+        skipped += 4 - c.episodes_run[m];
+      }
+      CHECK(with.episodes_skipped == skipped);
+      CHECK(without.episodes_skipped == 0);
+      CHECK(with.winner == c.winner);
+      CHECK(without.winner == c.winner);
+      CHECK(with.updated == without.updated);
+      CHECK(with.transitions_shared == without.transitions_shared);
+      // genetic.csv's row is the same but for the wall time
+      auto row = [](const SupeRlOutcome& o) {
+        std::vector<MetricValue> r = SupeRl::report(o, 0).row;
+        r.pop_back();  // eval_wall_s
+        std::vector<double> v;
+        for (const MetricValue& x : r) v.push_back(x.value);
+        return v;
+      };
+      CHECK(row(with) == row(without));
     }
   }
 }
@@ -945,4 +1005,49 @@ TEST_CASE("mutation changes round(mut_p * n) distinct weights, by hand", "[genet
       REQUIRE(changed == c.k);
     }
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// the early exit over whole runs
+
+TEST_CASE("genetic early exit changes no run: the same rows and weights over seeds, episodes "
+          "skipped", "[genetic-rules]") {
+  test::TempRoot tmp;
+  struct Case {
+    const char* task;
+    const char* algo;
+  };
+  long skipped = 0;
+  for (const Case& c : {Case{"indoor", "sgrainbow"}, Case{"aquatic", "gppo"}}) {
+    const std::string scene = std::string(c.task) == "indoor" ? test::easy_indoor_scene(tmp.path)
+                                                              : test::easy_aquatic_scene(tmp.path);
+    for (int seed : {1, 2}) {
+      INFO(c.algo << " seed " << seed);  // one pass over every run, so skipped adds up
+      {
+        std::vector<TrainResult> runs;
+        for (bool early : {true, false}) {
+          TrainOptions o = test::tiny_run(c.task, c.algo, 24, tmp.path + (early ? "/on" : "/off"),
+                                          seed, 2, scene);
+          Config cfg;
+          o.config.bind(cfg);
+          // 12 generations of 6 children on 4 episodes: the agent gets good on the easy scene
+          cfg.set("genetic.population=6");
+          cfg.set("genetic.eval_episodes=4");
+          cfg.set(std::string("genetic.early_exit=") + (early ? "true" : "false"));
+          o.config_text = cfg.to_toml();
+          runs.push_back(train(o));
+        }
+        const std::string on = runs[0].folder, off = runs[1].folder;
+        CHECK(runs[0].evaluations == 12);
+        CHECK(runs[1].eval_episodes_skipped == 0);
+        CHECK(test::csv_rows(on + "/episodes.csv") == test::csv_rows(off + "/episodes.csv"));
+        CHECK(test::csv_rows(on + "/genetic.csv") == test::csv_rows(off + "/genetic.csv"));
+        CHECK(load_checkpoint(on + "/checkpoints/final.ckpt").genome ==
+              load_checkpoint(off + "/checkpoints/final.ckpt").genome);
+        skipped += runs[0].eval_episodes_skipped;
+      }
+    }
+  }
+  // the exit did happen: otherwise the comparison says nothing
+  CHECK(skipped > 0);
 }

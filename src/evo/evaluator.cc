@@ -69,10 +69,41 @@ PopulationEvaluator::~PopulationEvaluator() = default;
 
 const TaskInfo& PopulationEvaluator::info() const { return workers_[0]->task->info(); }
 
+void PopulationEvaluator::run_item(const EpisodeSet& set, int member, int episode, bool record,
+                                   Evaluation& out) {
+  Worker& w = *workers_[omp_get_thread_num()];
+  const int gsize = genome_size_;
+  const size_t item = static_cast<size_t>(member) * episodes_ + episode;
+  const float* genome = genomes_.data() + static_cast<size_t>(member) * gsize;
+  std::copy(genome, genome + gsize, w.policy->genome());
+  Task& task = *w.task;
+  const TaskInfo& info = task.info();
+  Rng episode_rng(set.seed, Stream::kEvaluation, set.key, static_cast<uint64_t>(episode));
+  task.restart();
+  task.reset(episode_rng);
+  Recorded* rec = record ? &recorded_[item] : nullptr;
+  Policy& policy = *w.policy;
+  out.items[item] = run_episode(
+      task, w.scratch,
+      [&](const float* obs, int* index, float* values) { policy.act(obs, index, values); },
+      [&](const Transition& t, const StepResult&) {
+        if (!rec) return;
+        rec->obs.insert(rec->obs.end(), t.obs, t.obs + info.nobs);
+        rec->next_obs.insert(rec->next_obs.end(), t.next_obs, t.next_obs + info.nobs);
+        if (t.values) rec->values.insert(rec->values.end(), t.values, t.values + info.nact);
+        rec->actions.push_back(t.action);
+        rec->rewards.push_back(t.reward);
+        rec->terminal.push_back(t.terminal);
+        rec->truncated.push_back(t.truncated);
+      });
+  out.ran[item] = 1;
+}
+
 Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
                                          const std::vector<const float*>& parents,
                                          const std::vector<Member>& members,
-                                         const EpisodeSet& set, bool record) {
+                                         const EpisodeSet& set, bool record,
+                                         const EarlyExit& exit) {
   const int nmembers = static_cast<int>(members.size());
   const int gsize = prototype.genome_size();
   const int nepisodes = set.episodes;
@@ -96,42 +127,47 @@ Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
   }
   for (auto& w : workers_)
     if (!w->policy || w->policy->genome_size() != gsize) w->policy = prototype.clone();
-  if (record) recorded_.resize(nitems);
+  if (record) {
+    recorded_.resize(nitems);
+    for (Recorded& r : recorded_) r.clear();  // keeps capacity: later generations do not allocate
+  }
 
   Evaluation out;
   out.episodes = nepisodes;
   out.items.assign(nitems, EpisodeStats{});
+  out.ran.assign(nitems, 0);
+  const bool early = exit.on && info().fitness == Fitness::kSuccesses && nmembers > 1;
+  if (!early) {
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
-  for (int item = 0; item < nitems; ++item) {
-    Worker& w = *workers_[omp_get_thread_num()];
-    const int member = item / nepisodes, episode = item % nepisodes;
-    const float* genome = genomes_.data() + static_cast<size_t>(member) * gsize;
-    std::copy(genome, genome + gsize, w.policy->genome());
-    Task& task = *w.task;
-    const TaskInfo& info = task.info();
-    Rng episode_rng(set.seed, Stream::kEvaluation, set.key, static_cast<uint64_t>(episode));
-    task.restart();
-    task.reset(episode_rng);
-    Recorded* rec = record ? &recorded_[item] : nullptr;
-    if (rec) rec->clear();  // keeps capacity: later generations do not allocate
-    Policy& policy = *w.policy;
-    out.items[item] = run_episode(
-        task, w.scratch,
-        [&](const float* obs, int* index, float* values) { policy.act(obs, index, values); },
-        [&](const Transition& t, const StepResult&) {
-          if (!rec) return;
-          rec->obs.insert(rec->obs.end(), t.obs, t.obs + info.nobs);
-          rec->next_obs.insert(rec->next_obs.end(), t.next_obs, t.next_obs + info.nobs);
-          if (t.values) rec->values.insert(rec->values.end(), t.values, t.values + info.nact);
-          rec->actions.push_back(t.action);
-          rec->rewards.push_back(t.reward);
-          rec->terminal.push_back(t.terminal);
-          rec->truncated.push_back(t.truncated);
-        });
+    for (int item = 0; item < nitems; ++item)
+      run_item(set, item / nepisodes, item % nepisodes, record, out);
+  } else {
+    SUPERL_CHECK(exit.reference >= 0 && exit.reference < nmembers, "early-exit reference");
+    // the reference's episodes first, in parallel; then the others, one member per thread at a
+    // time, each in episode order until it can no longer beat the reference
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
+    for (int e = 0; e < nepisodes; ++e) run_item(set, exit.reference, e, record, out);
+    int reference_successes = 0;
+    for (int e = 0; e < nepisodes; ++e)
+      reference_successes += out.items[static_cast<size_t>(exit.reference) * nepisodes + e].success();
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
+    for (int m = 0; m < nmembers; ++m) {
+      if (m == exit.reference) continue;
+      int successes = 0;
+      for (int e = 0; e < nepisodes; ++e) {
+        if (successes + (nepisodes - e) <= reference_successes) break;
+        run_item(set, m, e, record, out);
+        successes += out.items[static_cast<size_t>(m) * nepisodes + e].success();
+      }
+    }
   }
   // combine in a fixed order
   out.members.assign(nmembers, MemberResult{});
   for (int item = 0; item < nitems; ++item) {
+    if (!out.ran[item]) {
+      ++out.skipped;
+      continue;
+    }
     MemberResult& m = out.members[item / nepisodes];
     const EpisodeStats& r = out.items[item];
     // a task without a notion of success never reports one (checked here, outside the
@@ -142,6 +178,7 @@ Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
     m.dense_reward += r.dense_reward;
     m.steps += r.steps;
     m.diverged += r.diverged() ? 1 : 0;
+    m.episodes += 1;
   }
   // the task's rule: targets reached, or the return summed over the episodes in episode order
   const Fitness rule = info().fitness;

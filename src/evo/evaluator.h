@@ -59,12 +59,30 @@ struct MemberResult {
   double dense_reward = 0.0;  // summed dense term (Table 1)
   long steps = 0;             // control steps
   int diverged = 0;           // episodes ended by physics divergence or a non-finite action
+  int episodes = 0;           // episodes run: fewer than the set's after an early exit
+};
+
+// an exact early exit for a selection that keeps `reference` on ties: the reference member
+// runs all its episodes first; then every other member runs its episodes in episode order and
+// stops once it could no longer beat the reference's fitness even by reaching the target in
+// every episode left (fitness so far + episodes left <= the reference's). A member stopped so
+// has a fitness (over the episodes it ran) of at most the reference's: it can be neither
+// chosen over the reference nor tie a member that beats it, so a selection by "highest
+// fitness, ties to the reference" picks the same member as without the exit. Which episodes
+// are skipped depends only on the member's own results, not on threads. Only for tasks whose
+// fitness is the targets reached (at most one per episode); a return has no such bound and
+// runs every episode.
+struct EarlyExit {
+  bool on = false;
+  int reference = 0;
 };
 
 struct Evaluation {
   std::vector<MemberResult> members;  // (nmembers)
   std::vector<EpisodeStats> items;    // (nmembers, episodes): member m's episode e at m*episodes+e
+  std::vector<uint8_t> ran;           // (nmembers, episodes): 0 where an early exit skipped it
   int episodes = 0;
+  long skipped = 0;                   // items an early exit skipped
 };
 
 class PopulationEvaluator {
@@ -77,13 +95,15 @@ class PopulationEvaluator {
   // parents[i] points at genome_size floats; record: keep each item's transitions for
   // transitions() (what Supe-RL shares with a value-based learner)
   Evaluation evaluate(const Policy& prototype, const std::vector<const float*>& parents,
-                      const std::vector<Member>& members, const EpisodeSet& set, bool record);
+                      const std::vector<Member>& members, const EpisodeSet& set, bool record,
+                      const EarlyExit& exit = {});
 
   // member m's genome in the last evaluation (explicit, or the mutated child made from it)
   const float* genome(int member) const;
   // the transitions of member m's episode e in the last evaluation with record set, in step
   // order; the pointers stay valid until the next evaluate()
   std::vector<Transition> transitions(int member, int episode) const;
+  // the transitions of a skipped item are none
 
   int threads() const { return threads_; }
   const TaskInfo& info() const;
@@ -91,6 +111,8 @@ class PopulationEvaluator {
  private:
   struct Worker;
   struct Recorded;
+  // runs item (member, episode) of the current evaluation on the calling thread's worker
+  void run_item(const EpisodeSet& set, int member, int episode, bool record, Evaluation& out);
   const TaskSpec& spec_;
   std::shared_ptr<const Scene> scene_;
   int threads_;

@@ -44,6 +44,7 @@ struct GenerationReport {
   bool updated = false;               // the learner moved (the run counts genetic updates)
   std::vector<MetricValue> row;       // the strategy's columns, as columns() names them
   double wall_seconds = 0.0;          // of the whole generation
+  long episodes_skipped = 0;          // evaluation episodes an exact early exit skipped
   // a standalone strategy (no learner): every episode the generation played, in the order it
   // reports them; they are the run's episodes (episodes.csv, the success window, the budget)
   std::vector<EpisodeStats> episodes;

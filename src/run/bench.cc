@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <memory>
 #include <vector>
@@ -92,6 +93,68 @@ double raw_steps_per_second(const TaskSpec& spec, const std::shared_ptr<const Sc
     mj_copyData(d, m, snapshot.get());  // stay near the task's operating point
   }
   return n / timer.seconds();
+}
+
+// MuJoCo's own timers, read through its global callback (bench only): microseconds
+mjtNum microseconds_now() {
+  using namespace std::chrono;
+  return static_cast<mjtNum>(
+             duration_cast<nanoseconds>(steady_clock::now().time_since_epoch()).count()) *
+         1e-3;
+}
+
+// where a control step's time goes on one thread: MuJoCo's timers per mj_step by phase, the
+// contacts and constraint rows per step, and the rest of the control step (sensing, reward,
+// the rollout) as the control step's time less the physics it contains
+void bench_profile(const TaskSpec& spec, const std::shared_ptr<const Scene>& scene,
+                   double seconds) {
+  auto task = spec.make(scene);
+  const TaskInfo& info = task->info();
+  Rng rng(1, Stream::kBench, 0), episode_rng(1, Stream::kEpisode, 0);
+  RolloutScratch scratch(info);
+  mjData* d = task->data();
+  const mjModel* m = task->model();
+  task->restart();
+  long contacts = 0, rows = 0, iterations = 0, steps = 0, controls = 0;
+  const long physics_before = task->physics_steps();
+  auto act = [&](const float*, int* index, float* values) {
+    if (info.discrete) *index = static_cast<int>(rng.below(info.nact));
+    else
+      for (int i = 0; i < info.nact; ++i) values[i] = static_cast<float>(rng.uniform(-1, 1));
+  };
+  for (int i = 0; i < mjNTIMER; ++i) d->timer[i].duration = 0, d->timer[i].number = 0;
+  mjcb_time = microseconds_now;
+  Timer wall;
+  while (wall.seconds() < seconds) {
+    task->reset(episode_rng);
+    // timers survive a reset (the task never calls mj_resetData): they add up over episodes
+    controls += run_episode(*task, scratch, act, [&](const Transition&, const StepResult&) {
+      contacts += d->ncon;
+      rows += d->nefc;
+      iterations += d->solver_iter;
+      ++steps;
+    }).steps;
+  }
+  const double total_us = wall.seconds() * 1e6;
+  mjcb_time = nullptr;
+  const long physics = task->physics_steps() - physics_before;
+  (void)m;
+  auto per_step = [&](int t) { return d->timer[t].duration / std::max(1, d->timer[t].number); };
+  const double step_us = d->timer[mjTIMER_STEP].duration / std::max(1L, physics);
+  std::printf("%-8s profile (1 thread, %ld control steps, %ld mj_step): per mj_step %.2f us = "
+              "position %.2f (kinematics %.2f, inertia %.2f, collision %.2f, make %.2f, "
+              "project %.2f), velocity %.2f, actuation %.2f, acceleration %.2f, constraint "
+              "solver %.2f; at the end of a control step %.1f contacts, %.1f constraint rows, "
+              "%.1f solver iterations; a control step %.1f us, %.1f of it outside mj_step\n",
+              spec.name.c_str(), controls, physics, step_us, per_step(mjTIMER_POSITION),
+              per_step(mjTIMER_POS_KINEMATICS), per_step(mjTIMER_POS_INERTIA),
+              per_step(mjTIMER_POS_COLLISION), per_step(mjTIMER_POS_MAKE),
+              per_step(mjTIMER_POS_PROJECT), per_step(mjTIMER_VELOCITY),
+              per_step(mjTIMER_ACTUATION), per_step(mjTIMER_ACCELERATION),
+              per_step(mjTIMER_CONSTRAINT), double(contacts) / std::max(1L, steps),
+              double(rows) / std::max(1L, steps), double(iterations) / std::max(1L, steps),
+              total_us / std::max(1L, controls),
+              (total_us - d->timer[mjTIMER_STEP].duration) / std::max(1L, controls));
 }
 
 void bench_mlp(double seconds) {
@@ -211,6 +274,10 @@ void run_bench(const BenchOptions& opt) {
     std::snprintf(threads_label, sizeof threads_label, "(%d)", all);
     std::printf("%-8s %14.0f %10d %16.0f %11.0f %-4s %13.2fx\n", spec.name.c_str(), raw,
                 per_control, one, many, threads_label, ratio);
+  }
+  for (const auto& spec : task_specs()) {
+    if (!opt.only_task.empty() && spec.name != opt.only_task) continue;
+    bench_profile(spec, Scene::load(default_scene_path(spec)), opt.seconds);
   }
   bench_mlp(opt.seconds);
   for (const auto& spec : task_specs()) {

@@ -132,6 +132,14 @@ std::string summary_json(const TrainResult& r, const RunSettings& s) {
      << "  \"diverged_episodes\": " << r.diverged << ",\n"
      << "  \"episode_at_threshold\": " << r.episode_at_threshold << ",\n"
      << "  \"wall_seconds_at_threshold\": " << r.wall_at_threshold << ",\n";
+  // where this process's time went (a resumed run: since the resume)
+  const TimeAccount& t = r.time;
+  os << "  \"time\": {\"since_episode\": " << r.start_episode << ", \"wall_seconds\": " << t.wall
+     << ", \"cpu_seconds\": " << t.cpu << ", \"training_episodes\": " << t.env
+     << ", \"learner\": " << t.learner << ", \"genetic_evaluation\": " << t.genetic
+     << ", \"checkpoints\": " << t.checkpoints << ", \"videos\": " << t.videos
+     << ", \"other\": " << t.other() << "},\n"
+     << "  \"eval_episodes_skipped\": " << r.eval_episodes_skipped << ",\n";
   // what the numbers depend on besides the config: the build and the machine
   const BuildInfo& b = build_info();
   const MachineInfo m = machine_info();

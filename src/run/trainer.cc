@@ -7,6 +7,8 @@
 #include <omp.h>
 #include <unistd.h>
 
+#include <time.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -21,6 +23,23 @@
 namespace superl {
 
 namespace {
+
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// adds the seconds of its scope to `to`, however the scope ends
+class AddTime {
+ public:
+  explicit AddTime(double& to) : to_(to) {}
+  ~AddTime() { to_ += timer_.seconds(); }
+
+ private:
+  double& to_;
+  Timer timer_;
+};
 
 std::string format_duration(double s) {
   char buf[32];
@@ -90,6 +109,8 @@ class Trainer {
   std::vector<MetricsSink*> sinks_;
   std::unique_ptr<RolloutScratch> scratch_;
   Timer wall_;
+  double cpu_start_ = 0.0;
+  TimeAccount time_;  // wall and cpu filled in by finish()
   bool tty_ = false;
   double last_progress_ = -1e9, reward_sum_since_ = 0.0;
   int episodes_since_ = 0;
@@ -217,11 +238,14 @@ void Trainer::open() {
   for (MetricsSink* s : sinks_) s->begin(run_info);
   if (resuming && resumed_format_ < 3) write_checkpoint(result_.checkpoint);
   wall_.reset();
+  cpu_start_ = cpu_seconds();
 }
 
 // Algorithm 1, lines 3-9: one training episode
 EpisodeRecord Trainer::play(int episode) {
   Task& task = *loaded_.task;
+  Timer all;
+  double learning = 0.0;
   Rng episode_rng(seed_, Stream::kEpisode, static_cast<uint64_t>(episode));
   task.reset(episode_rng);
   const EpisodeStats played = run_episode(
@@ -229,10 +253,18 @@ EpisodeRecord Trainer::play(int episode) {
       [&](const float* obs, int* index, float* values) {
         learner_->act(obs, st_.action_rng, index, values);
       },
-      [&](const Transition& t, const StepResult&) { learner_->observe(t); });
+      [&](const Transition& t, const StepResult&) {
+        Timer observe;
+        learner_->observe(t);
+        learning += observe.seconds();
+      });
   EpisodeRecord rec = count(episode, played);
+  Timer end;
   learner_->end_episode(rec.success, st_.window.rate());
+  learning += end.seconds();
   rec.exploration = learner_->exploration();
+  time_.learner += learning;
+  time_.env += all.seconds() - learning;
   return rec;
 }
 
@@ -274,8 +306,12 @@ void Trainer::report(EpisodeRecord& rec) {
 
 // Algorithm 1, lines 10-17: the population strategy's generation
 GenerationReport Trainer::generation() {
-  return strategy_->generation(learner_.get(),
-                               {st_.generation, st_.window.rate(), st_.genetic_updates});
+  Timer t;
+  GenerationReport r = strategy_->generation(
+      learner_.get(), {st_.generation, st_.window.rate(), st_.genetic_updates});
+  time_.genetic += t.seconds();
+  result_.eval_episodes_skipped += r.episodes_skipped;
+  return r;
 }
 
 // the generation's row to every sink, after the episode it followed
@@ -304,6 +340,7 @@ std::unique_ptr<Policy> Trainer::run_policy() const {
 void Trainer::video(int episode) {
   const std::string& folder = result_.folder;
   const std::string path = folder + "/videos/episode_" + std::to_string(episode) + ".mp4";
+  const AddTime timed(time_.videos);
   try {
     make_dirs(folder + "/videos");
     auto policy = run_policy();
@@ -318,6 +355,7 @@ void Trainer::video(int episode) {
 // a full-state checkpoint of the run as it is now: rows on disk first, then the file, so a
 // checkpoint never counts rows that could be lost
 void Trainer::write_checkpoint(const std::string& rel) {
+  const AddTime timed(time_.checkpoints);
   csv_->sync();
   TrainingCheckpoint ck;
   ck.policy = policy_checkpoint(cfg_.run, *run_policy());
@@ -346,12 +384,18 @@ void Trainer::progress(const EpisodeRecord& rec, int episode) {
       : strategy_ ? "updates " + std::to_string(st_.genetic_updates) + "/" +
                         std::to_string(st_.evaluations)
                   : "";
-  char line[256];
+  // where the time went so far: the population strategy's share
+  const std::string share =
+      strategy_ && learner_ && now > 0
+          ? "  genetic " + std::to_string(static_cast<int>(100.0 * time_.genetic / now + 0.5)) +
+                "%"
+          : "";
+  char line[320];
   std::snprintf(line, sizeof line,
-                "episode %d/%d  success %5.1f%%  reward %7.2f  %6.0f steps/s  %s  ETA %s",
+                "episode %d/%d  success %5.1f%%  reward %7.2f  %6.0f steps/s  %s%s  ETA %s",
                 episode, episodes_, 100.0 * st_.window.rate(),
                 episodes_since_ ? reward_sum_since_ / episodes_since_ : 0.0, rec.steps_per_s,
-                updates.c_str(), format_duration(eta).c_str());
+                updates.c_str(), share.c_str(), format_duration(eta).c_str());
   if (tty_) std::fprintf(stderr, "\r\033[K%s", line);
   else std::fprintf(stderr, "%s\n", line);
   last_progress_ = now;
@@ -411,6 +455,9 @@ TrainResult Trainer::finish() {
   r.best_success_rate = std::max(st_.best_full_window, st_.window.rate());
   r.episode_at_threshold = st_.episode_at_threshold;
   if (r.episode_at_threshold < 0) r.wall_at_threshold = -1.0;
+  r.time = time_;
+  r.time.wall = wall_.seconds();
+  r.time.cpu = cpu_seconds() - cpu_start_;
   if (r.interrupted) {
     // a stopped run is not a finished one: no final.ckpt, no summary.json (resume finishes it)
     csv_->sync();
@@ -418,6 +465,9 @@ TrainResult Trainer::finish() {
     return r;
   }
   write_checkpoint("checkpoints/final.ckpt");
+  r.time = time_;
+  r.time.wall = wall_.seconds();
+  r.time.cpu = cpu_seconds() - cpu_start_;
   write_file_atomic(r.folder + "/summary.json", summary_json(r, cfg_.run));
   for (MetricsSink* s : sinks_) s->end();
   if (!opt_.quiet)

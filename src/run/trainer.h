@@ -50,6 +50,20 @@ struct TrainOptions {
   EpisodeVideos* videos = nullptr;  // who renders them (io/video.h); needed when video_every > 0
 };
 
+// where a run's time went, in seconds of this process (from its start, or from the resume):
+// the parts add up to `wall` with `other` (CSV and LCM rows, progress, set-up)
+struct TimeAccount {
+  double wall = 0.0;
+  double cpu = 0.0;           // the process's CPU time, all threads (beside wall: the machine's
+                              // speed varies between runs)
+  double env = 0.0;           // training episodes: physics, sensing, acting (greedy or not)
+  double learner = 0.0;       // the learner's observe() and end_episode(): storing, updates
+  double genetic = 0.0;       // the population strategy's generations
+  double checkpoints = 0.0;
+  double videos = 0.0;
+  double other() const { return wall - env - learner - genetic - checkpoints - videos; }
+};
+
 struct TrainResult {
   std::string folder;
   double final_success_rate = 0.0;
@@ -64,6 +78,9 @@ struct TrainResult {
   double wall_at_threshold = -1.0;
   int start_episode = 0;           // episodes done before this call (resume), else 0
   int interrupted = 0;             // the stop value that ended the run early, else 0
+  TimeAccount time;                // this process's part of the run
+  long eval_episodes_skipped = 0;  // evaluation episodes an exact early exit skipped (this
+                                   // process's part of the run)
   std::string checkpoint;          // the last checkpoint written, relative to the folder
 };
 

@@ -30,6 +30,8 @@ void GeneticConfig::bind(Config& c) {
         "value-based: push a fraction of the winner's evaluation transitions into replay");
   c.add("genetic.trans_p", &trans_p, "fraction of the winner's evaluation transitions pushed", 0.0,
         1.0);
+  c.add("genetic.early_exit", &early_exit,
+        "a child stops its episodes once it can no longer beat the agent (same results)");
 }
 
 double GeneticConfig::mut_p(double success_rate) const {
@@ -84,7 +86,10 @@ GenerationReport SupeRl::report(const SupeRlOutcome& o, int updates_so_far) {
   r.members = o.members;
   r.updated = o.updated;
   r.wall_seconds = o.wall_seconds;
-  // the best member's fitness (a return may be negative: the maximum over members, not over 0)
+  r.episodes_skipped = o.episodes_skipped;
+  // the best member's fitness (a return may be negative: the maximum over members, not over 0).
+  // A child an early exit stopped counts the targets of the episodes it ran, at most the
+  // agent's: the maximum is the same as with every episode run
   double best = o.members.empty() ? 0.0 : o.members[0].fitness;
   for (const MemberResult& m : o.members) best = std::max(best, m.fitness);
   using F = MetricValue::Format;
@@ -118,8 +123,11 @@ SupeRlOutcome SupeRl::step(Learner& learner, double success_rate, int generation
   auto prototype = learner.make_policy();
   const bool want_experience = cfg_.share_experience && cfg_.trans_p > 0.0;
   const EpisodeSet set{seed_, static_cast<uint64_t>(generation), cfg_.eval_episodes};
-  out.members =
-      evaluator_.evaluate(*prototype, {learner.genome()}, members, set, want_experience).members;
+  // the agent (member 0) first: with early_exit a child stops once it cannot beat it
+  const Evaluation ev = evaluator_.evaluate(*prototype, {learner.genome()}, members, set,
+                                            want_experience, EarlyExit{cfg_.early_exit, 0});
+  out.members = ev.members;
+  out.episodes_skipped = ev.skipped;
 
   // selection: the highest fitness (the task's rule: targets reached, or the summed return);
   // ties keep the agent; among children ties go to the higher summed reward, then the lower

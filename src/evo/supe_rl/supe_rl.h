@@ -31,6 +31,9 @@ struct GeneticConfig {
   std::string rule = "soft_both";  // soft_both | copy_agent_soft_target | soft_agent_copy_target
   bool share_experience = true;    // value-based: push the winner's evaluation transitions
   double trans_p = 0.1;        // fraction of the winner's evaluation transitions pushed
+  // the agent runs its episodes first; a child stops once it can no longer beat it (exact:
+  // the same winner, update and shared transitions; evo/evaluator.h EarlyExit)
+  bool early_exit = true;
   void bind(Config& c);
   double mut_p(double success_rate) const;
   GeneticRule genetic_rule() const;
@@ -44,6 +47,7 @@ struct SupeRlOutcome {
   int winner = 0;                     // index into members; 0 when the agent keeps its place
   bool updated = false;               // the learner moved towards a member
   int transitions_shared = 0;         // transitions the learner took from the evaluation
+  long episodes_skipped = 0;          // children's episodes the early exit skipped
   double wall_seconds = 0.0;
 };
 
