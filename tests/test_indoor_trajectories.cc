@@ -1,0 +1,153 @@
+// the indoor robot's trajectories under scripted actions, against a recording of the scene as
+// it was before the physics was made cheaper (tests/fixtures/indoor_trajectories.csv): a
+// change of the drive model, the contacts, the integrator or the time step must keep every
+// pose within the stated tolerance, and every episode's end (success, collision, timeout) at
+// the same control step. SUPERL_RECORD_TRAJECTORIES=FILE writes the recording instead.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "core/fs.h"
+#include "core/rng.h"
+#include "run_helpers.h"
+#include "sim/registry.h"
+
+using namespace superl;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+struct Pose {
+  int sequence = 0, step = 0;
+  double x = 0.0, y = 0.0, yaw = 0.0;
+  std::string terminal;  // "" while the episode goes on
+};
+
+// the robot body's pose in the world: position and heading (its x axis in the floor plane)
+Pose pose_of(const Task& task) {
+  const mjModel* m = task.model();
+  const mjData* d = task.data();
+  const int body = mj_name2id(m, mjOBJ_BODY, "robot");
+  REQUIRE(body >= 0);
+  Pose p;
+  p.x = d->xpos[3 * body];
+  p.y = d->xpos[3 * body + 1];
+  const mjtNum* r = d->xmat + 9 * body;  // row-major: column 0 is the body's x axis
+  p.yaw = std::atan2(r[3], r[0]);
+  return p;
+}
+
+// sequence k: episode seed k, then each action held for 1 to 5 control steps, 150 steps at
+// most; every pose after a control step
+std::vector<Pose> scripted(Task& task, int k) {
+  Rng episode_rng(1000 + k, Stream::kEpisode);
+  Rng actions(2000 + k, Stream::kTest);
+  task.restart();
+  task.reset(episode_rng);
+  std::vector<Pose> out;
+  int action = 0, hold = 0;
+  for (int step = 1; step <= 150; ++step) {
+    if (hold == 0) {
+      action = static_cast<int>(actions.below(task.info().nact));
+      hold = 1 + static_cast<int>(actions.below(5));
+    }
+    --hold;
+    const StepResult r = task.step(Action::discrete(action));
+    Pose p = pose_of(task);
+    p.sequence = k;
+    p.step = step;
+    if (r.terminal != Terminal::kNone) p.terminal = terminal_name(r.terminal);
+    out.push_back(p);
+    if (r.terminal != Terminal::kNone) break;
+  }
+  return out;
+}
+
+constexpr int kSequences = 24;
+
+std::vector<Pose> read_recording(const std::string& path) {
+  std::ifstream in(path);
+  REQUIRE(in.good());
+  std::vector<Pose> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line.rfind("sequence", 0) == 0) continue;
+    std::stringstream ss(line);
+    Pose p;
+    std::string cell;
+    std::getline(ss, cell, ',');
+    p.sequence = std::stoi(cell);
+    std::getline(ss, cell, ',');
+    p.step = std::stoi(cell);
+    std::getline(ss, cell, ',');
+    p.x = std::stod(cell);
+    std::getline(ss, cell, ',');
+    p.y = std::stod(cell);
+    std::getline(ss, cell, ',');
+    p.yaw = std::stod(cell);
+    std::getline(ss, p.terminal, ',');
+    out.push_back(p);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("indoor trajectories under scripted actions match the recording", "[indoor]") {
+  LoadedTask lt = load_task("indoor", "");
+  Task& task = *lt.task;
+  std::vector<Pose> now;
+  for (int k = 0; k < kSequences; ++k) {
+    const std::vector<Pose> seq = scripted(task, k);
+    now.insert(now.end(), seq.begin(), seq.end());
+  }
+  if (const char* record = std::getenv("SUPERL_RECORD_TRAJECTORIES")) {
+    std::ostringstream os;
+    os << "# the indoor robot's pose after each control step under scripted actions\n"
+       << "# (tests/test_indoor_trajectories.cc), as model/indoor.xml's wheel-and-floor drive\n"
+       << "# at 20 ms steps gave it; positions in m, yaw in rad\n"
+       << "sequence,step,x,y,yaw,terminal\n";
+    char buf[160];
+    for (const Pose& p : now) {
+      std::snprintf(buf, sizeof buf, "%d,%d,%.6f,%.6f,%.6f,%s\n", p.sequence, p.step, p.x, p.y,
+                    p.yaw, p.terminal.c_str());
+      os << buf;
+    }
+    write_file_atomic(record, os.str());
+    WARN("recorded " << now.size() << " poses to " << record);
+    return;
+  }
+  const std::vector<Pose> then = read_recording(test::fixtures_dir() + "/indoor_trajectories.csv");
+  // the tolerance: 1 cm and 1 degree at every control step, which is a fifth of the 5 cm
+  // success radius and well under the laser's 1/100 m resolution at 1 m; the episode ends at the
+  // same step for the same reason
+  constexpr double kPosition = 0.01, kYaw = kPi / 180.0;
+  REQUIRE(now.size() == then.size());
+  double worst_position = 0.0, worst_yaw = 0.0;
+  int ends = 0;
+  for (size_t i = 0; i < now.size(); ++i) {
+    const Pose &a = now[i], &b = then[i];
+    INFO("sequence " << b.sequence << " step " << b.step);
+    REQUIRE(a.sequence == b.sequence);
+    REQUIRE(a.step == b.step);
+    CHECK(a.terminal == b.terminal);
+    ends += !b.terminal.empty();
+    const double dp = std::hypot(a.x - b.x, a.y - b.y);
+    double dy = std::fabs(a.yaw - b.yaw);
+    dy = std::min(dy, 2 * kPi - dy);
+    worst_position = std::max(worst_position, dp);
+    worst_yaw = std::max(worst_yaw, dy);
+  }
+  INFO("worst position error " << worst_position << " m, worst heading error "
+                               << worst_yaw * 180.0 / kPi << " deg");
+  CHECK(worst_position <= kPosition);
+  CHECK(worst_yaw <= kYaw);
+  CHECK(ends >= kSequences / 2);  // the sequences do end in collisions and successes
+}
