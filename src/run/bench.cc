@@ -113,7 +113,6 @@ void bench_profile(const TaskSpec& spec, const std::shared_ptr<const Scene>& sce
   Rng rng(1, Stream::kBench, 0), episode_rng(1, Stream::kEpisode, 0);
   RolloutScratch scratch(info);
   mjData* d = task->data();
-  const mjModel* m = task->model();
   task->restart();
   long contacts = 0, rows = 0, iterations = 0, steps = 0, controls = 0;
   const long physics_before = task->physics_steps();
@@ -138,23 +137,33 @@ void bench_profile(const TaskSpec& spec, const std::shared_ptr<const Scene>& sce
   const double total_us = wall.seconds() * 1e6;
   mjcb_time = nullptr;
   const long physics = task->physics_steps() - physics_before;
-  (void)m;
-  auto per_step = [&](int t) { return d->timer[t].duration / std::max(1, d->timer[t].number); };
-  const double step_us = d->timer[mjTIMER_STEP].duration / std::max(1L, physics);
-  std::printf("%-8s profile (1 thread, %ld control steps, %ld mj_step): per mj_step %.2f us = "
-              "position %.2f (kinematics %.2f, inertia %.2f, collision %.2f, make %.2f, "
-              "project %.2f), velocity %.2f, actuation %.2f, acceleration %.2f, constraint "
-              "solver %.2f; at the end of a control step %.1f contacts, %.1f constraint rows, "
-              "%.1f solver iterations; a control step %.1f us, %.1f of it outside mj_step\n",
-              spec.name.c_str(), controls, physics, step_us, per_step(mjTIMER_POSITION),
+  auto per_step = [&](int t) { return d->timer[t].duration / std::max(1L, physics); };
+  // the phases MuJoCo times inside mj_step
+  const double phases = per_step(mjTIMER_POSITION) + per_step(mjTIMER_VELOCITY) +
+                        per_step(mjTIMER_ACTUATION) + per_step(mjTIMER_ACCELERATION) +
+                        per_step(mjTIMER_CONSTRAINT);
+  const double per_control = total_us / std::max(1L, controls);
+  if (d->timer[mjTIMER_STEP].number < physics / 2) {  // a few mj_step calls at resets at most
+    std::printf("%-8s profile: the task steps with mj_step1/mj_step2 (its own forces between "
+                "them), which MuJoCo 2.2 does not time; a control step %.1f us, %ld physics "
+                "steps\n",
+                spec.name.c_str(), per_control, physics / std::max(1L, controls));
+    return;
+  }
+  std::printf("%-8s profile (1 thread, %ld control steps, %ld physics steps): per physics step "
+              "%.2f us in MuJoCo's phases = position %.2f (kinematics %.2f, inertia %.2f, "
+              "collision %.2f, make %.2f, project %.2f), velocity %.2f, actuation %.2f, "
+              "acceleration %.2f, constraint solver %.2f; %.1f contacts, %.1f constraint rows, "
+              "%.1f solver iterations at the end of a control step; a control step %.1f us, %.1f "
+              "of it outside those phases\n",
+              spec.name.c_str(), controls, physics, phases, per_step(mjTIMER_POSITION),
               per_step(mjTIMER_POS_KINEMATICS), per_step(mjTIMER_POS_INERTIA),
               per_step(mjTIMER_POS_COLLISION), per_step(mjTIMER_POS_MAKE),
               per_step(mjTIMER_POS_PROJECT), per_step(mjTIMER_VELOCITY),
               per_step(mjTIMER_ACTUATION), per_step(mjTIMER_ACCELERATION),
               per_step(mjTIMER_CONSTRAINT), double(contacts) / std::max(1L, steps),
               double(rows) / std::max(1L, steps), double(iterations) / std::max(1L, steps),
-              total_us / std::max(1L, controls),
-              (total_us - d->timer[mjTIMER_STEP].duration) / std::max(1L, controls));
+              per_control, per_control - phases * physics / std::max(1L, controls));
 }
 
 void bench_mlp(double seconds) {
