@@ -1,5 +1,6 @@
 // the indoor robot's trajectories under scripted actions, against a recording of the scene as
-// it was before the physics was made cheaper (tests/fixtures/indoor_trajectories.csv): a
+// it was before the physics was made cheaper (tests/fixtures/indoor_trajectories.csv; more
+// sequences than the 24 it holds with SUPERL_TRAJECTORY_SEQUENCES, for held-out checks): a
 // change of the drive model, the contacts, the integrator or the time step must keep every
 // pose within the stated tolerance, and every episode's end (success, collision, timeout) at
 // the same control step. SUPERL_RECORD_TRAJECTORIES=FILE writes the recording instead.
@@ -9,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -44,19 +46,28 @@ Pose pose_of(const Task& task) {
   return p;
 }
 
-// sequence k: episode seed k, then each action held for 1 to 5 control steps, 150 steps at
-// most; every pose after a control step
+// the scripted actions: a fixed linear congruential stream of its own (Knuth's MMIX constants),
+// so that the recording does not depend on superl's Rng, whose streams may change
+struct Script {
+  uint64_t x;
+  explicit Script(uint64_t seed) : x(seed * 0x9E3779B97F4A7C15ull + 1) {}
+  int below(int n) {
+    x = x * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<int>((x >> 33) % static_cast<uint64_t>(n));
+  }
+};
+
+// sequence k: from start pose k % 6 of the scene, each action held for 1 to 5 control steps,
+// 150 steps at most; every pose after a control step
 std::vector<Pose> scripted(Task& task, int k) {
-  Rng episode_rng(1000 + k, Stream::kEpisode);
-  Rng actions(2000 + k, Stream::kTest);
-  task.restart();
-  task.reset(episode_rng);
+  Script actions(2000 + k);
+  task.restart();  // the scene's first start pose, which the test's scene sets per sequence
   std::vector<Pose> out;
   int action = 0, hold = 0;
   for (int step = 1; step <= 150; ++step) {
     if (hold == 0) {
-      action = static_cast<int>(actions.below(task.info().nact));
-      hold = 1 + static_cast<int>(actions.below(5));
+      action = actions.below(task.info().nact);
+      hold = 1 + actions.below(5);
     }
     --hold;
     const StepResult r = task.step(Action::discrete(action));
@@ -70,7 +81,15 @@ std::vector<Pose> scripted(Task& task, int k) {
   return out;
 }
 
-constexpr int kSequences = 24;
+// the scene's six start poses (model/indoor.xml's indoor_start), one per sequence; the target
+// (placed by restart() where the last one was, at first the origin) is never reached: a
+// success radius of 1 mm
+const char* const kStarts[6] = {"-1.5 -1.5 45", "1.6 -1.6 135", "1.65 0.9 -90",
+                                "-1.6 1.6 0",   "0.5 -0.3 90",  "-1.65 0.25 0"};
+
+const int kSequences = std::getenv("SUPERL_TRAJECTORY_SEQUENCES")
+                            ? std::atoi(std::getenv("SUPERL_TRAJECTORY_SEQUENCES"))
+                            : 24;
 
 std::vector<Pose> read_recording(const std::string& path) {
   std::ifstream in(path);
@@ -101,18 +120,24 @@ std::vector<Pose> read_recording(const std::string& path) {
 }  // namespace
 
 TEST_CASE("indoor trajectories under scripted actions match the recording", "[indoor]") {
-  LoadedTask lt = load_task("indoor", "");
-  Task& task = *lt.task;
+  test::TempRoot tmp;
+  std::vector<std::unique_ptr<Task>> tasks;  // one scene per start pose
+  for (const char* start : kStarts) {
+    const std::string scene = test::edited_scene(
+        "indoor", {{"indoor_start", start}, {"indoor_success_radius", "0.001"}},
+        tmp.path + "/start" + std::to_string(tasks.size()) + ".xml");
+    tasks.push_back(load_task("indoor", scene).task);
+  }
   std::vector<Pose> now;
   for (int k = 0; k < kSequences; ++k) {
-    const std::vector<Pose> seq = scripted(task, k);
+    const std::vector<Pose> seq = scripted(*tasks[k % 6], k);
     now.insert(now.end(), seq.begin(), seq.end());
   }
   if (const char* record = std::getenv("SUPERL_RECORD_TRAJECTORIES")) {
     std::ostringstream os;
     os << "# the indoor robot's pose after each control step under scripted actions\n"
        << "# (tests/test_indoor_trajectories.cc), as model/indoor.xml's wheel-and-floor drive\n"
-       << "# at 20 ms steps gave it; positions in m, yaw in rad\n"
+       << "# at 20 ms steps gave it (" << kSequences << " sequences); positions in m, yaw in rad\n"
        << "sequence,step,x,y,yaw,terminal\n";
     char buf[160];
     for (const Pose& p : now) {
