@@ -31,6 +31,16 @@ void random_action(const TaskInfo& info, Rng& rng, Action& a, float* values) {
   }
 }
 
+// uniformly random actions as run_episode's `act`: through the rollout, as training runs
+// them (sensing, reward and all)
+auto random_actor(const TaskInfo& info, Rng& rng) {
+  return [&info, &rng](const float*, int* index, float* values) {
+    if (info.discrete) *index = static_cast<int>(rng.below(info.nact));
+    else
+      for (int i = 0; i < info.nact; ++i) values[i] = static_cast<float>(rng.uniform(-1, 1));
+  };
+}
+
 // control steps per second of `nthreads` tasks stepping random actions in parallel
 double control_steps_per_second(const std::shared_ptr<const Scene>& scene, const TaskSpec& spec,
                                 int nthreads, double seconds) {
@@ -45,13 +55,7 @@ double control_steps_per_second(const std::shared_ptr<const Scene>& scene, const
     Rng rng(1, Stream::kBench, t);
     Rng episode_rng(1, Stream::kEpisode, t);
     RolloutScratch scratch(task.info());
-    const TaskInfo& info = task.info();
-    // random actions through the rollout, as training runs them: sensing, reward and all
-    auto random_act = [&](const float*, int* index, float* values) {
-      if (info.discrete) *index = static_cast<int>(rng.below(info.nact));
-      else
-        for (int i = 0; i < info.nact; ++i) values[i] = static_cast<float>(rng.uniform(-1, 1));
-    };
+    const auto random_act = random_actor(task.info(), rng);
     task.restart();
     Timer timer;
     long n = 0;
@@ -116,11 +120,7 @@ void bench_profile(const TaskSpec& spec, const std::shared_ptr<const Scene>& sce
   task->restart();
   long contacts = 0, rows = 0, iterations = 0, steps = 0, controls = 0;
   const long physics_before = task->physics_steps();
-  auto act = [&](const float*, int* index, float* values) {
-    if (info.discrete) *index = static_cast<int>(rng.below(info.nact));
-    else
-      for (int i = 0; i < info.nact; ++i) values[i] = static_cast<float>(rng.uniform(-1, 1));
-  };
+  const auto act = random_actor(info, rng);
   for (int i = 0; i < mjNTIMER; ++i) d->timer[i].duration = 0, d->timer[i].number = 0;
   mjcb_time = microseconds_now;
   Timer wall;

@@ -86,6 +86,13 @@ class Trainer {
   void record(GenerationReport report);
   void after(int before, const EpisodeRecord& last);
   std::unique_ptr<Policy> run_policy() const;
+  // the phases so far with this process's wall and CPU seconds
+  TimeAccount time_account() const {
+    TimeAccount t = time_;
+    t.wall = wall_.seconds();
+    t.cpu = cpu_seconds() - cpu_start_;
+    return t;
+  }
   void video(int episode);
   void progress(const EpisodeRecord& rec, int episode);
   void resume();
@@ -455,19 +462,15 @@ TrainResult Trainer::finish() {
   r.best_success_rate = std::max(st_.best_full_window, st_.window.rate());
   r.episode_at_threshold = st_.episode_at_threshold;
   if (r.episode_at_threshold < 0) r.wall_at_threshold = -1.0;
-  r.time = time_;
-  r.time.wall = wall_.seconds();
-  r.time.cpu = cpu_seconds() - cpu_start_;
   if (r.interrupted) {
     // a stopped run is not a finished one: no final.ckpt, no summary.json (resume finishes it)
+    r.time = time_account();
     csv_->sync();
     for (MetricsSink* s : sinks_) s->end();
     return r;
   }
   write_checkpoint("checkpoints/final.ckpt");
-  r.time = time_;
-  r.time.wall = wall_.seconds();
-  r.time.cpu = cpu_seconds() - cpu_start_;
+  r.time = time_account();
   write_file_atomic(r.folder + "/summary.json", summary_json(r, cfg_.run));
   for (MetricsSink* s : sinks_) s->end();
   if (!opt_.quiet)

@@ -49,7 +49,8 @@ const char* hidden_key(const TaskInfo& info) {
 }
 }  // namespace
 
-Mlp ga_network(const GaConfig& cfg, const TaskInfo& info, Rng& rng) {
+Mlp ga_network(const GaConfig& cfg, const TaskInfo& info, uint64_t seed, int member) {
+  Rng rng(seed, Stream::kInit, 2, static_cast<uint64_t>(member));
   const int h = hidden_of(cfg, info);
   const Activation hidden = info.discrete ? Activation::kRelu : Activation::kTanh;
   const Activation out = info.discrete ? Activation::kLinear : Activation::kTanh;
@@ -91,8 +92,7 @@ void GaSettings::apply_hidden(const std::vector<int>& sizes, const std::vector<A
 }
 
 std::unique_ptr<Policy> GaSettings::make_policy(const TaskInfo& info, uint64_t seed) const {
-  Rng rng(seed, Stream::kInit, 2, 0);  // member 0 of generation 0
-  return std::make_unique<GaPolicy>(ga_network(values, info, rng), info.discrete);
+  return std::make_unique<GaPolicy>(ga_network(values, info, seed, 0), info.discrete);
 }
 
 GaPolicy::GaPolicy(Mlp net, bool discrete)
@@ -121,8 +121,7 @@ PolicyHead GaPolicy::output_head() const {
 Ga::Ga(const TaskSpec& spec, std::shared_ptr<const Scene> scene, const GaConfig& cfg,
        uint64_t seed, int threads)
     : cfg_(cfg), seed_(seed), evaluator_(spec, std::move(scene), threads) {
-  Rng rng(seed, Stream::kInit, 2, 0);
-  prototype_ = std::make_unique<GaPolicy>(ga_network(cfg_, evaluator_.info(), rng),
+  prototype_ = std::make_unique<GaPolicy>(ga_network(cfg_, evaluator_.info(), seed, 0),
                                           evaluator_.info().discrete);
   elite_.assign(prototype_->genome(), prototype_->genome() + prototype_->genome_size());
 }
@@ -156,14 +155,13 @@ GenerationReport Ga::generation(Learner*, const GenerationContext& context) {
   const bool first = parents_.empty();
   SUPERL_CHECK(first == (context.generation == 0), "a GA generation without its parents");
 
-  // the members: generation 0 initialised afresh (member m from Rng(seed, kInit, 2, m), so
-  // member 0 is the run's initial policy), later ones the elite and mutated parents
+  // the members: generation 0 initialised afresh (ga_network), later ones the elite and
+  // mutated parents
   std::vector<Member> members;
   std::vector<const float*> parents;
   if (first) {
     for (int m = 0; m < nmembers; ++m) {
-      Rng rng(seed_, Stream::kInit, 2, static_cast<uint64_t>(m));
-      Mlp net = ga_network(cfg_, evaluator_.info(), rng);
+      const Mlp net = ga_network(cfg_, evaluator_.info(), seed_, m);
       members.push_back(
           Member::explicit_genome(std::vector<float>(net.params(), net.params() + n)));
     }

@@ -60,8 +60,9 @@ class GaPolicy final : public Policy {
   std::vector<float> out_;  // (nact) scores scratch
 };
 
-// the members' network on a task with the config's widths, weights initialised from `rng`
-Mlp ga_network(const GaConfig& cfg, const TaskInfo& info, Rng& rng);
+// the members' network on a task with the config's widths: member `member` of generation 0,
+// its weights initialised from Rng(seed, kInit, 2, member) (member 0 is a run's initial policy)
+Mlp ga_network(const GaConfig& cfg, const TaskInfo& info, uint64_t seed, int member);
 
 // member indices by fitness, best first; ties go to the lower index (so the elite, member 0,
 // keeps its place against an equal child, and the order never depends on sorting details)
