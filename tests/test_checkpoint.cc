@@ -99,7 +99,7 @@ TEST_CASE("training checkpoint round trip, and the policy reader on it", "[check
   CHECK(p.sizes == t.policy.sizes);
   const CheckpointHeader h = decode_checkpoint_header(bytes, "t.ckpt");
   CHECK(h.episode == 1234);
-  CHECK(h.version == 4);
+  CHECK(h.version == kCheckpointVersion);
   CHECK(h.header_bytes + h.payload == bytes.size());
   // a bare policy cannot be resumed from
   CHECK_THAT(training_error_of(encode_checkpoint(sample())), Catch::Contains("holds a policy only"));

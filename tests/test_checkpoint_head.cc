@@ -85,17 +85,20 @@ size_t head_content_at(const std::string& b, size_t nparams) {
   return decode_checkpoint_header(b, "t.ckpt").header_bytes + 12 + 4 * nparams + 12;
 }
 
-// the same file as format 3 wrote it: no HEAD section, version 3, payload size and checksum
-// redone (the header layout is the same)
-std::string as_version3(const std::string& v4) {
-  const CheckpointHeader h = decode_checkpoint_header(v4, "t.ckpt");
-  REQUIRE(h.version == 4);
+// the same file as format `version` wrote it: format 4 without the NORM section, format 3
+// without HEAD and NORM; version, payload size and checksum redone (the header layout is the
+// same)
+std::string as_version(const std::string& v5, uint32_t version) {
+  const CheckpointHeader h = decode_checkpoint_header(v5, "t.ckpt");
+  REQUIRE(h.version == 5);
   const size_t plcy = h.header_bytes;
-  const size_t head = plcy + 12 + at<uint64_t>(v4, plcy + 4);
-  REQUIRE(v4.compare(head, 4, "HEAD") == 0);
-  const size_t after = head + 12 + at<uint64_t>(v4, head + 4);
-  std::string v3 = v4.substr(0, head) + v4.substr(after);
-  put<uint32_t>(v3, 8, 3);
+  const size_t head = plcy + 12 + at<uint64_t>(v5, plcy + 4);
+  REQUIRE(v5.compare(head, 4, "HEAD") == 0);
+  const size_t norm = head + 12 + at<uint64_t>(v5, head + 4);
+  REQUIRE(v5.compare(norm, 4, "NORM") == 0);
+  const size_t after = norm + 12 + at<uint64_t>(v5, norm + 4);
+  std::string v3 = v5.substr(0, version >= 4 ? norm : head) + v5.substr(after);
+  put<uint32_t>(v3, 8, version);
   put<uint64_t>(v3, h.header_bytes - 16, v3.size() - h.header_bytes);
   rechecksum(v3);
   return v3;
@@ -138,19 +141,19 @@ TEST_CASE("a policy head's output count, checks and text, by hand", "[checkpoint
   CHECK_THAT(bad.problem(), Catch::Contains("0 actions"));
 }
 
-TEST_CASE("format 4 writes the head as a HEAD section right after PLCY, byte by byte",
+TEST_CASE("format 5 writes the head as a HEAD section right after PLCY, byte by byte",
           "[checkpoint]") {
   const PolicyCheckpoint c = c51_sample();
   const std::string bytes = encode_checkpoint(c);
   const CheckpointHeader h = decode_checkpoint_header(bytes, "t.ckpt");
-  CHECK(h.version == 4);
+  CHECK(h.version == 5);
   const size_t plcy = h.header_bytes;
   CHECK(bytes.compare(plcy, 4, "PLCY") == 0);
   CHECK(at<uint64_t>(bytes, plcy + 4) == 4 * c.genome.size());
   const size_t head = plcy + 12 + 4 * c.genome.size();
   CHECK(bytes.compare(head, 4, "HEAD") == 0);
   // kind 2, 2 actions, dueling 1, 3 atoms, vmin -1.5, vmax 2.25, "Q values": 4 * 4 + 2 * 8 +
-  // 4 + 8 = 44 bytes, and the payload ends there (no training state)
+  // 4 + 8 = 44 bytes
   CHECK(at<uint64_t>(bytes, head + 4) == 44);
   const size_t x = head + 12;
   CHECK(at<uint32_t>(bytes, x) == 2);
@@ -161,7 +164,11 @@ TEST_CASE("format 4 writes the head as a HEAD section right after PLCY, byte by 
   CHECK(at<double>(bytes, x + 24) == 2.25);
   CHECK(at<uint32_t>(bytes, x + 32) == 8);
   CHECK(bytes.compare(x + 36, 8, "Q values") == 0);
-  CHECK(x + 44 == bytes.size());
+  // then NORM: no normaliser is a u32 0, and the payload ends there (no training state)
+  CHECK(bytes.compare(x + 44, 4, "NORM") == 0);
+  CHECK(at<uint64_t>(bytes, x + 48) == 4);
+  CHECK(at<uint32_t>(bytes, x + 56) == 0);
+  CHECK(x + 60 == bytes.size());
 
   const PolicyCheckpoint d = decode_checkpoint(bytes, "t.ckpt");
   REQUIRE(d.head.has_value());
@@ -176,9 +183,9 @@ TEST_CASE("format 4 writes the head as a HEAD section right after PLCY, byte by 
   t.state = "state bytes";
   const std::string tb = encode_checkpoint(t);
   CHECK(tb.compare(head, 4, "HEAD") == 0);
-  CHECK(tb.compare(head + 12 + 44, 4, "TRAN") == 0);
+  CHECK(tb.compare(head + 12 + 44 + 16, 4, "TRAN") == 0);
   const TrainingCheckpoint back = decode_training_checkpoint(tb, "t.ckpt");
-  CHECK(back.version == 4);
+  CHECK(back.version == 5);
   CHECK(back.state == "state bytes");
   REQUIRE(back.policy.head.has_value());
   CHECK(*back.policy.head == *c.head);
@@ -193,7 +200,7 @@ TEST_CASE("format 4 writes the head as a HEAD section right after PLCY, byte by 
 }
 
 TEST_CASE("format 3 files read as before: no head", "[checkpoint]") {
-  const std::string v3 = as_version3(encode_checkpoint(c51_sample()));
+  const std::string v3 = as_version(encode_checkpoint(c51_sample()), 3);
   const PolicyCheckpoint d = decode_checkpoint(v3, "t.ckpt");
   CHECK_FALSE(d.head.has_value());
   CHECK(d.genome == c51_sample().genome);
@@ -206,7 +213,7 @@ TEST_CASE("format 3 files read as before: no head", "[checkpoint]") {
   TrainingCheckpoint t;
   t.policy = c51_sample();
   t.state = "state";
-  std::string tran_without = as_version3(encode_checkpoint(t));
+  std::string tran_without = as_version(encode_checkpoint(t), 3);
   put<uint32_t>(tran_without, 8, 4);
   rechecksum(tran_without);
   CHECK_THAT(error_of(tran_without),
@@ -482,7 +489,7 @@ TEST_CASE("bare checkpoints of C51 and plain Rainbow runs act and verify by thei
 
       // the same file as format 3 wrote it knows no head: a bare read assumes the defaults'
       // dueling head of 6 outputs (51 atoms for C51 runs) and refuses this network, as before
-      std::string v3 = as_version3(read_file(bare));
+      std::string v3 = as_version(read_file(bare), 3);
       write_file_atomic(bare, v3);
       const PolicyCheckpoint old = load_checkpoint(bare);
       CHECK_FALSE(old.head.has_value());

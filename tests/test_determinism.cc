@@ -10,10 +10,21 @@ using namespace superl::test;
 TEST_CASE("every algorithm: 1, 2 and 4 threads give byte-identical runs, seeds differ",
           "[determinism]") {
   TempRoot tmp;
+  struct Case {
+    const AlgoSpec* algo;
+    std::string task;
+  };
+  std::vector<Case> cases;
   for (const AlgoSpec& algo : algo_specs()) {
-    DYNAMIC_SECTION(algo.name) {
-      const std::string task =
-          algo.has_learner() && !algo.learner_spec().continuous ? "indoor" : "aquatic";
+    cases.push_back(
+        {&algo, algo.has_learner() && !algo.learner_spec().continuous ? "indoor" : "aquatic"});
+    // PPO on locomotion, with its normalisers (the task's presets)
+    if (algo.has_learner() && algo.learner == "ppo") cases.push_back({&algo, "hopper"});
+  }
+  for (const Case& c : cases) {
+    const AlgoSpec& algo = *c.algo;
+    const std::string& task = c.task;
+    DYNAMIC_SECTION(algo.name << " on " << task) {
       // a standalone strategy (ga) plays 8 episodes a generation in tiny_run: 2 generations
       const int episodes = algo.has_learner() ? 6 : 16, every = episodes / 2;
       const std::string periodic = "/" + checkpoint_name(every);

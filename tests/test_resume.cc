@@ -113,6 +113,11 @@ TEST_CASE("resume is exact: K episodes, stop, resume to 2K equals 2K straight", 
       {"indoor", "sgrainbow", false, nullptr},
       {"indoor", "grainbow", true, nullptr},
       {"indoor", "rainbow", false, "rainbow.noisy=true,rainbow.c51=true,rainbow.n_step=3"},
+      // locomotion: the normalisers' running state carries over. The presets' annealed rate
+      // spreads over the run's total, which this test changes on resume (6, then 12
+      // episodes): off here; the stop-request test resumes an annealed run to its own total
+      {"hopper", "ppo", false, "ppo.anneal_lr=false"},
+      {"hopper", "gppo", false, "ppo.anneal_lr=false"},
   };
   const int total = 12;
   for (const Case& c : cases) {
@@ -191,30 +196,37 @@ TEST_CASE("resume after a kill: CSV rows beyond the last checkpoint are cut, the
 
 TEST_CASE("a stop request finishes the episode, writes a checkpoint and resumes exactly",
           "[resume]") {
-  TempRoot tmp;
-  std::atomic<int> flag{0};
-  StopAt stop_at(5, flag);
-  TrainOptions opt = tiny_run("indoor", "sgrainbow", 10, tmp.path + "/a");
-  opt.checkpoint_every = 0;
-  opt.stop = &flag;
-  opt.sinks.push_back(&stop_at);
-  const TrainResult stopped = train(opt);
-  CHECK(stopped.interrupted == SIGINT);
-  CHECK(stopped.episodes == 5);
-  CHECK(stopped.checkpoint == "checkpoints/ep000005.ckpt");
-  CHECK(path_exists(stopped.folder + "/checkpoints/ep000005.ckpt"));
-  // an interrupted run does not look finished
-  CHECK_FALSE(path_exists(stopped.folder + "/checkpoints/final.ckpt"));
-  CHECK_FALSE(path_exists(stopped.folder + "/summary.json"));
-  CHECK(lines_of(stopped.folder + "/episodes.csv").size() == 6);
-  // the checkpoint is a policy for eval/verify too
-  CHECK(load_checkpoint(stopped.folder + "/checkpoints/ep000005.ckpt").task == "indoor");
+  // hopper's ppo anneals its rate over the run's total: a stopped run resumed to the same total
+  // is the same run
+  for (const auto& [task, algo] : {std::pair<const char*, const char*>{"indoor", "sgrainbow"},
+                                   {"hopper", "ppo"}}) {
+    DYNAMIC_SECTION(task << " " << algo) {
+      TempRoot tmp;
+      std::atomic<int> flag{0};
+      StopAt stop_at(5, flag);
+      TrainOptions opt = tiny_run(task, algo, 10, tmp.path + "/a");
+      opt.checkpoint_every = 0;
+      opt.stop = &flag;
+      opt.sinks.push_back(&stop_at);
+      const TrainResult stopped = train(opt);
+      CHECK(stopped.interrupted == SIGINT);
+      CHECK(stopped.episodes == 5);
+      CHECK(stopped.checkpoint == "checkpoints/ep000005.ckpt");
+      CHECK(path_exists(stopped.folder + "/checkpoints/ep000005.ckpt"));
+      // an interrupted run does not look finished
+      CHECK_FALSE(path_exists(stopped.folder + "/checkpoints/final.ckpt"));
+      CHECK_FALSE(path_exists(stopped.folder + "/summary.json"));
+      CHECK(lines_of(stopped.folder + "/episodes.csv").size() == 6);
+      // the checkpoint is a policy for eval/verify too
+      CHECK(load_checkpoint(stopped.folder + "/checkpoints/ep000005.ckpt").task == task);
 
-  const TrainResult resumed = train(resume_of(stopped.folder, 0));
-  CHECK(resumed.interrupted == 0);
-  CHECK(path_exists(stopped.folder + "/summary.json"));
-  const TrainResult straight = train(tiny_run("indoor", "sgrainbow", 10, tmp.path + "/b"));
-  require_same_run(stopped.folder, straight.folder);
+      const TrainResult resumed = train(resume_of(stopped.folder, 0));
+      CHECK(resumed.interrupted == 0);
+      CHECK(path_exists(stopped.folder + "/summary.json"));
+      const TrainResult straight = train(tiny_run(task, algo, 10, tmp.path + "/b"));
+      require_same_run(stopped.folder, straight.folder);
+    }
+  }
 }
 
 TEST_CASE("a ga run resumes exactly: stopped inside a generation, periodic checkpoints between "
@@ -276,7 +288,7 @@ TEST_CASE("periodic checkpoints keep the newest M; final.ckpt always stays", "[r
         read_file(all.folder + "/checkpoints/ep000008.ckpt"));
   const CheckpointHeader h = load_checkpoint_header(all.folder + "/checkpoints/ep000006.ckpt");
   CHECK(h.episode == 6);
-  CHECK(h.version == 4);  // the format this superl writes (run/checkpoint.h)
+  CHECK(h.version == kCheckpointVersion);  // the format this superl writes (run/checkpoint.h)
   opt.checkpoint_every = 0;
   const TrainResult none = train(opt);
   CHECK(names(none.folder) == std::vector<std::string>({"final.ckpt"}));

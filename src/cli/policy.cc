@@ -67,6 +67,21 @@ std::unique_ptr<Policy> checkpoint_policy(const PolicyCheckpoint& ck, const RunC
   SUPERL_CHECK(!ck.head || policy->output_head() == *ck.head,
                "a learner's policy head differs from its settings' head");
   std::copy(ck.genome.begin(), ck.genome.end(), policy->genome());
+  // the file's observation normaliser is the policy's: its frozen statistics replace the fresh
+  // ones a normalising learner starts with, or wrap a policy whose settings have none
+  if (ck.normalizer) {
+    if (ObsNormalizer* own = policy->input_normalizer()) {
+      if (own->size() != ck.normalizer->size())
+        throw Error(where + "its normaliser has " + std::to_string(ck.normalizer->size()) +
+                    " inputs, the policy reads " + std::to_string(own->size()));
+      *own = *ck.normalizer;
+    } else {
+      policy = std::make_unique<NormalizedPolicy>(std::move(policy), *ck.normalizer);
+    }
+  } else if (policy->input_normalizer()) {
+    throw Error(where + "the settings normalise observations (ppo.normalize_obs) but the file "
+                "records no normaliser (written without it)");
+  }
   return policy;
 }
 

@@ -46,6 +46,9 @@ RunConfig resolve_config(const TrainFlags& f, std::string* toml_out,
   cfg.run.scene = scene;
   if (f.seed_opt->count()) cfg.run.seed = f.seed;
   if (f.episodes_opt->count()) cfg.run.episodes = f.episodes;
+  // a step budget alone ends the run, unless episodes are given too (resolve_defaults() gives
+  // the task's episodes only to a run with neither)
+  if (f.steps_opt->count()) cfg.run.steps = static_cast<int>(f.steps);
   cfg.resolve_defaults();
   validate_run_config(algo, info, cfg);  // before any run folder exists
   if (toml_out) *toml_out = c.to_toml();
@@ -91,6 +94,10 @@ void add_train_flags(CLI::App* cmd, TrainFlags& f) {
       "--episodes", f.episodes,
       "training episodes (default: enough for the paper's threshold); with --resume the new "
       "total, counting the episodes already done");
+  f.steps_opt = cmd->add_option(
+      "--steps", f.steps,
+      "training environment steps: the run ends with the episode that reaches them (and with "
+      "--episodes too, whichever comes first); with --resume the new total");
   cmd->add_option("--threads", f.threads, "threads for the genetic evaluation (default: all cores)");
   f.config_opt = cmd->add_option("--config", f.config_file, "TOML file of hyper-parameters");
   f.set_opt = cmd->add_option("--set", f.sets, "override one hyper-parameter: key=value (repeatable)")
@@ -123,6 +130,8 @@ TrainOptions train_options(const TrainFlags& f) {
     throw UsageError("--threads must be positive (got " + std::to_string(f.threads) + ")");
   if (f.episodes_opt->count() && f.episodes <= 0)
     throw UsageError("--episodes must be positive (got " + std::to_string(f.episodes) + ")");
+  if (f.steps_opt->count() && (f.steps <= 0 || f.steps > 2000000000))
+    throw UsageError("--steps must be in [1, 2000000000] (got " + std::to_string(f.steps) + ")");
   if (f.checkpoint_every < 0)
     throw UsageError("--checkpoint-every must be >= 0 (got " + std::to_string(f.checkpoint_every) + ")");
   if (f.keep_checkpoints < 0)
@@ -133,6 +142,7 @@ TrainOptions train_options(const TrainFlags& f) {
     check_resume_flags(f, opt.config);
     opt.resume = f.resume;
     opt.episodes = f.episodes_opt->count() ? f.episodes : 0;
+    opt.steps = f.steps_opt->count() ? f.steps : 0;
   } else {
     opt.config = resolve_config(f, &opt.config_text, &opt.scene);
     opt.out = f.out;

@@ -18,6 +18,7 @@ namespace superl {
 struct TrainFlags {
   std::string task, algo, scene, config_file, out = "runs", resume;
   int seed = 1, episodes = 0, threads = 0;
+  long steps = 0;
   std::vector<std::string> sets;
   bool quiet = false;
   int video_every = 0;
@@ -26,7 +27,7 @@ struct TrainFlags {
   bool no_lcm = false;
   // which flags the command line gave
   CLI::Option *task_opt = nullptr, *algo_opt = nullptr, *seed_opt = nullptr,
-              *episodes_opt = nullptr, *scene_opt = nullptr, *config_opt = nullptr,
+              *episodes_opt = nullptr, *steps_opt = nullptr, *scene_opt = nullptr, *config_opt = nullptr,
               *set_opt = nullptr, *out_opt = nullptr, *lcm_opt = nullptr;
 };
 

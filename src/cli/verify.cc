@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -108,10 +109,40 @@ VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg
       t.net = verify_net_from_mlp(t.mlp);
       break;
   }
+  if (ck.normalizer) {
+    // clip(s x + shift) in front of the network: inside the clip range it is the affine map,
+    // folded into the first layer in double, W' = W diag(s), b' = b + W shift
+    const ObsNormalizer& n = *ck.normalizer;
+    Eigen::VectorXd scale(n.size()), shift(n.size());
+    for (int i = 0; i < n.size(); ++i) {
+      scale(i) = n.scale(i);
+      shift(i) = n.shift(i);
+    }
+    t.net.bias[0] += t.net.weight[0] * shift;
+    t.net.weight[0] = t.net.weight[0] * scale.asDiagonal();
+    t.net.weight_abs[0] = t.net.weight[0].cwiseAbs();
+    t.net.description += " (input normaliser folded)";
+    t.normalizer = n;
+  }
   // the policy its learner builds from the file, as eval runs it: its greedy actions are
   // reported beside the verifier's
   t.policy = checkpoint_policy(ck, cfg, info, label);
   return t;
+}
+
+std::string VerifyTarget::normalizer_clips(const std::vector<double>& lo,
+                                           const std::vector<double>& hi) const {
+  if (!normalizer) return "";
+  const ObsNormalizer& n = *normalizer;
+  for (int i = 0; i < n.size() && i < static_cast<int>(lo.size()); ++i) {
+    const double a = n.scale(i) * lo[i] + n.shift(i), b = n.scale(i) * hi[i] + n.shift(i);
+    const double far = std::max(std::abs(a), std::abs(b));
+    if (far > n.clip)
+      return "input " + std::to_string(i) + " reaches " + num(far, 4) +
+             " standard deviations from the policy's observation mean, where its normaliser "
+             "clips (at " + num(n.clip, 4) + "): the folded network is not the policy there";
+  }
+  return "";
 }
 
 int run_verify(const VerifyOptions& opt) {
@@ -179,6 +210,10 @@ int run_verify(const VerifyOptions& opt) {
   std::vector<VerifyResult> results;
   std::printf("%-12s %11s %9s %12s %10s %9s %12s %10s\n", "property", "violated %", "safe %",
               "undecided %", "boxes", "time (s)", "memory (MB)", "sampled %");
+  for (const Property& p : props) {
+    const std::string clips = target.normalizer_clips(p.lo, p.hi);
+    if (!clips.empty()) throw Error("property " + p.name + ": " + clips);
+  }
   for (const Property& p : props) {
     VerifyResult r = verify_property(target.net, p, vo);
     std::printf("%-12s %11.3f %9.3f %12.3f %10ld %9.2f %12.3f", p.name.c_str(), r.violated_pct,

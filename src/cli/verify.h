@@ -13,6 +13,7 @@
 // (crash-safe, replacing any earlier one) in the run folder.
 #pragma once
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,12 @@ struct VerifyTarget {
   bool dueling = false;    // mlp's last layer is [V, A...], read as V + A_a - mean_b A_b
   std::string outputs;     // "Q values", "logits", "mean actions"
   std::string head;        // the head the outputs were read with (PolicyHead::describe())
+  // the policy's observation normaliser (checkpoint section NORM), folded into net's first
+  // layer: net reads raw observations wherever the normaliser does not clip
+  std::optional<ObsNormalizer> normalizer;
+  // "" when every input of the box maps inside the normaliser's clip range (where the folded
+  // network is the policy), else which input leaves it; "" without a normaliser
+  std::string normalizer_clips(const std::vector<double>& lo, const std::vector<double>& hi) const;
   // the checkpoint's greedy policy, built by its algorithm's learner (cli/policy.h)
   std::shared_ptr<Policy> policy;
   // the scores at x (nin) in float as the policy computes them (Policy::scores), for

@@ -125,8 +125,9 @@ Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
       mutate(parents[member.parent], out, gsize, mu.mut_p, mu.mut_v, rng);
     }
   }
-  for (auto& w : workers_)
-    if (!w->policy || w->policy->genome_size() != gsize) w->policy = prototype.clone();
+  // every worker's policy is the prototype's, all but the genome: what a policy holds beside
+  // it (an observation normaliser's statistics) changes between evaluations
+  for (auto& w : workers_) w->policy = prototype.clone();
   if (record) {
     recorded_.resize(nitems);
     for (Recorded& r : recorded_) r.clear();  // keeps capacity: later generations do not allocate

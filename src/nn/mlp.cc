@@ -1,5 +1,8 @@
 #include "nn/mlp.h"
 
+#include <Eigen/QR>
+
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -81,6 +84,27 @@ void Mlp::init(Rng& rng, float last_scale) {
     for (int i = 0; i < nin(l) * nout(l); ++i) w[i] = static_cast<float>(rng.uniform(-limit, limit));
     float* b = params_.data() + bias_offset(l);
     for (int i = 0; i < nout(l); ++i) b[i] = 0.0f;
+  }
+}
+
+void Mlp::init_orthogonal(Rng& rng, const std::vector<double>& gains) {
+  SUPERL_CHECK(static_cast<int>(gains.size()) == nlayers(), "one gain per layer");
+  for (int l = 0; l < nlayers(); ++l) {
+    const int rows = nout(l), cols = nin(l);
+    // a tall Gaussian matrix (the larger dimension first), its QR, Q's columns signed by R
+    const int tall = std::max(rows, cols), wide = std::min(rows, cols);
+    Eigen::MatrixXd a(tall, wide);
+    for (int j = 0; j < wide; ++j)
+      for (int i = 0; i < tall; ++i) a(i, j) = rng.normal();
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
+    Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(tall, wide);
+    const Eigen::MatrixXd r = qr.matrixQR().topRows(wide).triangularView<Eigen::Upper>();
+    for (int j = 0; j < wide; ++j)
+      if (r(j, j) < 0.0) q.col(j) *= -1.0;
+    MatrixMap w = weight(l, params_.data());
+    if (rows >= cols) w = (gains[l] * q).cast<float>();
+    else w = (gains[l] * q.transpose()).cast<float>();
+    bias(l, params_.data()).setZero();
   }
 }
 

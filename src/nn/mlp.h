@@ -68,6 +68,11 @@ class Mlp {
   // weights uniform in +-sqrt(6/(nin+nout)) * gain (Glorot; gain sqrt(2) before ReLU), biases 0;
   // `last_scale` multiplies the output layer's weights (small policy heads)
   void init(Rng& rng, float last_scale = 1.0f);
+  // orthogonal weights (Saxe et al. 2014) scaled by gains[l] per layer, biases 0: the rows (or
+  // columns, whichever are fewer) of W_l are orthonormal, as torch.nn.init.orthogonal_ makes
+  // them (the Q of a Gaussian matrix's QR, signs fixed by R's diagonal); CleanRL's PPO uses
+  // gains sqrt(2) for hidden layers, 0.01 for the actor's output and 1 for the critic's
+  void init_orthogonal(Rng& rng, const std::vector<double>& gains);
 
   // one input: x (nin) -> y (nout); thread-safe, allocation-free (stack scratch)
   void forward(const float* x, float* y) const;

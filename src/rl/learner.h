@@ -16,6 +16,7 @@ namespace superl {
 
 class Writer;
 class Reader;
+struct ObsNormalizer;
 
 // how the acting network's outputs become action scores: for `verify`, and, with the network's
 // shape, all a checkpoint's reader needs to know of the policy (checkpoints record it from
@@ -65,6 +66,11 @@ class Policy {
   virtual const Mlp* network() const { return nullptr; }
   // how network()'s outputs read as action scores (recorded in checkpoints beside the shape)
   virtual PolicyHead output_head() const = 0;
+  // the transform the policy applies to an observation before network() (rl/normalizer.h), or
+  // null when the network reads observations as they are; not part of the genome: checkpoints
+  // record it beside it, and a population's members share their agent's
+  virtual const ObsNormalizer* input_normalizer() const { return nullptr; }
+  virtual ObsNormalizer* input_normalizer() { return nullptr; }
 };
 
 // how the agent moves towards the best child (paper 3.1.1, appendix C)
@@ -110,6 +116,10 @@ class Learner {
   virtual double exploration() const = 0;
   // number of gradient updates so far
   virtual long updates() const = 0;
+  // the run's budget, for schedules that anneal over it (PPO's learning rate): training
+  // environment steps (0: the run gives episodes only) and episodes; called before the first
+  // episode and again when a resumed run gets a new target
+  virtual void set_budget(long steps, long episodes) {}
 
   // the whole training state for checkpoints: networks, optimizer moments and step counts,
   // the replay buffer or partial rollout, random streams, schedules, counters and statistics;

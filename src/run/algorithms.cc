@@ -114,7 +114,10 @@ const StrategySettings* RunConfig::strategy() const {
 }
 
 void RunConfig::resolve_defaults() {
-  if (run.episodes <= 0) run.episodes = task_spec(run.task).default_episodes;
+  if (run.episodes > 0 || run.steps > 0) return;
+  const TaskSpec& spec = task_spec(run.task);
+  if (spec.default_steps > 0) run.steps = spec.default_steps;
+  else run.episodes = spec.default_episodes;
 }
 
 void RunConfig::apply_algo_defaults(const AlgoSpec& algo, const TaskInfo& info) {
@@ -122,6 +125,18 @@ void RunConfig::apply_algo_defaults(const AlgoSpec& algo, const TaskInfo& info) 
   run.task = info.name;
   parts_algo_.clear();  // fresh defaults and presets
   make_parts();
+  // the task's presets for the sections this algorithm reads (a preset naming no key of its
+  // section is a bug of the task's row)
+  const std::vector<std::string> sections = algo_sections(algo);
+  Config c;
+  if (learner_) learner_->bind(c);
+  if (strategy_) strategy_->bind(c);
+  for (const std::string& p : task_spec(info.name).presets) {
+    const std::string section = p.substr(0, p.find('.'));
+    if (section != "run" &&
+        std::find(sections.begin(), sections.end(), section) != sections.end())
+      c.set(p);
+  }
 }
 
 void RunConfig::bind_run(Config& c) {
@@ -132,8 +147,12 @@ void RunConfig::bind_run(Config& c) {
   c.add("run.algo", &run.algo, "algorithm", algos);
   c.add("run.scene", &run.scene, "MJCF scene file; empty: the task's own");
   c.add("run.seed", &run.seed, "seed of every random stream", 0, 2147483647);
-  c.add("run.episodes", &run.episodes, "training episodes (0: the default for the task)", 0,
+  c.add("run.episodes", &run.episodes,
+        "training episodes (0: the default for the task, or none when run.steps is set)", 0,
         100000000);
+  c.add("run.steps", &run.steps,
+        "training environment steps; the run ends with the episode that reaches them (0: none)",
+        0, 2000000000);
   c.ignore_tables(all_sections(), "run.algo decides which sections are read");
 }
 

@@ -38,7 +38,10 @@ struct RunSettings {
   std::string algo = "gppo";     // algorithm
   std::string scene;             // MJCF file; empty: the task's own scene
   int seed = 1;                  // the run's seed: every RNG stream is keyed by it
-  int episodes = 0;              // training episodes; 0: the task's default
+  int episodes = 0;              // training episodes; 0: the task's default (none with steps)
+  // training environment steps: the run ends with the episode that reaches them; 0: none.
+  // With steps and no episodes the steps alone end the run
+  int steps = 0;
   int progress_every = 0;        // 0: progress by time; else every K episodes
 };
 
@@ -54,7 +57,8 @@ class RunConfig {
   RunConfig(RunConfig&&) = default;
   RunConfig& operator=(RunConfig&&) = default;
 
-  // the defaults that depend on the task, in one place: run.episodes 0 becomes the task's budget
+  // the defaults that depend on the task, in one place: a run with neither episodes nor steps
+  // gets the task's budget (its default_steps, else its default_episodes)
   void resolve_defaults();
   // run.algo and run.task set, the algorithm's parts at their defaults and its presets applied
   void apply_algo_defaults(const AlgoSpec& algo, const TaskInfo& info);

@@ -108,6 +108,44 @@ PolicyHead decode_head(Reader& r, int nout) {
   return h;
 }
 
+// the "NORM" section's content (format in checkpoint.h)
+std::string encode_normalizer(const std::optional<ObsNormalizer>& norm) {
+  Writer w;
+  if (!norm) {
+    w.u32(0);
+    return w.take();
+  }
+  w.u32(static_cast<uint32_t>(norm->size()));
+  w.f64(norm->epsilon);
+  w.f64(norm->clip);
+  w.doubles(norm->mean.data(), norm->mean.size());
+  w.doubles(norm->var.data(), norm->var.size());
+  return w.take();
+}
+
+// the "NORM" section of a network that reads `nin` inputs; fails naming the field
+std::optional<ObsNormalizer> decode_normalizer(Reader& r, int nin) {
+  const uint32_t n = r.u32("normaliser size");
+  if (n == 0) {
+    r.finish();
+    return std::nullopt;
+  }
+  if (n != static_cast<uint32_t>(nin))
+    r.fail("a normaliser of " + std::to_string(n) + " inputs in front of a network of " +
+           std::to_string(nin) + " (corrupt checkpoint)");
+  ObsNormalizer norm;
+  norm.epsilon = r.f64("normaliser epsilon");
+  norm.clip = r.f64("normaliser clip");
+  norm.mean.resize(n);
+  norm.var.resize(n);
+  r.doubles(norm.mean.data(), n, "normaliser means");
+  r.doubles(norm.var.data(), n, "normaliser variances");
+  r.finish();
+  const std::string problem = norm.problem();
+  if (!problem.empty()) r.fail("malformed normaliser: " + problem);
+  return norm;
+}
+
 std::string encode(const PolicyCheckpoint& c, int64_t episode, const std::string* state) {
   SUPERL_CHECK(c.sizes.size() >= 2 && c.acts.size() + 1 == c.sizes.size(), "checkpoint shape");
   // every checkpoint of this format describes its head, as decode_head() reads it back
@@ -125,6 +163,11 @@ std::string encode(const PolicyCheckpoint& c, int64_t episode, const std::string
   section("PLCY", reinterpret_cast<const char*>(c.genome.data()), c.genome.size() * sizeof(float));
   const std::string head = encode_head(*c.head);
   section("HEAD", head.data(), head.size());
+  SUPERL_CHECK(!c.normalizer || (c.normalizer->problem().empty() &&
+                                 c.normalizer->size() == c.sizes.front()),
+               "checkpoint normaliser");
+  const std::string norm = encode_normalizer(c.normalizer);
+  section("NORM", norm.data(), norm.size());
   if (state) section("TRAN", state->data(), state->size());
 
   Writer h;
@@ -245,6 +288,10 @@ Decoded decode(const std::string& bytes, const std::string& label) {
   if (h.version >= 4) {
     Reader head = r.section("HEAD", "policy head");
     d.policy.head = decode_head(head, h.sizes.back());
+  }
+  if (h.version >= 5) {
+    Reader norm = r.section("NORM", "observation normaliser");
+    d.policy.normalizer = decode_normalizer(norm, h.sizes.front());
   }
   if (r.left() > 0) {
     Reader state = r.section("TRAN", "training state");

@@ -3,9 +3,9 @@
 // bounded by the header's sizes and every field is checked before anything is used: a
 // truncated, corrupt, foreign or mismatched file is a clear error naming the file.
 //
-// format version 4 (all numbers in the machine's byte order, little-endian on x86 and arm):
+// format version 5 (all numbers in the machine's byte order, little-endian on x86 and arm):
 //   char[8]  magic "SUPERLCK"
-//   u32      version (4)
+//   u32      version (5)
 //   u32+str  task, algo                              (each at most 256 bytes)
 //   u32      nsizes; u32 sizes[nsizes]               acting network widths, input first
 //   u32      acts[nsizes - 1]                        Activation after each layer
@@ -25,9 +25,15 @@
 //                              (at most 64 printable bytes)
 //            the head reads (dueling ? 1 + nact : nact) * atoms outputs: the network's last
 //            width, or the file is refused
+//     "NORM" the observation normaliser the policy applies before its network (rl/normalizer.h):
+//              u32 n           0: none (the network reads observations as they are), else
+//                              the network's input width
+//              f64 epsilon, clip; u64 n, f64 mean[n]; u64 n, f64 var[n]   (n > 0 only)
+//                                                                    (always, third; format 5)
 //     "TRAN" the training state (run/trainer.cc)                     (training checkpoints)
-// eval, render and verify read the policy and head sections only; `train --resume` needs all.
-// Version 3 is the same file without "HEAD": the head is the run's config's (config.toml), or
+// eval, render and verify read the policy, head and normaliser sections; `train --resume` needs
+// all. Version 4 is the same file without "NORM" (no policy of it normalises its input). Version
+// 3 is the same file without "HEAD": the head is the run's config's (config.toml), or
 // the algorithm's defaults for a bare checkpoint, as it was before version 4. Version 2 is
 // version 3 with another trainer section inside TRAN (a hash of config.toml's text instead of
 // the numerics version and the config values, run/trainer.cc): read as it is, and resumed when
@@ -41,11 +47,12 @@
 
 #include "nn/mlp.h"
 #include "rl/learner.h"
+#include "rl/normalizer.h"
 
 namespace superl {
 
 constexpr char kCheckpointMagic[8] = {'S', 'U', 'P', 'E', 'R', 'L', 'C', 'K'};
-constexpr uint32_t kCheckpointVersion = 4;
+constexpr uint32_t kCheckpointVersion = 5;
 
 struct PolicyCheckpoint {
   std::string task;                 // registry name
@@ -55,6 +62,8 @@ struct PolicyCheckpoint {
   std::vector<float> genome;        // the acting network's flat parameters
   // how the network's outputs read as scores: always written; absent in files of format 1 to 3
   std::optional<PolicyHead> head;
+  // the transform the policy applies to observations first (Policy::input_normalizer), if any
+  std::optional<ObsNormalizer> normalizer;
 };
 
 // a checkpoint a run can continue from

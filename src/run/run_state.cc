@@ -147,7 +147,7 @@ std::string run_config_values(const RunConfig& config) {
   RunConfig c = config;
   Config bound;
   c.bind(bound);
-  return bound.values_text({"run.episodes"});
+  return bound.values_text({"run.episodes", "run.steps"});
 }
 
 }  // namespace superl

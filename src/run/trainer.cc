@@ -62,6 +62,7 @@ PolicyCheckpoint policy_checkpoint(const RunSettings& s, const Policy& policy) {
   c.sizes = net->sizes();
   c.acts = net->activations();
   c.head = policy.output_head();
+  if (const ObsNormalizer* norm = policy.input_normalizer()) c.normalizer = *norm;
   c.genome.assign(policy.genome(), policy.genome() + policy.genome_size());
   return c;
 }
@@ -72,13 +73,17 @@ class Trainer {
  public:
   explicit Trainer(const TrainOptions& opt);
   void open();
-  bool done() const { return st_.episode >= episodes_ || result_.interrupted != 0; }
+  bool done() const { return budget_spent() || result_.interrupted != 0; }
   // one training episode and what follows it; for a standalone strategy one generation,
   // whose episodes are the run's
   void step();
   TrainResult finish();
 
  private:
+  // the run's target reached: its episodes, or its training steps (whichever it has, first)
+  bool budget_spent() const {
+    return (episodes_ > 0 && st_.episode >= episodes_) || (steps_ > 0 && st_.env_steps >= steps_);
+  }
   EpisodeRecord play(int episode);
   EpisodeRecord count(int episode, const EpisodeStats& played);
   void report(EpisodeRecord& rec);
@@ -109,7 +114,9 @@ class Trainer {
   std::string config_values_;  // run_config_values(cfg_), kept in every checkpoint
   RunState st_;
   TrainResult result_;
-  int episodes_ = 0;           // the episode target
+  int episodes_ = 0;           // the episode target; 0: none (a step budget)
+  long steps_ = 0;             // the training step target; 0: none
+  long start_steps_ = 0;       // training steps done before this session (resume)
   double wall_offset_ = 0.0;   // wall seconds of the sessions before this one (resume)
   std::unique_ptr<CsvSink> csv_;
   std::vector<MetricsSink*> sinks_;
@@ -183,14 +190,23 @@ void Trainer::resume() {
   decode_state(ck.state, path, rs, check, ck.episode, st_, strategy_.get(), *loaded_.task,
                learner_.get());
   const int target = opt_.episodes > 0 ? opt_.episodes : rs.episodes;
-  if (target < st_.episode)
+  const long steps_target = opt_.steps > 0 ? opt_.steps : rs.steps;
+  if (opt_.episodes > 0 && target < st_.episode)
     throw UsageError("--episodes " + std::to_string(target) + " is fewer than the " +
                      std::to_string(st_.episode) + " episodes " + folder + " has trained");
-  if (target == st_.episode)
+  if (opt_.steps > 0 && steps_target <= st_.env_steps)
+    throw UsageError("--steps " + std::to_string(steps_target) + " is not more than the " +
+                     std::to_string(st_.env_steps) + " steps " + folder + " has trained");
+  if (target > 0 && target <= st_.episode)
     throw UsageError("--resume " + folder + ": the run has finished its " +
                      std::to_string(st_.episode) + " episodes; give --episodes N with N > " +
                      std::to_string(st_.episode) + " to train it further");
+  if (steps_target > 0 && steps_target <= st_.env_steps)
+    throw UsageError("--resume " + folder + ": the run has finished its " +
+                     std::to_string(steps_target) + " training steps; give --steps N with N > " +
+                     std::to_string(st_.env_steps) + " to train it further");
   rs.episodes = target;
+  rs.steps = static_cast<int>(steps_target);
   const CsvPrefix episodes_csv =
       read_csv_prefix(folder + "/episodes.csv", CsvSink::episodes_header(), st_.episode_rows);
   CsvPrefix genetic_csv;
@@ -227,6 +243,9 @@ void Trainer::open() {
   }
   std::fflush(stdout);
   episodes_ = cfg_.run.episodes;
+  steps_ = cfg_.run.steps;
+  start_steps_ = st_.env_steps;
+  if (learner_) learner_->set_budget(steps_, episodes_);
   const std::string& folder = result_.folder;
   csv_ = std::make_unique<CsvSink>(
       folder, strategy_ ? strategy_->columns() : std::vector<std::string>{}, resuming);
@@ -381,8 +400,15 @@ void Trainer::write_checkpoint(const std::string& rel) {
 // a live line on a terminal, a plain line every 10 s otherwise
 void Trainer::progress(const EpisodeRecord& rec, int episode) {
   const double now = wall_.seconds();
-  if (opt_.quiet || (now - last_progress_ < (tty_ ? 0.25 : 10.0) && episode < episodes_)) return;
-  const double eta = (episodes_ - episode) * now / (episode - result_.start_episode);
+  if (opt_.quiet || (now - last_progress_ < (tty_ ? 0.25 : 10.0) && !budget_spent())) return;
+  // the remaining share of whichever budget ends the run first, at this session's pace
+  double left = 1e300;
+  if (episodes_ > 0)
+    left = std::min(left, (episodes_ - episode) * now / (episode - result_.start_episode));
+  if (steps_ > 0 && st_.env_steps > start_steps_)
+    left = std::min(left, static_cast<double>(steps_ - st_.env_steps) * now /
+                              static_cast<double>(st_.env_steps - start_steps_));
+  const double eta = std::max(0.0, left);
   const std::string updates =
       !learner_   ? "generation " + std::to_string(st_.generation)
       : strategy_ ? "updates " + std::to_string(st_.genetic_updates) + "/" +
@@ -394,12 +420,27 @@ void Trainer::progress(const EpisodeRecord& rec, int episode) {
           ? "  genetic " + std::to_string(static_cast<int>(100.0 * time_.genetic / now + 0.5)) +
                 "%"
           : "";
-  char line[320];
-  std::snprintf(line, sizeof line,
-                "episode %d/%d  success %5.1f%%  reward %7.2f  %6.0f steps/s  %s%s  ETA %s",
-                episode, episodes_, 100.0 * st_.window.rate(),
-                episodes_since_ ? reward_sum_since_ / episodes_since_ : 0.0, rec.steps_per_s,
-                updates.c_str(), share.c_str(), format_duration(eta).c_str());
+  // the budget: episodes, or training steps (in thousands) when the run counts those
+  char budget[96];
+  if (steps_ > 0 && episodes_ > 0)
+    std::snprintf(budget, sizeof budget, "episode %d/%d  steps %ldk/%ldk", episode, episodes_,
+                  st_.env_steps / 1000, steps_ / 1000);
+  else if (steps_ > 0)
+    std::snprintf(budget, sizeof budget, "episode %d  steps %ldk/%ldk", episode,
+                  st_.env_steps / 1000, steps_ / 1000);
+  else
+    std::snprintf(budget, sizeof budget, "episode %d/%d", episode, episodes_);
+  // a task without success reports its return only
+  char score[64];
+  const double mean_reward = episodes_since_ ? reward_sum_since_ / episodes_since_ : 0.0;
+  if (loaded_.task->info().has_success)
+    std::snprintf(score, sizeof score, "success %5.1f%%  reward %7.2f", 100.0 * st_.window.rate(),
+                  mean_reward);
+  else
+    std::snprintf(score, sizeof score, "return %8.1f", mean_reward);
+  char line[400];
+  std::snprintf(line, sizeof line, "%s  %s  %6.0f steps/s  %s%s  ETA %s", budget, score,
+                rec.steps_per_s, updates.c_str(), share.c_str(), format_duration(eta).c_str());
   if (tty_) std::fprintf(stderr, "\r\033[K%s", line);
   else std::fprintf(stderr, "%s\n", line);
   last_progress_ = now;
@@ -414,7 +455,7 @@ void Trainer::step() {
     last = play(++st_.episode);
     report(last);
     if (strategy_ && strategy_->due(st_.episode)) record(generation());
-    if (st_.episode % 10 == 0 || st_.episode == episodes_)
+    if (st_.episode % 10 == 0 || budget_spent())
       for (MetricsSink* s : sinks_) s->learner(st_.episode, learner_->updates(), learner_->stats());
   } else {
     GenerationReport g = generation();
@@ -437,8 +478,8 @@ void Trainer::after(int before, const EpisodeRecord& last) {
   if (crossed(opt_.video_every)) video(episode);
   // checkpoints between episodes: periodic ones (the last episode writes final.ckpt), and one
   // when asked to stop
-  const bool stop = opt_.stop && opt_.stop->load() != 0 && episode < episodes_;
-  if (episode < episodes_ && (crossed(opt_.checkpoint_every) || stop)) {
+  const bool stop = opt_.stop && opt_.stop->load() != 0 && !budget_spent();
+  if (!budget_spent() && (crossed(opt_.checkpoint_every) || stop)) {
     write_checkpoint(checkpoint_name(episode));
     prune_checkpoints(result_.folder, opt_.keep_checkpoints);
   }

@@ -38,6 +38,7 @@ struct TrainOptions {
   // to the checkpoint and appending; the result is the same as one uninterrupted run
   std::string resume;
   int episodes = 0;             // with resume: the new total of episodes; 0: the run's own
+  long steps = 0;               // with resume: the new total of training steps; 0: the run's own
   int checkpoint_every = 100;   // full-state checkpoints/epNNNNNN.ckpt every K episodes; 0: none
   int keep_checkpoints = 3;     // periodic checkpoints kept, the newest (0: all)
   // polled after every episode: once non-zero (a signal number), the run writes a checkpoint

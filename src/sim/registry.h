@@ -17,13 +17,20 @@ struct TaskSpec {
   std::string description;    // one line for `superl list`
   // makes a task on a scene; throws superl::Error naming what the scene lacks
   std::function<std::unique_ptr<Task>(std::shared_ptr<const Scene>)> make;
-  // training episodes of a run that gives none: enough for every algorithm to reach the
-  // threshold on the README's seeds
+  // training episodes of a run that gives no budget: enough for every algorithm to reach the
+  // threshold on the README's seeds; 0: the task's budget is default_steps
   int default_episodes = 1500;
   // the success rate over 100 episodes that counts as solved (the paper's levels: 0.90 indoor,
   // 0.95 aquatic): summary.json's episode_at_threshold. Meaningful only for a task whose
   // TaskInfo::has_success is set
   double success_threshold = 0.95;
+  // "section.key=value" defaults of the algorithms on this task, over their own and their
+  // algorithm's presets: each applies to an algorithm that reads its section (the locomotion
+  // tasks give PPO CleanRL's settings). A new run takes them; a run's config.toml holds every
+  // value, so a resumed run does not read them again
+  std::vector<std::string> presets;
+  // training steps of a run that gives no budget, where the task counts steps (locomotion)
+  int default_steps = 0;
 };
 
 const std::vector<TaskSpec>& task_specs();

@@ -45,6 +45,21 @@ void PpoConfig::bind(Config& c) {
   c.add("ppo.critic_hidden", &critic_hidden, "value network hidden width", 1, 1024);
   c.add("ppo.actor_init_scale", &actor_init_scale, "scale of the actor's last-layer init", 1e-6,
         10.0);
+  c.add("ppo.normalize_obs", &normalize_obs,
+        "running observation normalisation, part of the policy (CleanRL locomotion)");
+  c.add("ppo.obs_clip", &obs_clip, "normalised observations clipped to +-obs_clip", 1e-6, 1e6);
+  c.add("ppo.normalize_reward", &normalize_reward,
+        "rewards divided by the std of the discounted return (CleanRL locomotion)");
+  c.add("ppo.reward_clip", &reward_clip, "scaled rewards clipped to +-reward_clip", 1e-6, 1e6);
+  c.add("ppo.init", &init,
+        "weight init: glorot (uniform) or orthogonal (gains sqrt 2, actor_init_scale, 1)",
+        {"glorot", "orthogonal"});
+  c.add("ppo.anneal_lr", &anneal_lr, "learning rates fall linearly to 0 over the run's budget");
+  c.add("ppo.actor_output", &actor_output,
+        "continuous actor output: tanh (mean in [-1,1]) or linear (the action is clipped)",
+        {"tanh", "linear"});
+  c.add("ppo.joint_grad_norm", &joint_grad_norm,
+        "one max_grad_norm clip over actor and critic together, else one per network");
 }
 
 void PpoConfig::validate() const {
@@ -129,14 +144,17 @@ class PpoPolicy final : public Policy {
       actor_.forward(obs, out_.data());
       *index = all_finite(out_.data(), actor_.nout()) ? argmax(out_.data(), actor_.nout()) : -1;
     } else {
-      actor_.forward(obs, values);  // tanh outputs: the mean, already in [-1,1]
+      // the mean: tanh outputs are in [-1,1] already; linear ones are clipped as the action is
+      // (a NaN stays a NaN: the caller ends the episode as diverged)
+      actor_.forward(obs, values);
+      for (int i = 0; i < actor_.nout(); ++i) values[i] = std::clamp(values[i], -1.0f, 1.0f);
     }
   }
   void scores(const float* obs, float* out) override { actor_.forward(obs, out); }
   std::unique_ptr<Policy> clone() const override {
     return std::make_unique<PpoPolicy>(actor_, discrete_, head_);
   }
-  // the actor: tanh outputs are the greedy action itself (continuous), or the logits (discrete)
+  // the actor: its outputs are the greedy action's mean (continuous), or the logits (discrete)
   const Mlp* network() const override { return &actor_; }
   PolicyHead output_head() const override { return head_; }
 
@@ -181,14 +199,28 @@ PpoLearner::PpoLearner(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed
     actor_ = Mlp({nobs_, h, h, nact_}, {Activation::kRelu, Activation::kRelu, Activation::kLinear});
   } else {
     const int h = cfg_.actor_hidden;
-    actor_ = Mlp({nobs_, h, h, nact_}, {Activation::kTanh, Activation::kTanh, Activation::kTanh});
+    const Activation out = cfg_.actor_output == "linear" ? Activation::kLinear : Activation::kTanh;
+    actor_ = Mlp({nobs_, h, h, nact_}, {Activation::kTanh, Activation::kTanh, out});
     log_std_.assign(nact_, static_cast<float>(cfg_.init_log_std));
   }
   const int c = cfg_.critic_hidden;
   critic_ = Mlp({nobs_, c, c, 1}, {Activation::kTanh, Activation::kTanh, Activation::kLinear});
   Rng actor_init(seed, Stream::kInit, 0), critic_init(seed, Stream::kInit, 1);
-  actor_.init(actor_init, static_cast<float>(cfg_.actor_init_scale));
-  critic_.init(critic_init);
+  if (cfg_.init == "orthogonal") {
+    // CleanRL's layer_init: std sqrt(2) on hidden layers, 0.01 on the actor's mean, 1 on V
+    const double hidden = std::sqrt(2.0);
+    actor_.init_orthogonal(actor_init, {hidden, hidden, cfg_.actor_init_scale});
+    critic_.init_orthogonal(critic_init, {hidden, hidden, 1.0});
+  } else {
+    actor_.init(actor_init, static_cast<float>(cfg_.actor_init_scale));
+    critic_.init(critic_init);
+  }
+  if (cfg_.normalize_obs) {
+    obs_rms_ = RunningMeanStd(nobs_);
+    norm_.clip = cfg_.obs_clip;
+    refresh_normalizer();
+  }
+  if (cfg_.normalize_reward) reward_scaler_ = RewardScaler(cfg_.gamma, 1e-8, cfg_.reward_clip);
 
   actor_grad_.assign(actor_.nparams(), 0.0f);
   log_std_grad_.assign(nact_, 0.0f);
@@ -215,6 +247,8 @@ PpoLearner::PpoLearner(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed
   returns_.assign(H, 0.0f);
 
   pending_obs_.assign(nobs_, 0.0f);
+  pending_x_.assign(nobs_, 0.0f);
+  next_x_.assign(nobs_, 0.0f);
   pending_raw_.assign(nact_, 0.0f);
   act_out_.assign(nact_, 0.0f);
   act_logp_.assign(nact_, 0.0f);
@@ -247,9 +281,16 @@ void PpoLearner::act(const float* obs, Rng& rng, int* index, float* values) {
     else std::fill(values, values + nact_, 0.0f);
     return;
   }
+  if (cfg_.normalize_obs && episode_start_) {
+    // the episode's first observation; every later one was counted by observe() as next_obs
+    obs_rms_.update(obs);
+    refresh_normalizer();
+  }
+  episode_start_ = false;
+  const float* x = network_input(obs, pending_x_.data());
   float value = 0.0f;
-  critic_.forward(obs, &value);
-  actor_.forward(obs, act_out_.data());  // (nact) mean or logits
+  critic_.forward(x, &value);
+  actor_.forward(x, act_out_.data());  // (nact) mean or logits
   if (discrete_ && !all_finite(act_out_.data(), nact_)) {
     *index = -1;  // NaN logits: the caller ends the episode as diverged, nothing is cached
     return;
@@ -268,7 +309,19 @@ void PpoLearner::act(const float* obs, Rng& rng, int* index, float* values) {
   }
   pending_value_ = value;
   std::copy(obs, obs + nobs_, pending_obs_.begin());
+  if (x != pending_x_.data()) std::copy(x, x + nobs_, pending_x_.begin());
   pending_ = true;
+}
+
+const float* PpoLearner::network_input(const float* x, float* out) const {
+  if (!cfg_.normalize_obs) return x;
+  norm_.apply(x, out);
+  return out;
+}
+
+void PpoLearner::refresh_normalizer() {
+  norm_.mean = obs_rms_.mean;
+  norm_.var = obs_rms_.var;
 }
 
 void PpoLearner::observe(const Transition& t) {
@@ -293,21 +346,32 @@ void PpoLearner::observe(const Transition& t) {
 
   const int row = size_;
   float* raw = discrete_ ? nullptr : raw_actions_.data() + static_cast<size_t>(row) * nact_;
+  float* x = obs_.data() + static_cast<size_t>(row) * nobs_;
   if (matches) {
     if (raw) std::copy(pending_raw_.begin(), pending_raw_.end(), raw);
+    std::copy(pending_x_.begin(), pending_x_.end(), x);
     log_probs_[row] = pending_log_prob_;
     values_[row] = pending_value_;
   } else {
     // an action act() did not sample (e.g. a scripted step): its density under the current
     // actor, with the executed action standing in for the raw sample
     if (raw) std::copy(t.values, t.values + nact_, raw);
-    log_probs_[row] = static_cast<float>(log_prob_of(t.obs, t.action, raw));
-    critic_.forward(t.obs, &values_[row]);
+    const float* in = network_input(t.obs, next_x_.data());
+    std::copy(in, in + nobs_, x);
+    log_probs_[row] = static_cast<float>(log_prob_of(x, t.action, raw));
+    critic_.forward(x, &values_[row]);
   }
-  std::copy(t.obs, t.obs + nobs_, obs_.begin() + static_cast<size_t>(row) * nobs_);
-  std::copy(t.next_obs, t.next_obs + nobs_, next_obs_.begin() + static_cast<size_t>(row) * nobs_);
+  // the next observation is the environment's newest: counted, then normalised with it, as
+  // gymnasium's NormalizeObservation returns it (and as the next act() reads it)
+  if (cfg_.normalize_obs) {
+    obs_rms_.update(t.next_obs);
+    refresh_normalizer();
+  }
+  const float* next = network_input(t.next_obs, next_x_.data());
+  std::copy(next, next + nobs_, next_obs_.begin() + static_cast<size_t>(row) * nobs_);
   action_index_[row] = t.action;
-  rewards_[row] = static_cast<float>(t.reward);
+  rewards_[row] = static_cast<float>(
+      cfg_.normalize_reward ? reward_scaler_.scale(t.reward, t.terminal) : t.reward);
   terminal_[row] = t.terminal ? 1 : 0;
   truncated_[row] = (t.truncated && !t.terminal) ? 1 : 0;
   ++size_;
@@ -432,6 +496,13 @@ PpoMinibatchStats PpoLearner::minibatch_gradients(const int* idx, int count) {
 void PpoLearner::update() {
   const int n = size_, B = cfg_.minibatch;
   finish_rollout();
+  if (cfg_.anneal_lr) {
+    // CleanRL's lr = (1 - (iteration - 1) / iterations) * lr, counted in steps of the budget
+    const double frac = actor_lr_now() / cfg_.actor_lr;
+    actor_opt_.set_lr(frac * cfg_.actor_lr);
+    log_std_opt_.set_lr(frac * cfg_.actor_lr);
+    critic_opt_.set_lr(frac * cfg_.critic_lr);
+  }
   ++rollouts_;
   if (!all_finite(advantages_.data(), n) || !all_finite(returns_.data(), n)) {
     ++skipped_updates_;
@@ -458,18 +529,26 @@ void PpoLearner::update() {
         ++skipped_updates_;
         continue;
       }
-      // the actor and its log-std are one policy: one norm over both
+      // the actor and its log-std are one policy: one norm over both; with joint_grad_norm
+      // the critic's gradient is in the same norm (CleanRL clips all of its agent's parameters
+      // at once), else it has its own
       if (cfg_.max_grad_norm > 0.0) {
         double sq = 0.0;
         for (float g : actor_grad_) sq += static_cast<double>(g) * g;
         for (float g : log_std_grad_) sq += static_cast<double>(g) * g;
+        if (cfg_.joint_grad_norm)
+          for (float g : critic_grad_) sq += static_cast<double>(g) * g;
         const double norm = std::sqrt(sq);
         if (norm > cfg_.max_grad_norm) {
           const float scale = static_cast<float>(cfg_.max_grad_norm / (norm + 1e-6));
           for (float& g : actor_grad_) g *= scale;
           for (float& g : log_std_grad_) g *= scale;
+          if (cfg_.joint_grad_norm)
+            for (float& g : critic_grad_) g *= scale;
         }
-        clip_grad_norm(critic_grad_.data(), critic_.nparams(), static_cast<float>(cfg_.max_grad_norm));
+        if (!cfg_.joint_grad_norm)
+          clip_grad_norm(critic_grad_.data(), critic_.nparams(),
+                         static_cast<float>(cfg_.max_grad_norm));
       }
       actor_opt_.step(actor_.params(), actor_grad_.data());
       critic_opt_.step(critic_.params(), critic_grad_.data());
@@ -501,7 +580,23 @@ void PpoLearner::update() {
 }
 
 std::unique_ptr<Policy> PpoLearner::make_policy() const {
-  return std::make_unique<PpoPolicy>(actor_, discrete_, ppo_head(info_, cfg_));
+  auto policy = std::make_unique<PpoPolicy>(actor_, discrete_, ppo_head(info_, cfg_));
+  if (!cfg_.normalize_obs) return policy;
+  // the statistics as they are now, frozen in the policy (a generation's members share them)
+  return std::make_unique<NormalizedPolicy>(std::move(policy), norm_);
+}
+
+double PpoLearner::actor_lr_now() const {
+  if (!cfg_.anneal_lr) return cfg_.actor_lr;
+  double done = 0.0;  // the fraction of the budget spent before this update
+  if (budget_steps_ > 0) done = static_cast<double>(rollouts_) * cfg_.horizon / budget_steps_;
+  else if (budget_episodes_ > 0) done = static_cast<double>(episodes_) / budget_episodes_;
+  return std::clamp(1.0 - done, 0.0, 1.0) * cfg_.actor_lr;
+}
+
+void PpoLearner::set_budget(long steps, long episodes) {
+  budget_steps_ = std::max(0L, steps);
+  budget_episodes_ = std::max(0L, episodes);
 }
 
 void PpoLearner::genetic_update(const float* best, GeneticRule rule, double tau) {
@@ -576,6 +671,9 @@ void PpoLearner::save_state(Writer& w) const {
 
   for (long c : {updates_, skipped_updates_, rejected_steps_, genetic_updates_, episodes_, rollouts_})
     w.i64(c);
+  // the normalisers' running state, where the settings keep one
+  if (cfg_.normalize_obs) obs_rms_.save(w);
+  if (cfg_.normalize_reward) reward_scaler_.save(w);
   for (double v : {last_.total_loss, last_.policy_loss, last_.value_loss, last_.entropy,
                    last_.approx_kl, last_.clip_fraction, last_explained_variance_,
                    last_entropy_normalised_})
@@ -622,11 +720,17 @@ void PpoLearner::load_state(Reader& r) {
   for (long* c : {&updates_, &skipped_updates_, &rejected_steps_, &genetic_updates_, &episodes_,
                   &rollouts_})
     *c = static_cast<long>(r.i64("counters"));
+  if (cfg_.normalize_obs) {
+    obs_rms_.load(r, nobs_, "observation statistics");
+    refresh_normalizer();
+  }
+  if (cfg_.normalize_reward) reward_scaler_.load(r);
   for (double* v : {&last_.total_loss, &last_.policy_loss, &last_.value_loss, &last_.entropy,
                     &last_.approx_kl, &last_.clip_fraction, &last_explained_variance_,
                     &last_entropy_normalised_})
     *v = r.f64("statistics");
   pending_ = false;
+  episode_start_ = true;
 }
 
 PolicyHead ppo_head(const TaskInfo& info, const PpoConfig& cfg) {
@@ -654,8 +758,15 @@ void ppo_apply_hidden(const std::vector<int>& sizes, const std::vector<Activatio
   if (!fits)
     throw Error(have + " has hidden layers ppo does not build on task " + info.name +
                 ": two of one width (" + key + "), " + activation_name(hidden));
-  set_through_keys(cfg, {key + "=" + std::to_string(sizes[1])},
-                   have + " has hidden layers outside ppo's settings");
+  std::vector<std::string> changes = {key + "=" + std::to_string(sizes[1])};
+  if (!info.discrete) {
+    // the continuous actor's output layer: tanh (the mean in [-1,1]) or linear
+    if (acts[2] != Activation::kTanh && acts[2] != Activation::kLinear)
+      throw Error(have + " has an output layer ppo does not build on task " + info.name +
+                  ": tanh or linear (ppo.actor_output)");
+    changes.push_back(std::string("ppo.actor_output=") + activation_name(acts[2]));
+  }
+  set_through_keys(cfg, changes, have + " has hidden layers outside ppo's settings");
 }
 
 void check_ppo(const TaskInfo&, const PpoConfig& cfg) { cfg.validate(); }

@@ -7,14 +7,18 @@
 //              shuffled minibatches: clipped surrogate + (clipped) value loss - entropy bonus,
 //              hand-written d loss / d outputs, backward_batch, grad-norm clip, Adam
 //
-// continuous tasks: actor nobs-H-H-nact, tanh hidden and tanh outputs (the paper's 3-32-32-2);
-// the output is the mean in [-1,1] of a Gaussian with a learned state-independent log-std
-// (nact). The executed action is the sample clipped to [-1,1]; the rollout keeps the raw
+// continuous tasks: actor nobs-H-H-nact, tanh hidden and tanh outputs (the paper's 3-32-32-2;
+// linear outputs with ppo.actor_output, CleanRL's); the output is the mean of a Gaussian with a
+// learned state-independent log-std (nact). The executed action is the sample clipped to
+// [-1,1]; the rollout keeps the raw
 // (unclipped) sample and its log-density, the standard choice (CleanRL, SB3): the ratio is then
 // exact for the pre-clip distribution, and the clip is part of the environment.
 // discrete tasks: actor nobs-H-H-nact, ReLU hidden and linear outputs (the paper's indoor
 // network 21-64-64-5) giving softmax logits.
 // both: a separate value network nobs-C-C-1, tanh hidden, linear output.
+// locomotion (the tasks' presets): observations normalised by running statistics, rewards
+// scaled by the discounted return's std, orthogonal init, learning rates annealed to 0 over the
+// budget, one gradient-norm clip over both networks: CleanRL's ppo_continuous_action.py.
 //
 // the genome is the actor's flat parameter buffer only (not the log-std, not the critic).
 #pragma once
@@ -30,6 +34,7 @@
 #include "nn/mlp.h"
 #include "nn/optim.h"
 #include "rl/learner.h"
+#include "rl/normalizer.h"
 #include "sim/task.h"
 
 namespace superl {
@@ -62,6 +67,21 @@ struct PpoConfig {
   int discrete_hidden = 64;          // discrete actor hidden width: 21-64-64-5 (paper 3.1.1)
   int critic_hidden = 64;            // value network hidden width (CleanRL)
   double actor_init_scale = 0.01;    // scale of the actor's last-layer init: near-zero mean/logits
+  // what the published PPO on MuJoCo locomotion adds (CleanRL's ppo_continuous_action.py): off
+  // here, on in the locomotion tasks' presets (sim/registry.cc)
+  bool normalize_obs = false;        // running observation normalisation (rl/normalizer.h), part
+                                     //   of the policy: checkpoints, eval and members use it
+  double obs_clip = 10.0;            // normalised observations are clipped to +-obs_clip
+  bool normalize_reward = false;     // rewards divided by the std of the discounted return
+  double reward_clip = 10.0;         // scaled rewards are clipped to +-reward_clip
+  std::string init = "glorot";       // glorot (uniform, actor_init_scale on the last layer) |
+                                     //   orthogonal (gains sqrt 2 hidden, actor_init_scale on
+                                     //   the actor's output, 1 on the critic's)
+  bool anneal_lr = false;            // learning rates fall linearly to 0 over the run's budget
+  std::string actor_output = "tanh"; // continuous actor output: tanh (the mean in [-1,1], the
+                                     //   paper's) | linear (CleanRL's; the action is clipped)
+  bool joint_grad_norm = false;      // one max_grad_norm clip over actor, log-std and critic
+                                     //   together (CleanRL's single optimizer), else one each
 
   // registers every field under "ppo." with its range
   void bind(Config& c);
@@ -117,7 +137,10 @@ class PpoLearner final : public Learner {
   std::string name() const override { return "ppo"; }
   void act(const float* obs, Rng& rng, int* index, float* values) override;
   void observe(const Transition& t) override;
-  void end_episode(bool success, double success_rate) override { ++episodes_; }
+  void end_episode(bool success, double success_rate) override {
+    ++episodes_;
+    episode_start_ = true;
+  }
 
   int genome_size() const override { return actor_.nparams(); }
   const float* genome() const override { return actor_.params(); }
@@ -132,6 +155,7 @@ class PpoLearner final : public Learner {
   // continuous: mean policy std; discrete: last update's mean entropy / log(nact) (1 at start)
   double exploration() const override;
   long updates() const override { return updates_; }
+  void set_budget(long steps, long episodes) override;
   void save_state(Writer& w) const override;
   void load_state(Reader& r) override;
 
@@ -156,9 +180,17 @@ class PpoLearner final : public Learner {
   long skipped_updates() const { return skipped_updates_; }
   long rejected_steps() const { return rejected_steps_; }
   long genetic_updates() const { return genetic_updates_; }
+  const RunningMeanStd& obs_stats() const { return obs_rms_; }
+  const ObsNormalizer& obs_normalizer() const { return norm_; }
+  // the actor's learning rate the next update starts with (anneal_lr: the fraction of the
+  // budget left times actor_lr)
+  double actor_lr_now() const;
 
  private:
   void update();
+  // the observation the networks read: x itself, or normalised into `out` (nobs)
+  const float* network_input(const float* x, float* out) const;
+  void refresh_normalizer();
   // log pi(action | obs) under the current actor: index (discrete) or raw (nact, continuous)
   double log_prob_of(const float* obs, int index, const float* raw);
 
@@ -178,6 +210,13 @@ class PpoLearner final : public Learner {
   Adam actor_opt_, log_std_opt_, critic_opt_;
   Rng shuffle_rng_;                 // Stream::kReplay: minibatch order
 
+  // normalisation (normalize_obs, normalize_reward) and the budget anneal_lr spreads over
+  RunningMeanStd obs_rms_;          // (nobs) every observation the environment emitted
+  ObsNormalizer norm_;              // obs_rms_ as the frozen transform act() and policies apply
+  RewardScaler reward_scaler_;
+  bool episode_start_ = true;       // the next act() sees an episode's first observation
+  long budget_steps_ = 0, budget_episodes_ = 0;
+
   // the rollout, horizon rows; row t is step t
   std::vector<float> obs_;          // (horizon, nobs) s_t
   std::vector<float> next_obs_;     // (horizon, nobs) s_{t+1}
@@ -195,7 +234,9 @@ class PpoLearner final : public Learner {
 
   // what the last act() computed, for the observe() that follows
   bool pending_ = false;
-  std::vector<float> pending_obs_;  // (nobs)
+  std::vector<float> pending_obs_;  // (nobs) as the environment gave it
+  std::vector<float> pending_x_;    // (nobs) as the networks read it (normalised)
+  std::vector<float> next_x_;       // (nobs) scratch: a next observation normalised
   std::vector<float> pending_raw_;  // (nact) continuous sample before clipping
   int pending_index_ = 0;
   float pending_value_ = 0.0f, pending_log_prob_ = 0.0f;
