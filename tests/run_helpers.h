@@ -87,9 +87,10 @@ inline void set_read(Config& c, const std::vector<std::string>& assignments) {
     if (c.has(a.substr(0, a.find('=')))) c.set(a);
 }
 
-// the options of a tiny run: a genetic evaluation every 2 episodes of 3 children on 2
-// episodes, short PPO rollouts and Rainbow's warm-up (so that both update within a few
-// episodes); `scene` replaces the task's scene when not empty
+// the options of a tiny run: a genetic evaluation every 2 episodes (also on a task whose
+// presets count training steps) of 3 children on 2 episodes, short PPO rollouts and Rainbow's
+// warm-up (so that both update within a few episodes); `scene` replaces the task's scene when
+// not empty
 inline TrainOptions tiny_run(const std::string& task, const std::string& algo, int episodes,
                              const std::string& out, int seed = 7, int threads = 1,
                              const std::string& scene = "") {
@@ -102,7 +103,8 @@ inline TrainOptions tiny_run(const std::string& task, const std::string& algo, i
   opt.config.bind(c);
   c.set("run.seed=" + std::to_string(seed));
   c.set("run.episodes=" + std::to_string(episodes));
-  set_read(c, {"genetic.every=2", "genetic.population=3", "genetic.eval_episodes=2",
+  set_read(c, {"genetic.every=2", "genetic.every_steps=0", "genetic.population=3",
+               "genetic.eval_episodes=2",
                "ppo.horizon=64", "ppo.minibatch=32", "rainbow.warmup_steps=50",
                // a GA generation of 4 members on 1 episode, the top 2 again on 2: 8 episodes
                "ga.population=4", "ga.truncation=2", "ga.elite_candidates=2",

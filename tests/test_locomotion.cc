@@ -201,3 +201,188 @@ TEST_CASE("hopper: v4 pays the alive bonus on the falling step too; reset noise 
   CHECK(q.var() == Approx(0.005 * 0.005 / 3).epsilon(0.06));
   CHECK(v.var() == Approx(0.005 * 0.005 / 3).epsilon(0.06));
 }
+
+TEST_CASE("walker2d: the model's figures, masses by hand, v5 and v4 feet", "[locomotion]") {
+  // a capsule of radius r and half-length h at density 1000: a cylinder and a sphere
+  auto capsule = [](double r, double h) {
+    return 1000.0 * (M_PI * r * r * 2.0 * h + 4.0 / 3.0 * M_PI * r * r * r);
+  };
+  for (const char* file : {"", "walker2d_v4.xml"}) {
+    const std::string scene = *file ? model_dir() + "/" + file : "";
+    LoadedTask loaded = load_task("walker2d", scene);
+    const mjModel* m = loaded.task->model();
+    const TaskInfo& info = loaded.task->info();
+    INFO("scene " << (*file ? file : "walker2d.xml"));
+    CHECK(m->nq == 9);
+    CHECK(m->nv == 9);
+    CHECK(m->nu == 6);
+    CHECK(info.nobs == 17);
+    CHECK(info.control_dt == Approx(0.008));
+    CHECK(m->opt.integrator == mjINT_RK4);
+    CHECK(m->qpos0[1] == 1.25);
+    CHECK(info.action_names == std::vector<std::string>({"thigh_joint", "leg_joint", "foot_joint",
+                                                         "thigh_left_joint", "leg_left_joint",
+                                                         "foot_left_joint"}));
+    for (int a = 0; a < 6; ++a) CHECK(m->actuator_gear[6 * a] == 100);
+    auto body_mass = [&](const char* name) { return m->body_mass[mj_name2id(m, mjOBJ_BODY, name)]; };
+    CHECK(body_mass("torso") == Approx(capsule(0.05, 0.2)).epsilon(1e-9));
+    for (const char* side : {"", "_left"}) {
+      CHECK(body_mass((std::string("thigh") + side).c_str()) ==
+            Approx(capsule(0.05, 0.225)).epsilon(1e-9));
+      CHECK(body_mass((std::string("leg") + side).c_str()) ==
+            Approx(capsule(0.04, 0.25)).epsilon(1e-9));
+      CHECK(body_mass((std::string("foot") + side).c_str()) ==
+            Approx(capsule(0.06, 0.1)).epsilon(1e-9));
+    }
+    auto friction = [&](const char* geom) {
+      return m->geom_friction[3 * mj_name2id(m, mjOBJ_GEOM, geom)];
+    };
+    CHECK(friction("floor") == Approx(0.7));
+    CHECK(friction("torso_geom") == Approx(0.9));
+    CHECK(friction("foot_left_geom") == Approx(1.9));
+    // v4's right foot keeps the old 0.9 (gymnasium issue 477); v5 made it 1.9
+    CHECK(friction("foot_geom") == Approx(*file ? 0.9 : 1.9));
+    // the body touches the floor only, never itself
+    for (int g = 0; g < m->ngeom; ++g)
+      for (int h = 0; h < m->ngeom; ++h)
+        if (g != h && m->geom_bodyid[g] != 0 && m->geom_bodyid[h] != 0)
+          CHECK((m->geom_contype[g] & m->geom_conaffinity[h]) == 0);
+  }
+}
+
+TEST_CASE("walker2d: observation qpos[1:] then qvel clipped to 10; reward alive + forward - "
+          "0.001 |a|^2; healthy while 0.8 < z < 2 and |pitch| < 1; v4 pays the falling step",
+          "[locomotion]") {
+  LoadedTask loaded = load_task("walker2d");
+  LoadedTask v4 = load_task("walker2d", model_dir() + "/walker2d_v4.xml");
+  for (LoadedTask* lt : {&loaded, &v4}) {
+    const bool four = lt == &v4;
+    Task& task = *lt->task;
+    const TaskInfo& info = task.info();
+    mjData* d = task.data();
+    const mjModel* m = task.model();
+    Rng episode(5, Stream::kEpisode, 0), actions(5, Stream::kTest);
+    std::vector<float> obs(info.nobs);
+    int falls = 0, episodes = 0;
+    for (int t = 0; t < 40000 && episodes < 20; ++t) {
+      if (task.steps() == 0) task.reset(episode);
+      float a[6];
+      for (float& v : a) v = static_cast<float>(actions.uniform(-1.2, 1.2));
+      const double x0 = d->qpos[0];
+      const StepResult r = task.step(Action::continuous(a));
+      const double cost = clipped_squares(a, 6);
+      const bool healthy = d->qpos[1] > 0.8 && d->qpos[1] < 2.0 && d->qpos[2] > -1.0 &&
+                           d->qpos[2] < 1.0;
+      INFO("v" << (four ? 4 : 5) << " step " << task.steps());
+      const double alive = healthy || four ? 1.0 : 0.0;
+      REQUIRE(r.reward == Approx(alive + (d->qpos[0] - x0) / 0.008 - 1e-3 * cost).margin(1e-9));
+      REQUIRE((r.terminal == Terminal::kCollision) == !healthy);
+      task.observe(obs.data());
+      for (int i = 1; i < m->nq; ++i) REQUIRE(obs[i - 1] == static_cast<float>(d->qpos[i]));
+      for (int i = 0; i < m->nv; ++i)
+        REQUIRE(obs[m->nq - 1 + i] == static_cast<float>(std::clamp(d->qvel[i], -10.0, 10.0)));
+      if (r.terminal != Terminal::kNone) {
+        falls += r.terminal == Terminal::kCollision;
+        ++episodes;
+        episode = Rng(5, Stream::kEpisode, episodes);
+        task.reset(episode);
+      }
+    }
+    CHECK(falls == episodes);
+    CHECK(episodes == 20);
+  }
+  // reset noise: U(-0.005, 0.005) on every qpos and qvel entry
+  Moments q, v;
+  const mjModel* m = loaded.task->model();
+  for (int e = 0; e < 600; ++e) {
+    Rng episode(8, Stream::kEpisode, e);
+    loaded.task->reset(episode);
+    for (int i = 0; i < m->nq; ++i) q.add(loaded.task->data()->qpos[i] - m->qpos0[i]);
+    for (int i = 0; i < m->nv; ++i) v.add(loaded.task->data()->qvel[i]);
+  }
+  CHECK((q.lo >= -0.005 && q.hi <= 0.005 && v.lo >= -0.005 && v.hi <= 0.005));
+  CHECK(q.var() == Approx(0.005 * 0.005 / 3).epsilon(0.06));
+  CHECK(v.var() == Approx(0.005 * 0.005 / 3).epsilon(0.06));
+}
+
+TEST_CASE("each locomotion task's random_return is a uniform random policy's mean return",
+          "[locomotion]") {
+  // the registry's figure is what the mutation schedule's progress counts from
+  // (TaskSpec::progress): measured here on 200 episodes, within 10% of the threshold's span
+  for (const TaskSpec& spec : task_specs()) {
+    LoadedTask loaded = load_task(spec.name);
+    if (loaded.task->info().has_success) continue;
+    Task& task = *loaded.task;
+    const int nact = task.info().nact;
+    Rng actions(11, Stream::kTest);
+    std::vector<float> a(nact);
+    double sum = 0.0;
+    const int episodes = 200;
+    for (int e = 0; e < episodes; ++e) {
+      Rng episode(11, Stream::kEpisode, e);
+      task.reset(episode);
+      StepResult r;
+      while (r.terminal == Terminal::kNone) {
+        for (float& v : a) v = static_cast<float>(actions.uniform(-1.0, 1.0));
+        r = task.step(Action::continuous(a.data()));
+        sum += r.reward;
+      }
+    }
+    const double mean = sum / episodes;
+    INFO(spec.name << ": a random policy's mean return " << mean);
+    if (std::getenv("SUPERL_PRINT_RANDOM_RETURNS")) std::printf("%s %.2f\n", spec.name.c_str(), mean);
+    CHECK(std::abs(mean - spec.random_return) <= 0.1 * (spec.return_threshold - spec.random_return));
+    CHECK(spec.progress(spec.random_return) == 0.0);
+    CHECK(spec.progress(spec.return_threshold) == 1.0);
+    CHECK(spec.progress(0.5 * (spec.random_return + spec.return_threshold)) == Approx(0.5));
+  }
+}
+
+TEST_CASE("swimmer: observation qpos[2:] then qvel; reward forward - 1e-4 |a|^2; no end but the "
+          "timeout; reset noise U(-0.1, 0.1) on both",
+          "[locomotion]") {
+  LoadedTask loaded = load_task("swimmer");
+  Task& task = *loaded.task;
+  const TaskInfo& info = task.info();
+  const mjModel* m = task.model();
+  mjData* d = task.data();
+  CHECK(m->nq == 5);
+  CHECK(m->nv == 5);
+  CHECK(info.nobs == 8);
+  CHECK(info.nact == 2);
+  CHECK(info.control_dt == Approx(0.04));
+  CHECK(m->opt.integrator == mjINT_RK4);
+  CHECK(m->opt.density == 4000);
+  CHECK(m->opt.viscosity == Approx(0.1));
+  CHECK(info.action_names == std::vector<std::string>({"motor1_rot", "motor2_rot"}));
+  for (int a = 0; a < 2; ++a) CHECK(m->actuator_gear[6 * a] == 150);
+  for (int g = 0; g < m->ngeom; ++g) CHECK((m->geom_contype[g] | m->geom_conaffinity[g]) == 0);
+  Rng episode(3, Stream::kEpisode, 0), actions(3, Stream::kTest);
+  task.reset(episode);
+  std::vector<float> obs(info.nobs);
+  StepResult r;
+  int steps = 0;
+  while (r.terminal == Terminal::kNone) {
+    float a[2];
+    for (float& v : a) v = static_cast<float>(actions.uniform(-1.2, 1.2));
+    const double x0 = d->qpos[0];
+    r = task.step(Action::continuous(a));
+    ++steps;
+    REQUIRE(r.reward == Approx((d->qpos[0] - x0) / 0.04 - 1e-4 * clipped_squares(a, 2)).margin(1e-9));
+    task.observe(obs.data());
+    for (int i = 2; i < m->nq; ++i) REQUIRE(obs[i - 2] == static_cast<float>(d->qpos[i]));
+    for (int i = 0; i < m->nv; ++i) REQUIRE(obs[m->nq - 2 + i] == static_cast<float>(d->qvel[i]));
+  }
+  CHECK(r.terminal == Terminal::kTimeout);
+  CHECK(steps == 1000);
+  Moments q, v;
+  for (int e = 0; e < 800; ++e) {
+    Rng ep(9, Stream::kEpisode, e);
+    task.reset(ep);
+    for (int i = 0; i < m->nq; ++i) q.add(d->qpos[i] - m->qpos0[i]);
+    for (int i = 0; i < m->nv; ++i) v.add(d->qvel[i]);
+  }
+  CHECK((q.lo >= -0.1 && q.hi <= 0.1 && v.lo >= -0.1 && v.hi <= 0.1));
+  CHECK(q.var() == Approx(0.01 / 3).epsilon(0.06));
+  CHECK(v.var() == Approx(0.01 / 3).epsilon(0.06));
+}

@@ -34,7 +34,10 @@ struct MetricValue {
 // what the trainer tells a generation
 struct GenerationContext {
   int generation = 0;         // counts from 0 and keys every random stream of the generation
-  double success_rate = 0.0;  // the learner's over the last 100 training episodes
+  // the learner's success rate over the last 100 training episodes; on a task without success
+  // its substitute, the progress of the mean return over them from the task's random-policy
+  // return to its threshold, in [0, 1] (TaskSpec::progress)
+  double success_rate = 0.0;
   int updates_so_far = 0;     // generations before this one that moved the learner
 };
 
@@ -57,9 +60,10 @@ class PopulationStrategy {
   // the names of its metrics row (genetic.csv's header after "episode"), the same every
   // generation
   virtual std::vector<std::string> columns() const = 0;
-  // whether a generation follows training episode `episode` (1-based); a standalone strategy's
-  // run is its generations, one after the other
-  virtual bool due(int episode) const = 0;
+  // whether a generation follows training episode `episode` (1-based), which took the run's
+  // training steps from steps_before to steps_after; a standalone strategy's run is its
+  // generations, one after the other
+  virtual bool due(int episode, long steps_before, long steps_after) const = 0;
   // one generation over `learner` (null for a standalone strategy)
   virtual GenerationReport generation(Learner* learner, const GenerationContext& context) = 0;
   // a standalone strategy: the run's policy now (its best member), for checkpoints, videos and

@@ -130,36 +130,43 @@ void bench_profile(const TaskSpec& spec, const std::shared_ptr<const Scene>& sce
   long contacts = 0, rows = 0, iterations = 0, steps = 0, controls = 0;
   const long physics_before = task->physics_steps();
   const auto act = random_actor(info, rng);
-  for (int i = 0; i < mjNTIMER; ++i) d->timer[i].duration = 0, d->timer[i].number = 0;
+  // MuJoCo's timers of each episode, added up here: a task's reset may clear them
+  // (mj_resetData zeroes mjData's timers; the locomotion tasks call it, indoor does not)
+  double duration[mjNTIMER] = {};
+  long number[mjNTIMER] = {};
   mjcb_time = microseconds_now;
   Timer wall;
   while (wall.seconds() < seconds) {
     task->reset(episode_rng);
-    // timers survive a reset (the task never calls mj_resetData): they add up over episodes
+    for (int i = 0; i < mjNTIMER; ++i) d->timer[i].duration = 0, d->timer[i].number = 0;
     controls += run_episode(*task, scratch, act, [&](const Transition&, const StepResult&) {
       contacts += d->ncon;
       rows += d->nefc;
       iterations += d->solver_iter;
       ++steps;
     }).steps;
+    for (int i = 0; i < mjNTIMER; ++i) {
+      duration[i] += d->timer[i].duration;
+      number[i] += d->timer[i].number;
+    }
   }
   const double total_us = wall.seconds() * 1e6;
   mjcb_time = nullptr;
   const long physics = task->physics_steps() - physics_before;
-  auto per_step = [&](int t) { return d->timer[t].duration / std::max(1L, physics); };
+  auto per_step = [&](int t) { return duration[t] / std::max(1L, physics); };
   // the phases MuJoCo times inside mj_step
   const double phases = per_step(mjTIMER_POSITION) + per_step(mjTIMER_VELOCITY) +
                         per_step(mjTIMER_ACTUATION) + per_step(mjTIMER_ACCELERATION) +
                         per_step(mjTIMER_CONSTRAINT);
   const double per_control = total_us / std::max(1L, controls);
-  if (d->timer[mjTIMER_STEP].number < physics / 2) {  // a few mj_step calls at resets at most
-    std::printf("%-8s profile: the task steps with mj_step1/mj_step2 (its own forces between "
+  if (number[mjTIMER_STEP] < physics / 2) {  // a few mj_step calls at resets at most
+    std::printf("%-12s profile: the task steps with mj_step1/mj_step2 (its own forces between "
                 "them), which MuJoCo 2.2 does not time; a control step %.1f us, %ld physics "
                 "steps\n",
                 spec.name.c_str(), per_control, physics / std::max(1L, controls));
     return;
   }
-  std::printf("%-8s profile (1 thread, %ld control steps, %ld physics steps): per physics step "
+  std::printf("%-12s profile (1 thread, %ld control steps, %ld physics steps): per physics step "
               "%.2f us in MuJoCo's phases = position %.2f (kinematics %.2f, inertia %.2f, "
               "collision %.2f, make %.2f, project %.2f), velocity %.2f, actuation %.2f, "
               "acceleration %.2f, constraint solver %.2f; %.1f contacts, %.1f constraint rows, "
@@ -260,7 +267,7 @@ void bench_genetic(const TaskSpec& spec, const std::shared_ptr<const Scene>& sce
   auto [one, steps] = median_wall(1);
   auto [many, steps_many] = median_wall(threads);
   (void)steps_many;
-  std::printf("%-8s genetic evaluation (%d members x %d episodes, %ld steps): %.3f s on 1 thread, "
+  std::printf("%-12s genetic evaluation (%d members x %d episodes, %ld steps): %.3f s on 1 thread, "
               "%.3f s on %d, speed-up %.2fx\n",
               spec.name.c_str(), nmembers, kBenchEpisodes, steps, one, many, threads, one / many);
 }
@@ -275,7 +282,7 @@ void run_bench(const BenchOptions& opt) {
     throw UsageError("--threads must be positive (got " + std::to_string(opt.threads) + ")");
   if (!opt.only_task.empty()) task_spec(opt.only_task);  // unknown names list the valid ones
   const int all = opt.threads > 0 ? opt.threads : omp_get_num_procs();
-  std::printf("%-8s %14s %10s %16s %16s %14s\n", "task", "mj_step/s", "phys/ctrl",
+  std::printf("%-12s %14s %10s %16s %16s %14s\n", "task", "mj_step/s", "phys/ctrl",
               "ctrl/s 1 thread", "ctrl/s threads", "ctrl cost");
   for (const auto& spec : task_specs()) {
     if (!opt.only_task.empty() && spec.name != opt.only_task) continue;
@@ -297,7 +304,7 @@ void run_bench(const BenchOptions& opt) {
     const double many = control_steps_per_second<Timer>(scene, spec, all, opt.seconds);
     char threads_label[32];
     std::snprintf(threads_label, sizeof threads_label, "(%d)", all);
-    std::printf("%-8s %14.0f %10d %16.0f %11.0f %-4s %13.2fx\n", spec.name.c_str(), raw,
+    std::printf("%-12s %14.0f %10d %16.0f %11.0f %-4s %13.2fx\n", spec.name.c_str(), raw,
                 per_control, one, many, threads_label, ratio);
   }
   for (const auto& spec : task_specs()) {

@@ -124,6 +124,9 @@ std::string summary_json(const TrainResult& r, const RunSettings& s) {
      << "  \"final_success_rate\": " << r.final_success_rate << ",\n"
      << "  \"best_success_rate\": " << r.best_success_rate << ",\n"
      << "  \"env_steps\": " << r.env_steps << ",\n"
+     << "  \"eval_env_steps\": " << r.eval_env_steps << ",\n"
+     << "  \"final_return\": " << r.final_return << ",\n"
+     << "  \"best_return\": " << r.best_return << ",\n"
      << "  \"wall_seconds\": " << r.wall_seconds << ",\n"
      << "  \"env_steps_per_second\": " << (r.wall_seconds > 0 ? r.env_steps / r.wall_seconds : 0)
      << ",\n"
@@ -136,6 +139,7 @@ std::string summary_json(const TrainResult& r, const RunSettings& s) {
   const TimeAccount& t = r.time;
   os << "  \"time\": {\"since_episode\": " << r.start_episode << ", \"wall_seconds\": " << t.wall
      << ", \"cpu_seconds\": " << t.cpu << ", \"training_episodes\": " << t.env
+     << ", \"acting\": " << t.acting
      << ", \"learner\": " << t.learner << ", \"genetic_evaluation\": " << t.genetic
      << ", \"checkpoints\": " << t.checkpoints << ", \"videos\": " << t.videos
      << ", \"other\": " << t.other() << "},\n"

@@ -68,6 +68,10 @@ std::string encode_state(const RunSettings& rs, const std::string& values, const
   w.rng(st.action_rng);
   w.i64(st.episode_rows);
   w.i64(st.genetic_rows);
+  // format 5 on: the return window, the best full window's mean and the evaluation steps
+  st.returns.save(w);
+  w.f64(st.best_full_return);
+  w.i64(st.eval_steps);
   w.end();
   w.begin("GENE");
   w.i32(st.generation);
@@ -119,6 +123,14 @@ void decode_state(const std::string& bytes, const std::string& path, const RunSe
   r.rng(st.action_rng, "action stream");
   st.episode_rows = static_cast<long>(r.i64("episodes.csv rows"));
   st.genetic_rows = static_cast<long>(r.i64("genetic.csv rows"));
+  if (check.format >= 5) {
+    st.returns.load(r);
+    st.best_full_return = r.f64("best mean return");
+    st.eval_steps = static_cast<long>(r.i64("evaluation steps"));
+    if (st.eval_steps < 0) r.fail("inconsistent counters");
+  }
+  // format 4 and before: no return window (a resumed run starts it afresh), evaluation steps
+  // from 0
   r.finish();
   if (st.env_steps < 0 || st.diverged < 0 || st.episode_rows != st.episode || st.genetic_rows < 0)
     r.fail("inconsistent counters");

@@ -58,6 +58,39 @@ class SuccessWindow {
   int sum_ = 0;
 };
 
+// the mean return over the last `window` episodes: the values kept, the mean summed afresh
+// each time (a running sum would depend on the whole history, a resumed one on its start)
+class ReturnWindow {
+ public:
+  explicit ReturnWindow(int window) : window_(window) {}
+  void push(double r) {
+    q_.push_back(r);
+    if (static_cast<int>(q_.size()) > window_) q_.pop_front();
+  }
+  double mean() const {
+    double s = 0.0;
+    for (double r : q_) s += r;
+    return q_.empty() ? 0.0 : s / static_cast<double>(q_.size());
+  }
+  int size() const { return static_cast<int>(q_.size()); }
+  void save(Writer& w) const {
+    w.i32(window_);
+    w.u64(q_.size());
+    for (double r : q_) w.f64(r);  // oldest first
+  }
+  void load(Reader& r) {
+    if (r.i32("return window length") != window_) r.fail("return window of another length");
+    const uint64_t n = r.u64("return window size");
+    if (n > static_cast<uint64_t>(window_)) r.fail("return window holds too many episodes");
+    q_.clear();
+    for (uint64_t i = 0; i < n; ++i) push(r.f64("return window"));
+  }
+
+ private:
+  int window_;
+  std::deque<double> q_;
+};
+
 // everything of the training loop that decides what comes next; with the task's and the
 // learner's state it is the "TRAN" section of a checkpoint
 struct RunState {
@@ -67,6 +100,10 @@ struct RunState {
   double best_full_window = 0.0; // best success rate over full windows
   int episode_at_threshold = -1;
   SuccessWindow window{kSuccessWindow};
+  ReturnWindow returns{kSuccessWindow};  // training episodes' returns, the same window
+  double best_full_return = -1e300;      // best mean return over full windows
+  long eval_steps = 0;                   // environment steps of the genetic evaluations of a
+                                         // learner (a standalone strategy's are env_steps)
   Rng action_rng;                // one exploration stream for the whole run
   // the genetic layer's counters; the evaluator itself keeps nothing between generations
   // (every evaluation episode restarts its task and is keyed by generation, member, episode)
@@ -87,7 +124,8 @@ struct ResumeCheck {
 };
 
 // the trainer section, format 3: task, algo, seed, the numerics version and the config values
-// (run_config_values) the run depends on, then the counters. Format 2 had a u64 hash of the
+// (run_config_values) the run depends on, then the counters; from format 5 on the return
+// window, the best full window's mean return and the evaluation steps follow. Format 2 had a u64 hash of the
 // config.toml text where the numerics version and the values now are; its numbers are version
 // 1, which this superl does not resume.
 std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,

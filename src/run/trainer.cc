@@ -41,6 +41,12 @@ class AddTime {
   Timer timer_;
 };
 
+std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", v);
+  return buf;
+}
+
 std::string format_duration(double s) {
   char buf[32];
   if (s < 0 || !std::isfinite(s)) return "?";
@@ -83,6 +89,12 @@ class Trainer {
   // the run's target reached: its episodes, or its training steps (whichever it has, first)
   bool budget_spent() const {
     return (episodes_ > 0 && st_.episode >= episodes_) || (steps_ > 0 && st_.env_steps >= steps_);
+  }
+  // what schedules keyed on the success rate read: the rate over the last 100 episodes, or on
+  // a task without success its substitute, the progress of their mean return to the task's
+  // threshold (TaskSpec::progress)
+  double schedule_rate() const {
+    return loaded_.task->info().has_success ? st_.window.rate() : spec_.progress(st_.returns.mean());
   }
   EpisodeRecord play(int episode);
   EpisodeRecord count(int episode, const EpisodeStats& played);
@@ -273,7 +285,9 @@ EpisodeRecord Trainer::play(int episode) {
   const EpisodeStats played = run_episode(
       task, *scratch_,
       [&](const float* obs, int* index, float* values) {
+        Timer acting;
         learner_->act(obs, st_.action_rng, index, values);
+        time_.acting += acting.seconds();
       },
       [&](const Transition& t, const StepResult&) {
         Timer observe;
@@ -282,7 +296,7 @@ EpisodeRecord Trainer::play(int episode) {
       });
   EpisodeRecord rec = count(episode, played);
   Timer end;
-  learner_->end_episode(rec.success, st_.window.rate());
+  learner_->end_episode(rec.success, schedule_rate());
   learning += end.seconds();
   rec.exploration = learner_->exploration();
   time_.learner += learning;
@@ -300,6 +314,7 @@ EpisodeRecord Trainer::count(int episode, const EpisodeStats& played) {
   rec.success = played.success();
   rec.reason = terminal_name(played.terminal);
   st_.window.push(rec.success);
+  st_.returns.push(rec.reward);
   st_.env_steps += rec.steps;
   st_.diverged += played.diverged();
   return rec;
@@ -315,11 +330,16 @@ void Trainer::report(EpisodeRecord& rec) {
   ++st_.episode_rows;
   // "best" only counts full windows, so a lucky first episode is not a 100% rate (the last
   // episode's rate joins it in the summary)
-  if (st_.window.size() >= kSuccessWindow)
+  const bool full = st_.window.size() >= kSuccessWindow;
+  if (full) {
     st_.best_full_window = std::max(st_.best_full_window, st_.window.rate());
-  // a task without success (locomotion) has no threshold to reach
-  if (st_.episode_at_threshold < 0 && loaded_.task->info().has_success &&
-      st_.window.size() >= kSuccessWindow && st_.window.rate() >= spec_.success_threshold) {
+    st_.best_full_return = std::max(st_.best_full_return, st_.returns.mean());
+  }
+  // the threshold: the success rate's, or on a task without success the mean return's
+  const bool reached = loaded_.task->info().has_success
+                           ? st_.window.rate() >= spec_.success_threshold
+                           : st_.returns.mean() >= spec_.return_threshold;
+  if (st_.episode_at_threshold < 0 && full && reached) {
     st_.episode_at_threshold = rec.episode;
     result_.wall_at_threshold = rec.wall_s;
   }
@@ -331,9 +351,13 @@ void Trainer::report(EpisodeRecord& rec) {
 GenerationReport Trainer::generation() {
   Timer t;
   GenerationReport r = strategy_->generation(
-      learner_.get(), {st_.generation, st_.window.rate(), st_.genetic_updates});
+      learner_.get(), {st_.generation, schedule_rate(), st_.genetic_updates});
   time_.genetic += t.seconds();
   result_.eval_episodes_skipped += r.episodes_skipped;
+  // a learner's evaluation steps are beside its training steps (a standalone strategy's
+  // episodes are the run's own, counted as training)
+  if (learner_)
+    for (const MemberResult& m : r.members) st_.eval_steps += m.steps;
   return r;
 }
 
@@ -414,11 +438,16 @@ void Trainer::progress(const EpisodeRecord& rec, int episode) {
       : strategy_ ? "updates " + std::to_string(st_.genetic_updates) + "/" +
                         std::to_string(st_.evaluations)
                   : "";
-  // where the time went so far: the population strategy's share
+  // where the time went so far: the population strategy's share, and its environment steps
+  // beside the training steps
+  auto percent = [](double part, double whole) {
+    return std::to_string(static_cast<int>(whole > 0 ? 100.0 * part / whole + 0.5 : 0.0)) + "%";
+  };
   const std::string share =
       strategy_ && learner_ && now > 0
-          ? "  genetic " + std::to_string(static_cast<int>(100.0 * time_.genetic / now + 0.5)) +
-                "%"
+          ? "  genetic " + percent(time_.genetic, now) + " (steps " +
+                percent(static_cast<double>(st_.eval_steps), static_cast<double>(st_.env_steps)) +
+                ")"
           : "";
   // the budget: episodes, or training steps (in thousands) when the run counts those
   char budget[96];
@@ -454,7 +483,8 @@ void Trainer::step() {
   if (learner_) {
     last = play(++st_.episode);
     report(last);
-    if (strategy_ && strategy_->due(st_.episode)) record(generation());
+    if (strategy_ && strategy_->due(st_.episode, st_.env_steps - last.steps, st_.env_steps))
+      record(generation());
     if (st_.episode % 10 == 0 || budget_spent())
       for (MetricsSink* s : sinks_) s->learner(st_.episode, learner_->updates(), learner_->stats());
   } else {
@@ -498,6 +528,9 @@ TrainResult Trainer::finish() {
   r.genetic_updates = st_.genetic_updates;
   r.final_success_rate = st_.window.rate();
   r.best_success_rate = std::max(st_.best_full_window, st_.window.rate());
+  r.final_return = st_.returns.mean();
+  r.best_return = std::max(st_.best_full_return, st_.returns.mean());
+  r.eval_env_steps = st_.eval_steps;
   r.episode_at_threshold = st_.episode_at_threshold;
   if (r.episode_at_threshold < 0) r.wall_at_threshold = -1.0;
   if (r.interrupted) {
@@ -512,8 +545,12 @@ TrainResult Trainer::finish() {
   write_file_atomic(r.folder + "/summary.json", summary_json(r, cfg_.run));
   for (MetricsSink* s : sinks_) s->end();
   if (!opt_.quiet)
-    log_line("done: " + std::to_string(r.episodes) + " episodes, success rate " +
-             std::to_string(100.0 * r.final_success_rate).substr(0, 5) + "%, " +
+    log_line("done: " + std::to_string(r.episodes) + " episodes, " +
+             (loaded_.task->info().has_success
+                  ? "success rate " + std::to_string(100.0 * r.final_success_rate).substr(0, 5) + "%"
+                  : std::to_string(r.env_steps) + " steps, return " + short_number(r.final_return) +
+                        " (last 100 episodes)") +
+             ", " +
              format_duration(r.wall_seconds) +
              (!learner_   ? ", generations " + std::to_string(r.evaluations)
               : strategy_ ? ", genetic updates " + std::to_string(r.genetic_updates) + "/" +

@@ -58,6 +58,7 @@ struct TimeAccount {
   double cpu = 0.0;           // the process's CPU time, all threads (beside wall: the machine's
                               // speed varies between runs)
   double env = 0.0;           // training episodes: physics, sensing, acting (greedy or not)
+  double acting = 0.0;        //   of which the learner's act(): its networks' forward passes
   double learner = 0.0;       // the learner's observe() and end_episode(): storing, updates
   double genetic = 0.0;       // the population strategy's generations
   double checkpoints = 0.0;
@@ -69,13 +70,18 @@ struct TrainResult {
   std::string folder;
   double final_success_rate = 0.0;
   double best_success_rate = 0.0;
-  long env_steps = 0;
+  long env_steps = 0;              // training steps
+  long eval_env_steps = 0;         // steps of a learner's genetic evaluations, beside them
+  double final_return = 0.0;       // mean return of the last 100 training episodes
+  double best_return = 0.0;        // best such mean over full windows (or the last one)
   double wall_seconds = 0.0;
   int genetic_updates = 0;
   int evaluations = 0;
   int episodes = 0;
   int diverged = 0;
-  int episode_at_threshold = -1;   // first episode with success_rate >= threshold
+  // first episode whose window of 100 reached the task's threshold: the success rate's, or on
+  // a task without success the mean return's (TaskSpec::return_threshold)
+  int episode_at_threshold = -1;
   double wall_at_threshold = -1.0;
   int start_episode = 0;           // episodes done before this call (resume), else 0
   int interrupted = 0;             // the stop value that ended the run early, else 0

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 
@@ -28,21 +29,49 @@ namespace {
 // gymnasium v4 scores): 2048-step rollouts, 32 minibatches of 64, 10 epochs, 64-64 tanh networks
 // with a linear mean output and log-std 0, orthogonal init, one Adam of lr 3e-4 (eps 1e-5)
 // annealed to 0, one gradient-norm clip of 0.5 over both networks, observations normalised and
-// rewards scaled (both clipped at 10), clip 0.2 with a clipped value loss, no entropy bonus
+// rewards scaled (both clipped at 10), clip 0.2 with a clipped value loss, no entropy bonus.
+// Supe-RL's evaluation by training steps, in the spirit of ERL's protocol (Khadka and Tumer
+// 2018: 10 members, 1 to 5 episodes each): every 50k steps, 10 children, 1 episode each, so
+// that the evaluations of a 1M-step run hold at most 20 x 11 x 1000 = 220k steps
 std::vector<std::string> locomotion_presets() {
   return {
-    "ppo.horizon=2048",        "ppo.minibatch=64",       "ppo.epochs=10",
-    "ppo.gamma=0.99",          "ppo.gae_lambda=0.95",    "ppo.clip=0.2",
-    "ppo.clip_value=true",     "ppo.value_coef=0.5",     "ppo.entropy_coef=0",
-    "ppo.actor_lr=0.0003",     "ppo.critic_lr=0.0003",   "ppo.adam_eps=0.00001",
-    "ppo.max_grad_norm=0.5",   "ppo.joint_grad_norm=true", "ppo.anneal_lr=true",
-    "ppo.actor_hidden=64",     "ppo.critic_hidden=64",   "ppo.actor_output=linear",
-    "ppo.init=orthogonal",     "ppo.actor_init_scale=0.01", "ppo.init_log_std=0",
-    "ppo.normalize_obs=true",  "ppo.obs_clip=10",        "ppo.normalize_reward=true",
-    "ppo.reward_clip=10",
+      "ppo.horizon=2048",        "ppo.minibatch=64",          "ppo.epochs=10",
+      "ppo.gamma=0.99",          "ppo.gae_lambda=0.95",       "ppo.clip=0.2",
+      "ppo.clip_value=true",     "ppo.value_coef=0.5",        "ppo.entropy_coef=0",
+      "ppo.actor_lr=0.0003",     "ppo.critic_lr=0.0003",      "ppo.adam_eps=0.00001",
+      "ppo.max_grad_norm=0.5",   "ppo.joint_grad_norm=true",  "ppo.anneal_lr=true",
+      "ppo.actor_hidden=64",     "ppo.critic_hidden=64",      "ppo.actor_output=linear",
+      "ppo.init=orthogonal",     "ppo.actor_init_scale=0.01", "ppo.init_log_std=0",
+      "ppo.normalize_obs=true",  "ppo.obs_clip=10",           "ppo.normalize_reward=true",
+      "ppo.reward_clip=10",      "genetic.every_steps=50000", "genetic.population=10",
+      "genetic.eval_episodes=1",
   };
 }
+
+// a locomotion task's row: no success, a budget of 1M training steps (as the published scores),
+// the presets above, its return threshold and a random policy's return
+TaskSpec locomotion(const char* name, const char* scene, const char* description,
+                    std::unique_ptr<Task> (*make)(std::shared_ptr<const Scene>),
+                    double return_threshold, double random_return) {
+  TaskSpec t;
+  t.name = name;
+  t.scene_file = scene;
+  t.description = description;
+  t.make = [make](std::shared_ptr<const Scene> s) { return make(std::move(s)); };
+  t.default_episodes = 0;
+  t.success_threshold = 0.0;
+  t.presets = locomotion_presets();
+  t.default_steps = 1000000;
+  t.return_threshold = return_threshold;
+  t.random_return = random_return;
+  return t;
+}
 }  // namespace
+
+double TaskSpec::progress(double mean_return) const {
+  if (!(return_threshold > random_return)) return 0.0;
+  return std::clamp((mean_return - random_return) / (return_threshold - random_return), 0.0, 1.0);
+}
 
 const std::vector<TaskSpec>& task_specs() {
   static const std::vector<TaskSpec> specs = {
@@ -56,17 +85,28 @@ const std::vector<TaskSpec>& task_specs() {
        "differential thrust",
        [](std::shared_ptr<const Scene> s) { return make_aquatic_task(std::move(s)); }, 1500, 0.95,
        {}},
-      // locomotion: no success; a budget of 1M training steps, as the published scores use
-      {"half_cheetah", "half_cheetah.xml",
-       "gymnasium's HalfCheetah-v5: a planar two-legged runner, 6 motors; reward: forward "
-       "velocity minus control cost",
-       [](std::shared_ptr<const Scene> s) { return make_half_cheetah_task(std::move(s)); }, 0,
-       0.0, locomotion_presets(), 1000000},
-      {"hopper", "hopper.xml",
-       "gymnasium's Hopper-v5: a planar one-legged hopper, 3 motors; reward: alive bonus, forward "
-       "velocity, control cost; ends when it falls",
-       [](std::shared_ptr<const Scene> s) { return make_hopper_task(std::move(s)); }, 0, 0.0,
-       locomotion_presets(), 1000000},
+      // return thresholds: gymnasium's reward_threshold where it registers one (HalfCheetah
+      // 4800, Hopper 3800, Swimmer 360); Walker2d has none: 4000, about what the off-policy learners reach
+      // in 1M steps (TD3's paper: 4682). Random returns: uniform actions in [-1, 1], measured
+      // (tests/test_locomotion.cc checks them)
+      locomotion("half_cheetah", "half_cheetah.xml",
+                 "gymnasium's HalfCheetah-v5 (= v4): a planar two-legged runner, 6 motors; "
+                 "reward: forward velocity minus control cost",
+                 make_half_cheetah_task, 4800.0, -283.0),
+      locomotion("hopper", "hopper.xml",
+                 "gymnasium's Hopper-v5 (v4: --scene model/hopper_v4.xml): a planar one-legged "
+                 "hopper, 3 motors; reward: alive bonus, forward velocity, control cost; ends "
+                 "when it falls",
+                 make_hopper_task, 3800.0, 19.5),
+      locomotion("walker2d", "walker2d.xml",
+                 "gymnasium's Walker2d-v5 (v4: --scene model/walker2d_v4.xml): a planar biped, "
+                 "6 motors; reward: alive bonus, forward velocity, control cost; ends when it "
+                 "falls",
+                 make_walker2d_task, 4000.0, 1.7),
+      locomotion("swimmer", "swimmer.xml",
+                 "gymnasium's Swimmer-v5 (= v4): three links in a viscous fluid, 2 motors; "
+                 "reward: forward velocity minus control cost",
+                 make_swimmer_task, 360.0, 0.9),
   };
   return specs;
 }

@@ -31,6 +31,14 @@ struct TaskSpec {
   std::vector<std::string> presets;
   // training steps of a run that gives no budget, where the task counts steps (locomotion)
   int default_steps = 0;
+  // a task without success: the mean return over 100 training episodes that counts as solved
+  // (summary.json's episode_at_threshold), and the mean return of a uniformly random policy;
+  // progress() between them stands in for the success rate in schedules keyed on it (Supe-RL's
+  // mutation rate)
+  double return_threshold = 0.0;
+  double random_return = 0.0;
+  // (mean_return - random_return) / (return_threshold - random_return), clipped to [0, 1]
+  double progress(double mean_return) const;
 };
 
 const std::vector<TaskSpec>& task_specs();

@@ -75,7 +75,7 @@ class Ga : public PopulationStrategy {
   // genetic.csv: generation, sigma, best_fitness, mean_fitness, elite, elite_fitness,
   // eval_wall_s
   std::vector<std::string> columns() const override;
-  bool due(int) const override { return true; }
+  bool due(int, long, long) const override { return true; }
   // learner: unused (null); the report's episodes are every episode the generation played
   GenerationReport generation(Learner* learner, const GenerationContext& context) override;
   std::unique_ptr<Policy> policy() const override;

@@ -12,12 +12,16 @@ namespace superl {
 
 void GeneticConfig::bind(Config& c) {
   c.add("genetic.every", &every, "GE: training episodes between genetic evaluations", 1, 1000000);
+  c.add("genetic.every_steps", &every_steps,
+        "or training steps between them (0: by episodes); the evaluation follows the episode that "
+        "passes each multiple", 0, 1000000000);
   c.add("genetic.population", &population, "N: mutated children per evaluation", 1, 1000);
   c.add("genetic.eval_episodes", &eval_episodes,
         "evaluation episodes per member, the same seeds for every member", 1, 10000);
   c.add("genetic.mut_v", &mut_v, "std dev of the noise added to a mutated weight", 0.0, 100.0);
-  c.add("genetic.mut_p_low", &mut_p_low, "fraction of weights mutated while success < sr_mid",
-        0.0, 1.0);
+  c.add("genetic.mut_p_low", &mut_p_low,
+        "fraction of weights mutated while success < sr_mid (without success: the return's "
+        "progress to the task's threshold)", 0.0, 1.0);
   c.add("genetic.mut_p_mid", &mut_p_mid, "fraction mutated while sr_mid <= success < sr_high",
         0.0, 1.0);
   c.add("genetic.mut_p_high", &mut_p_high, "fraction mutated once success >= sr_high", 0.0, 1.0);

@@ -19,6 +19,7 @@ namespace superl {
 
 struct GeneticConfig {
   int every = 10;              // GE: training episodes between genetic evaluations
+  int every_steps = 0;         // or training steps between them (locomotion); 0: by episodes
   int population = 10;         // N: children per evaluation (paper appendix D)
   int eval_episodes = 10;      // evaluation episodes per member, the same for all (paper: 10-20)
   double mut_v = 0.1;          // mutation noise: each chosen weight += N(0, mut_v) (std dev)
@@ -60,7 +61,11 @@ class SupeRl : public PopulationStrategy {
   // genetic.csv: generation, mut_p, agent_fitness, best_fitness, winner, updated,
   // cumulative_updates, transitions_shared, eval_wall_s
   std::vector<std::string> columns() const override;
-  bool due(int episode) const override { return episode % cfg_.every == 0; }
+  // every `every` episodes, or each time the training steps pass a multiple of every_steps
+  bool due(int episode, long steps_before, long steps_after) const override {
+    if (cfg_.every_steps > 0) return steps_after / cfg_.every_steps > steps_before / cfg_.every_steps;
+    return episode % cfg_.every == 0;
+  }
   GenerationReport generation(Learner* learner, const GenerationContext& context) override;
   // the whole step: children, parallel evaluation, selection, genetic update of `learner`
   SupeRlOutcome step(Learner& learner, double success_rate, int generation);

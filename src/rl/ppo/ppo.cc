@@ -58,6 +58,9 @@ void PpoConfig::bind(Config& c) {
   c.add("ppo.actor_output", &actor_output,
         "continuous actor output: tanh (mean in [-1,1]) or linear (the action is clipped)",
         {"tanh", "linear"});
+  c.add("ppo.bootstrap_truncation", &bootstrap_truncation,
+        "a timeout bootstraps from the next state's value; false: a timeout ends the return, as "
+        "CleanRL's PPO has it");
   c.add("ppo.joint_grad_norm", &joint_grad_norm,
         "one max_grad_norm clip over actor and critic together, else one per network");
 }
@@ -372,8 +375,9 @@ void PpoLearner::observe(const Transition& t) {
   action_index_[row] = t.action;
   rewards_[row] = static_cast<float>(
       cfg_.normalize_reward ? reward_scaler_.scale(t.reward, t.terminal) : t.reward);
-  terminal_[row] = t.terminal ? 1 : 0;
-  truncated_[row] = (t.truncated && !t.terminal) ? 1 : 0;
+  const bool ends = t.terminal || (t.truncated && !cfg_.bootstrap_truncation);
+  terminal_[row] = ends ? 1 : 0;
+  truncated_[row] = (t.truncated && !ends) ? 1 : 0;
   ++size_;
   if (size_ == cfg_.horizon) update();
 }

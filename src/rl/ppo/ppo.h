@@ -80,6 +80,9 @@ struct PpoConfig {
   bool anneal_lr = false;            // learning rates fall linearly to 0 over the run's budget
   std::string actor_output = "tanh"; // continuous actor output: tanh (the mean in [-1,1], the
                                      //   paper's) | linear (CleanRL's; the action is clipped)
+  bool bootstrap_truncation = true;  // a timeout bootstraps from V(s_{t+1}) (the state had a
+                                     //   future); false: a timeout is terminal, as CleanRL's
+                                     //   PPO treats it (done = terminated or truncated)
   bool joint_grad_norm = false;      // one max_grad_norm clip over actor, log-std and critic
                                      //   together (CleanRL's single optimizer), else one each
 

@@ -21,6 +21,24 @@
 //                ends (a terminal state, Terminal::kCollision: a fall) when it is not
 //   episode      1000 steps, then a truncation
 //   reset        qpos = qpos0 + U(-0.005, 0.005), qvel = U(-0.005, 0.005) per entry
+//
+// Walker2d (walker2d_v5.py; v4 differs in the healthy reward of the terminating step, as
+// Hopper's, and in its model: the right foot's friction is 0.9, not 1.9, model/walker2d_v4.xml):
+//   observation  qpos[1:] (rootx left out), then qvel clipped to [-10, 10], 17 values
+//   reward       healthy_reward (1) while healthy + forward_reward_weight (1) * dx / dt
+//                - ctrl_cost_weight (0.001) * sum(action^2), dt = 4 * 0.002 s (RK4)
+//   healthy      qpos[1] (the torso's height) in (0.8, 2.0) and qpos[2] (its pitch) in (-1, 1),
+//                strict; no range on the rest of the state (unlike Hopper)
+//   episode      1000 steps, then a truncation
+//   reset        qpos = qpos0 + U(-0.005, 0.005), qvel = U(-0.005, 0.005) per entry
+//
+// Swimmer (swimmer_v5.py; v4 is the same but for info keys):
+//   observation  qpos[2:] (slider1 and slider2, the torso's x and y, left out), then qvel, 8
+//                values, unclipped
+//   reward       forward_reward_weight (1) * dx / dt - ctrl_cost_weight (1e-4) * sum(action^2),
+//                x = qpos[0] (slider1), dt = 4 * 0.01 s (RK4)
+//   termination  none; truncated after 1000 steps
+//   reset        qpos = qpos0 + U(-0.1, 0.1), qvel = U(-0.1, 0.1) per entry (both uniform)
 #include "sim/tasks/locomotion/locomotion.h"
 
 #include <algorithm>
@@ -53,6 +71,11 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct LocomotionSpec {
   const char* name;
+  // the slide joints whose positions are the body's place, left out of the observation: x (the
+  // model's first degree of freedom, the forward position) and, for a body that moves in the
+  // plane (Swimmer), y (its second); null: a planar body with x alone
+  const char* root_x;
+  const char* root_y;
   // gymnasium's defaults, each a scene numeric `locomotion_<key>` may override
   int frame_skip;
   double forward_reward_weight, ctrl_cost_weight, reset_noise_scale;
@@ -67,11 +90,16 @@ struct LocomotionSpec {
   Range healthy_state;  // every entry of qpos[2:] and qvel
 };
 
-const LocomotionSpec kHalfCheetah = {"half_cheetah", 5, 1.0, 0.1, 0.1, 1000, Noise::kUniform,
+const LocomotionSpec kHalfCheetah = {"half_cheetah", "rootx", nullptr, 5, 1.0, 0.1, 0.1, 1000, Noise::kUniform,
                                      Noise::kNormal, 0.0, 0.0, {}, {}, {}};
-const LocomotionSpec kHopper = {"hopper", 4, 1.0, 1e-3, 5e-3, 1000, Noise::kUniform,
+const LocomotionSpec kHopper = {"hopper", "rootx", nullptr, 4, 1.0, 1e-3, 5e-3, 1000, Noise::kUniform,
                                 Noise::kUniform, 10.0, 1.0, {true, 0.7, kInf},
                                 {true, -0.2, 0.2}, {true, -100.0, 100.0}};
+const LocomotionSpec kWalker2d = {"walker2d", "rootx", nullptr, 4, 1.0, 1e-3, 5e-3, 1000, Noise::kUniform,
+                                  Noise::kUniform, 10.0, 1.0, {true, 0.8, 2.0},
+                                  {true, -1.0, 1.0}, {}};
+const LocomotionSpec kSwimmer = {"swimmer", "slider1", "slider2", 4, 1.0, 1e-4, 0.1, 1000,
+                                 Noise::kUniform, Noise::kUniform, 0.0, 0.0, {}, {}, {}};
 
 class LocomotionTask final : public Task {
  public:
@@ -108,6 +136,7 @@ class LocomotionTask final : public Task {
   SimData data_;
   TaskInfo info_;
   int torso_ = -1;
+  int skip_ = 1;  // the qpos entries the observation leaves out (the root's place)
   int frame_skip_ = 1;
   double forward_weight_ = 1.0, ctrl_weight_ = 0.0, noise_scale_ = 0.0, healthy_reward_ = 0.0;
   int version_ = 5;  // gymnasium's v5, or v4 (the healthy reward on the terminating step)
@@ -121,10 +150,16 @@ LocomotionTask::LocomotionTask(const LocomotionSpec& spec, std::shared_ptr<const
     : spec_(spec), scene_(std::move(scene)), m_(scene_->model()), data_(m_) {
   const Scene& s = *scene_;
   const std::string task = spec_.name;
-  // the root: a slide joint along x whose qpos is the first, the forward position
-  const int rootx = s.require(mjOBJ_JOINT, "rootx", task);
-  if (m_->jnt_type[rootx] != mjJNT_SLIDE || m_->jnt_qposadr[rootx] != 0)
-    fail("joint 'rootx' must be a slide joint and the model's first degree of freedom");
+  // the root: a slide joint along x whose qpos is the first, the forward position (and one
+  // along y, the second, for a body moving in the plane)
+  const char* roots[2] = {spec_.root_x, spec_.root_y};
+  for (int k = 0; k < 2 && roots[k]; ++k) {
+    const int j = s.require(mjOBJ_JOINT, roots[k], task);
+    if (m_->jnt_type[j] != mjJNT_SLIDE || m_->jnt_qposadr[j] != k)
+      fail(std::string("joint '") + roots[k] + "' must be a slide joint and the model's " +
+           (k == 0 ? "first" : "second") + " degree of freedom");
+  }
+  skip_ = spec_.root_y ? 2 : 1;
   torso_ = s.require(mjOBJ_BODY, "torso", task);
   if (m_->nu < 1) fail("the model has no actuators");
   for (int a = 0; a < m_->nu; ++a) {
@@ -161,7 +196,7 @@ LocomotionTask::LocomotionTask(const LocomotionSpec& spec, std::shared_ptr<const
   version_ = whole("version", 5, 4, 5);
 
   info_.name = task;
-  info_.nobs = m_->nq - 1 + m_->nv;
+  info_.nobs = m_->nq - skip_ + m_->nv;
   info_.nact = m_->nu;
   info_.discrete = false;
   info_.obs_low.assign(info_.nobs, -std::numeric_limits<float>::infinity());
@@ -180,7 +215,7 @@ LocomotionTask::LocomotionTask(const LocomotionSpec& spec, std::shared_ptr<const
     }
     return std::string("q") + std::to_string(adr);
   };
-  for (int i = 1; i < m_->nq; ++i) info_.obs_names.push_back(joint_of(i, false) + "_pos");
+  for (int i = skip_; i < m_->nq; ++i) info_.obs_names.push_back(joint_of(i, false) + "_pos");
   for (int i = 0; i < m_->nv; ++i) info_.obs_names.push_back(joint_of(i, true) + "_vel");
   // an unnamed motor (the standard Hopper's) is named after its joint
   for (int a = 0; a < m_->nu; ++a) {
@@ -220,7 +255,7 @@ void LocomotionTask::reset(Rng& rng) {
 void LocomotionTask::observe(float* obs) const {
   const mjData* d = data_.get();
   int k = 0;
-  for (int i = 1; i < m_->nq; ++i) obs[k++] = static_cast<float>(d->qpos[i]);
+  for (int i = skip_; i < m_->nq; ++i) obs[k++] = static_cast<float>(d->qpos[i]);
   const double clip = spec_.velocity_clip;
   for (int i = 0; i < m_->nv; ++i) {
     const double v = d->qvel[i];
@@ -298,6 +333,14 @@ std::unique_ptr<Task> make_half_cheetah_task(std::shared_ptr<const Scene> scene)
 
 std::unique_ptr<Task> make_hopper_task(std::shared_ptr<const Scene> scene) {
   return std::unique_ptr<Task>(new LocomotionTask(kHopper, std::move(scene)));
+}
+
+std::unique_ptr<Task> make_walker2d_task(std::shared_ptr<const Scene> scene) {
+  return std::unique_ptr<Task>(new LocomotionTask(kWalker2d, std::move(scene)));
+}
+
+std::unique_ptr<Task> make_swimmer_task(std::shared_ptr<const Scene> scene) {
+  return std::unique_ptr<Task>(new LocomotionTask(kSwimmer, std::move(scene)));
 }
 
 }  // namespace superl

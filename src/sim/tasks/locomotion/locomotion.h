@@ -11,5 +11,7 @@ namespace superl {
 // throws superl::Error naming what the scene lacks
 std::unique_ptr<Task> make_half_cheetah_task(std::shared_ptr<const Scene> scene);
 std::unique_ptr<Task> make_hopper_task(std::shared_ptr<const Scene> scene);
+std::unique_ptr<Task> make_walker2d_task(std::shared_ptr<const Scene> scene);
+std::unique_ptr<Task> make_swimmer_task(std::shared_ptr<const Scene> scene);
 
 }  // namespace superl

@@ -506,3 +506,65 @@ TEST_CASE("a step budget ends the run with the episode that reaches it; resume e
   again.steps = 500;
   CHECK_THROWS_WITH(train(again), Catch::Contains("--steps 500 is not more than the"));
 }
+
+TEST_CASE("gppo on locomotion: evaluations by training steps, their steps counted beside, the "
+          "mutation rate keyed on the return's progress", "[normalizer][locomotion][evo]") {
+  TempRoot tmp;
+  // a hopper paid 100 per healthy step: returns of a few thousand, a progress between the
+  // random return (19.5) and the threshold (3800) that moves the mutation rate
+  const std::string scene = edited_scene("hopper", {{"locomotion_healthy_reward", "100"}},
+                                         tmp.path + "/rich_hopper.xml");
+  TrainOptions opt = tiny_run("hopper", "gppo", 0, tmp.path, 7, 1, scene);
+  opt.config.run.episodes = 0;
+  opt.config.run.steps = 1500;
+  Config c;
+  opt.config.bind(c);
+  c.set("genetic.every_steps=250");
+  opt.config_text.clear();
+  const TrainResult r = train(opt);
+  // a generation after each episode that passed a multiple of 250 steps
+  const auto episodes = lines_of(r.folder + "/episodes.csv");
+  const auto genetic = lines_of(r.folder + "/genetic.csv");
+  std::vector<double> rewards;
+  std::vector<int> due;
+  long before = 0;
+  for (size_t i = 1; i < episodes.size(); ++i) {
+    std::stringstream row(episodes[i]);
+    std::string episode, steps, len, reward;
+    std::getline(row, episode, ',');
+    std::getline(row, steps, ',');
+    std::getline(row, len, ',');
+    std::getline(row, reward, ',');
+    const long after = std::stol(steps);
+    rewards.push_back(std::stod(reward));
+    if (after / 250 > before / 250) due.push_back(std::stoi(episode));
+    before = after;
+  }
+  REQUIRE(due.size() >= 5);
+  REQUIRE(genetic.size() == due.size() + 1);
+  CHECK(r.evaluations == static_cast<int>(due.size()));
+  // each row: the episode it followed, and the rate of the progress then
+  const TaskSpec& spec = task_spec("hopper");
+  for (size_t g = 0; g < due.size(); ++g) {
+    std::stringstream row(genetic[g + 1]);
+    std::string episode, generation, mut_p;
+    std::getline(row, episode, ',');
+    std::getline(row, generation, ',');
+    std::getline(row, mut_p, ',');
+    CHECK(std::stoi(episode) == due[g]);
+    const int e = due[g];
+    double sum = 0.0;
+    const int from = std::max(0, e - 100);
+    for (int k = from; k < e; ++k) sum += rewards[k];
+    const double progress = spec.progress(sum / (e - from));
+    const double want = progress >= 0.7 ? 0.1 : progress >= 0.3 ? 0.4 : 0.75;
+    INFO("generation " << g << " after episode " << e << ": progress " << progress);
+    CHECK(std::stod(mut_p) == want);
+  }
+  // the evaluations' steps, beside the training steps: 11 members x 1 episode each time
+  CHECK(r.eval_env_steps >= 11L * static_cast<long>(due.size()));
+  CHECK(r.env_steps >= 1500);
+  const std::string summary = read_file(r.folder + "/summary.json");
+  CHECK_THAT(summary, Catch::Contains("\"eval_env_steps\": " + std::to_string(r.eval_env_steps)));
+  CHECK_THAT(summary, Catch::Contains("\"final_return\": "));
+}

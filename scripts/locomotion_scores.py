@@ -1,0 +1,124 @@
+#!/usr/bin/python3
+"""PPO and GPPO on the locomotion tasks against the published scores: a benchmark, not a test.
+
+Usage: scripts/locomotion_scores.py [--tasks hopper,half_cheetah,walker2d] [--algos ppo,gppo]
+           [--seeds 1,2,3] [--steps 1000000] [--form v4|v5] [--jobs 2] [--out runs/locomotion]
+           [--set KEY=VALUE ...]
+
+Each (task, algo, seed) is one `superl train` with --threads 1, `--jobs` of them at a time. A run
+whose folder already holds summary.json is kept, so a killed sweep goes on where it stopped.
+--form v4 (the default) trains on the v4 forms the published scores were measured on:
+model/hopper_v4.xml, model/walker2d_v4.xml, and half_cheetah.xml (v4 and v5 are the same
+HalfCheetah). The table gives, per task and algo, each seed's mean return over its last 100
+training episodes (CleanRL reports training episodes' returns), their median and range, the
+training steps, the genetic evaluation's steps and wall seconds, and the published figure.
+"""
+import argparse
+import csv
+import json
+import os
+import statistics
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# CleanRL's PPO (ppo_continuous_action.py), gymnasium v4, 1M steps, 3 seeds, mean +- std of
+# the training episodes' returns (docs.cleanrl.dev/rl-algorithms/ppo/)
+PUBLISHED = {
+    "hopper": (2382.86, 271.74),
+    "half_cheetah": (1442.64, 46.03),
+    "walker2d": (2287.95, 571.78),
+}
+V4_SCENES = {"hopper": "hopper_v4.xml", "walker2d": "walker2d_v4.xml"}
+
+
+def run_folder(parent):
+    """The run folder inside `parent` (one run per parent), or None."""
+    if not os.path.isdir(parent):
+        return None
+    runs = [d for d in sorted(os.listdir(parent)) if os.path.isdir(os.path.join(parent, d))]
+    return os.path.join(parent, runs[-1]) if runs else None
+
+
+def train(job):
+    task, algo, seed, args = job
+    parent = os.path.join(args.out, f"{task}-{args.form}", algo, f"seed{seed}")
+    folder = run_folder(parent)
+    if folder and os.path.exists(os.path.join(folder, "summary.json")):
+        return folder
+    cmd = [os.path.join(ROOT, "superl"), "train", "--task", task, "--algo", algo, "--seed",
+           str(seed), "--steps", str(args.steps), "--threads", "1", "--no-lcm", "--quiet",
+           "--out", parent]
+    if args.form == "v4" and task in V4_SCENES:
+        cmd += ["--scene", os.path.join(ROOT, "model", V4_SCENES[task])]
+    for s in args.set:
+        cmd += ["--set", s]
+    if folder:  # started, not finished: go on from its checkpoint
+        cmd = [os.path.join(ROOT, "superl"), "train", "--resume", folder, "--threads", "1",
+               "--no-lcm", "--quiet"]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"locomotion_scores: {' '.join(cmd)} failed:\n{out.stderr}")
+    print(f"  done {task} {algo} seed {seed}", file=sys.stderr, flush=True)
+    return run_folder(parent)
+
+
+def summarise(folder):
+    with open(os.path.join(folder, "summary.json")) as f:
+        s = json.load(f)
+    with open(os.path.join(folder, "episodes.csv")) as f:
+        rows = list(csv.DictReader(f))
+    last = [float(r["reward"]) for r in rows[-100:]]
+    eval_steps = 0
+    genetic = os.path.join(folder, "genetic.csv")
+    t = s.get("time", {})
+    return {
+        "return": statistics.mean(last),
+        "steps": s["env_steps"],
+        "eval_steps": s.get("eval_env_steps", eval_steps),
+        "wall": s["wall_seconds"],
+        "genetic_wall": t.get("genetic_evaluation", 0.0),
+        "has_genetic": os.path.exists(genetic),
+    }
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--tasks", default="hopper,half_cheetah,walker2d")
+    p.add_argument("--algos", default="ppo")
+    p.add_argument("--seeds", default="1,2,3")
+    p.add_argument("--steps", type=int, default=1000000)
+    p.add_argument("--form", choices=["v4", "v5"], default="v4")
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--out", default=os.path.join(ROOT, "runs", "locomotion"))
+    p.add_argument("--set", action="append", default=[], help="KEY=VALUE for every run")
+    args = p.parse_args()
+    tasks, algos = args.tasks.split(","), args.algos.split(",")
+    seeds = [int(s) for s in args.seeds.split(",")]
+    subprocess.run(["make", "--no-print-directory", "-C", ROOT, "superl"], check=True,
+                   stdout=subprocess.DEVNULL)
+    jobs = [(t, a, s, args) for t in tasks for a in algos for s in seeds]
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        folders = list(pool.map(train, jobs))
+    print(f"{'task':<13} {'form':<4} {'algo':<5} {'returns (last 100 training episodes)':<40} "
+          f"{'median':>8} {'published':>17} {'steps':>9} {'eval steps':>10} {'wall s':>7}")
+    for t in tasks:
+        for a in algos:
+            got = [summarise(f) for (jt, ja, _, _), f in zip(jobs, folders) if jt == t and ja == a]
+            returns = [g["return"] for g in got]
+            pub = PUBLISHED.get(t)
+            pub_text = f"{pub[0]:.0f} +- {pub[1]:.0f}" if pub else "-"
+            print(f"{t:<13} {args.form:<4} {a:<5} "
+                  f"{' '.join(f'{r:8.1f}' for r in returns):<40} "
+                  f"{statistics.median(returns):8.1f} {pub_text:>17} "
+                  f"{statistics.median(g['steps'] for g in got):9.0f} "
+                  f"{statistics.median(g['eval_steps'] for g in got):10.0f} "
+                  f"{statistics.median(g['wall'] for g in got):7.1f}")
+    print("published: CleanRL PPO, gymnasium v4, 1M steps, mean +- std over 3 seeds; ours: the "
+          "median over seeds, training steps counted as published (evaluation steps beside)")
+
+
+if __name__ == "__main__":
+    main()
