@@ -9,6 +9,7 @@
      `--scene` with another copy of the standard model runs the same task.
 
      Where this file differs from the reference model, none of it physics:
+       - the floor is drawn 2 km wide (a plane collides everywhere, whatever its size);
        - materials, colours, the light and the camera are our own (rendering only);
        - <compiler autolimits="true"/>, which MuJoCo 2.2 wants; every limited joint and motor
          still says limited / ctrllimited as the reference does. -->
@@ -37,7 +38,7 @@
              width="256" height="256"/>
     <texture name="ground" type="2d" builtin="checker" rgb1="0.82 0.8 0.76" rgb2="0.62 0.6 0.56"
              width="256" height="256"/>
-    <material name="ground" texture="ground" texrepeat="40 40"/>
+    <material name="ground" texture="ground" texuniform="true" texrepeat="0.5 0.5"/>
     <material name="body" rgba="0.85 0.55 0.3 1"/>
     <material name="limb" rgba="0.35 0.45 0.6 1"/>
   </asset>
@@ -52,7 +53,7 @@
 
   <worldbody>
     <light name="sun" directional="true" pos="0 0 5" dir="-0.3 0.2 -1" diffuse="0.6 0.6 0.6"/>
-    <geom name="floor" type="plane" size="40 40 40" conaffinity="1" condim="3" material="ground"/>
+    <geom name="floor" type="plane" size="1000 1000 40" conaffinity="1" condim="3" material="ground"/>
     <body name="torso" pos="0 0 0.7">
       <camera name="track" mode="trackcom" pos="0 -3 0.3" xyaxes="1 0 0 0 0 1"/>
       <joint name="rootx" type="slide" axis="1 0 0" pos="0 0 0" armature="0" damping="0"

@@ -9,6 +9,7 @@
      foot 2.0), the three unnamed motors of gear 200 and ctrlrange -1 1, and 2 ms RK4 steps.
 
      Where this file differs from the reference model, none of it physics:
+       - the floor is drawn 2 km wide (a plane collides everywhere, whatever its size);
        - materials, colours, the light and the camera are our own (rendering only);
        - <compiler autolimits="true"/>, which MuJoCo 2.2 wants; the limited joints still say
          limited as the reference does. -->
@@ -39,7 +40,7 @@
              width="256" height="256"/>
     <texture name="ground" type="2d" builtin="checker" rgb1="0.82 0.8 0.76" rgb2="0.62 0.6 0.56"
              width="256" height="256"/>
-    <material name="ground" texture="ground" texrepeat="20 20"/>
+    <material name="ground" texture="ground" texuniform="true" texrepeat="0.5 0.5"/>
     <material name="body" rgba="0.85 0.55 0.3 1"/>
     <material name="limb" rgba="0.35 0.45 0.6 1"/>
   </asset>
@@ -53,7 +54,7 @@
 
   <worldbody>
     <light name="sun" directional="true" pos="0 0 5" dir="-0.3 0.2 -1" diffuse="0.6 0.6 0.6"/>
-    <geom name="floor" type="plane" size="20 20 0.125" condim="3" conaffinity="1"
+    <geom name="floor" type="plane" size="1000 1000 0.125" condim="3" conaffinity="1"
           material="ground"/>
     <body name="torso" pos="0 0 1.25">
       <camera name="track" mode="trackcom" pos="0 -3 -0.25" xyaxes="1 0 0 0 0 1"/>

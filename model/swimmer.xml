@@ -9,6 +9,7 @@
      ctrlrange -1 1, and 10 ms RK4 steps.
 
      Where this file differs from the reference model, none of it physics:
+       - the floor is drawn 2 km wide (a plane collides everywhere, whatever its size);
        - materials, colours, the light and the camera's look are our own (rendering only);
        - <compiler autolimits="true"/>, which MuJoCo 2.2 wants; the limited joints still say
          limited as the reference does. -->
@@ -35,7 +36,7 @@
              width="256" height="256"/>
     <texture name="ground" type="2d" builtin="checker" rgb1="0.5 0.65 0.75" rgb2="0.35 0.5 0.6"
              width="256" height="256"/>
-    <material name="ground" texture="ground" texrepeat="30 30"/>
+    <material name="ground" texture="ground" texuniform="true" texrepeat="0.5 0.5"/>
     <material name="body" rgba="0.85 0.55 0.3 1"/>
     <material name="limb" rgba="0.35 0.45 0.6 1"/>
   </asset>
@@ -47,7 +48,7 @@
 
   <worldbody>
     <light name="sun" directional="true" pos="0 0 5" dir="-0.3 0.2 -1" diffuse="0.6 0.6 0.6"/>
-    <geom name="floor" type="plane" pos="0 0 -0.1" size="40 40 0.1" condim="3"
+    <geom name="floor" type="plane" pos="0 0 -0.1" size="1000 1000 0.1" condim="3"
           material="ground"/>
     <body name="torso" pos="0 0 0">
       <camera name="track" mode="trackcom" pos="0 -3 3" xyaxes="1 0 0 0 1 1"/>

@@ -11,6 +11,7 @@
      Where this file differs from the reference model, none of it physics:
        - the capsules are given by fromto, the reference's by pos, size and quat: the same
          segments, so the same masses and inertias;
+       - the floor is drawn 2 km wide (a plane collides everywhere, whatever its size);
        - materials, colours, the light and the camera's look are our own (rendering only);
        - <compiler autolimits="true"/>, which MuJoCo 2.2 wants; the limited joints still say
          limited as the reference does. -->
@@ -39,7 +40,7 @@
              width="256" height="256"/>
     <texture name="ground" type="2d" builtin="checker" rgb1="0.82 0.8 0.76" rgb2="0.62 0.6 0.56"
              width="256" height="256"/>
-    <material name="ground" texture="ground" texrepeat="30 30"/>
+    <material name="ground" texture="ground" texuniform="true" texrepeat="0.5 0.5"/>
     <material name="body" rgba="0.85 0.55 0.3 1"/>
     <material name="right" rgba="0.35 0.45 0.6 1"/>
     <material name="left" rgba="0.55 0.35 0.6 1"/>
@@ -53,7 +54,7 @@
 
   <worldbody>
     <light name="sun" directional="true" pos="0 0 5" dir="-0.3 0.2 -1" diffuse="0.6 0.6 0.6"/>
-    <geom name="floor" type="plane" size="40 40 40" conaffinity="1" condim="3"
+    <geom name="floor" type="plane" size="1000 1000 40" conaffinity="1" condim="3"
           material="ground"/>
     <body name="torso" pos="0 0 1.25">
       <camera name="track" mode="trackcom" pos="0 -3 -0.25" xyaxes="1 0 0 0 0 1"/>

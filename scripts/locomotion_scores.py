@@ -71,16 +71,11 @@ def summarise(folder):
     with open(os.path.join(folder, "episodes.csv")) as f:
         rows = list(csv.DictReader(f))
     last = [float(r["reward"]) for r in rows[-100:]]
-    eval_steps = 0
-    genetic = os.path.join(folder, "genetic.csv")
-    t = s.get("time", {})
     return {
         "return": statistics.mean(last),
         "steps": s["env_steps"],
-        "eval_steps": s.get("eval_env_steps", eval_steps),
+        "eval_steps": s.get("eval_env_steps", 0),  # absent before it was counted
         "wall": s["wall_seconds"],
-        "genetic_wall": t.get("genetic_evaluation", 0.0),
-        "has_genetic": os.path.exists(genetic),
     }
 
 

@@ -108,11 +108,14 @@ int cmd_eval(const EvalFlags& f) {
   const int threads = f.threads > 0 ? f.threads : omp_get_num_procs();
   EvalResult r = evaluate_policy(spec, loaded.scene, *policy, f.episodes,
                                  static_cast<uint64_t>(f.seed), threads);
-  std::printf("%-10s %-8s %9s %9s %8s %8s %9s\n", "algo", "task", "episodes", "success", "reward",
+  // a task without success (locomotion) has its return only
+  char success[16] = "-";
+  if (loaded.task->info().has_success)
+    std::snprintf(success, sizeof success, "%.1f%%", 100.0 * r.success_rate);
+  std::printf("%-10s %-12s %9s %9s %9s %8s %9s\n", "algo", "task", "episodes", "success", "reward",
               "steps", "time (s)");
-  std::printf("%-10s %-8s %9d %8.1f%% %8.2f %8.1f %9.1f\n", algo.name.c_str(), spec.name.c_str(),
-              r.episodes, 100.0 * r.success_rate, r.mean_dense_reward, r.mean_steps,
-              r.mean_sim_seconds);
+  std::printf("%-10s %-12s %9d %9s %9.2f %8.1f %9.1f\n", algo.name.c_str(), spec.name.c_str(),
+              r.episodes, success, r.mean_dense_reward, r.mean_steps, r.mean_sim_seconds);
   if (r.diverged) std::printf("(%d episodes diverged)\n", r.diverged);
   return 0;
 }
@@ -200,7 +203,8 @@ int main(int argc, char** argv) {
   render_cmd->add_option("--speed", render_flags.video.speed,
                          "simulated seconds per video second (default 1: real time)");
   render_cmd->add_option("--camera", render_flags.video.camera,
-                         "follow (default: keeps robot and target in view) or a camera of the scene");
+                         "follow (keeps robot and target in view) or a camera of the scene (default: the "
+                         "task's, the torso-tracking 'track' on locomotion, else follow)");
   render_cmd->add_flag("--hq", render_flags.video.high_quality,
                        "the scene's multisampling, shadows and reflections (about 3x slower)");
 

@@ -352,7 +352,10 @@ void SceneRenderer::setup(const Scene& scene, const Task& task, const VideoOptio
   // the robot: what the follow camera keeps in view with the task's focus
   robot_body_ = task.robot_body();
   if (robot_body_ < 0 || robot_body_ >= model_->nbody) robot_body_ = find_robot_body(model_);
-  follow_ = options.camera.empty() || options.camera == "follow";
+  // the camera asked for, else the task's own (the locomotion scenes' torso-tracking camera),
+  // else the follow camera
+  const std::string camera = options.camera.empty() ? task.video_camera() : options.camera;
+  follow_ = camera.empty() || camera == "follow";
   if (follow_ && robot_body_ < 0)
     throw UsageError("scene " + scene.path() + " has no free body to follow; choose a camera (" +
                      camera_names(model_) + ")");
@@ -410,7 +413,8 @@ void SceneRenderer::setup(const Scene& scene, const Task& task, const VideoOptio
     gl_->camera.elevation = model_->vis.global.elevation;
   } else {
     gl_->camera.type = mjCAMERA_FIXED;
-    gl_->camera.fixedcamid = mj_name2id(model_, mjOBJ_CAMERA, options.camera.c_str());
+    gl_->camera.fixedcamid = mj_name2id(model_, mjOBJ_CAMERA, camera.c_str());
+    SUPERL_CHECK(gl_->camera.fixedcamid >= 0, "a video camera the scene lacks");
   }
 
   for (int k = 0; k < 2; ++k) {
@@ -488,8 +492,10 @@ void SceneRenderer::interpolate(double alpha) {
           (1.0 - alpha) * mocap_pos_[0][3 * k + i] + alpha * mocap_pos_[1][3 * k + i];
     nlerp_quat(data_->mocap_quat + 4 * k, &mocap_quat_[0][4 * k], &mocap_quat_[1][4 * k], alpha);
   }
-  // positions of everything, cameras and lights: all the renderer reads
+  // positions of everything, cameras and lights: all the renderer reads (the centres of mass
+  // place a camera that tracks one)
   mj_kinematics(model_, data_);
+  mj_comPos(model_, data_);
   mj_camlight(model_, data_);
 
   // the task's own model state at the frame's clock (aquatic: the sea under the water geom

@@ -119,6 +119,8 @@ class Task {
                         std::vector<Decoration>& out) const {}
   // the body the follow camera follows; -1: the renderer's guess (the first free joint's body)
   virtual int robot_body() const { return -1; }
+  // the scene camera a video uses when none is asked for; "": the follow camera
+  virtual std::string video_camera() const { return ""; }
   // the point besides the robot that the follow camera keeps in view; false: none
   virtual bool camera_focus(double xy[2]) const { return false; }
 };

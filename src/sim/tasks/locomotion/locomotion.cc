@@ -120,6 +120,11 @@ class LocomotionTask final : public Task {
   void load_state(Reader& r) override;
 
   int robot_body() const override { return torso_; }
+  // the scene's torso-tracking camera (the standard models' "track", a trackcom camera on the
+  // torso, as gymnasium renders them), else the follow camera
+  std::string video_camera() const override {
+    return mj_name2id(m_, mjOBJ_CAMERA, "track") >= 0 ? "track" : "";
+  }
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
