@@ -386,3 +386,88 @@ TEST_CASE("swimmer: observation qpos[2:] then qvel; reward forward - 1e-4 |a|^2;
   CHECK(q.var() == Approx(0.01 / 3).epsilon(0.06));
   CHECK(v.var() == Approx(0.01 / 3).epsilon(0.06));
 }
+
+TEST_CASE("reacher: observation, reward after (v5) or before (v4) the step, 50 steps, the target "
+          "on the disc of radius 0.2", "[locomotion]") {
+  test::TempRoot tmp;
+  const std::string v4 =
+      test::edited_scene("reacher", {{"locomotion_version", "4"}}, tmp.path + "/reacher_v4.xml");
+  for (const bool four : {false, true}) {
+    LoadedTask loaded = four ? load_task("reacher", v4) : load_task("reacher");
+    Task& task = *loaded.task;
+    const TaskInfo& info = task.info();
+    const mjModel* m = task.model();
+    mjData* d = task.data();
+    INFO("v" << (four ? 4 : 5));
+    CHECK(info.nobs == (four ? 11 : 10));
+    CHECK(info.nact == 2);
+    CHECK(info.max_steps == 50);
+    CHECK(info.control_dt == Approx(0.02));
+    CHECK(m->opt.integrator == mjINT_RK4);
+    for (int a = 0; a < 2; ++a) CHECK(m->actuator_gear[6 * a] == 200);
+    for (int g = 0; g < m->ngeom; ++g) CHECK((m->geom_contype[g] & m->geom_conaffinity[g]) == 0);
+    const int tip = mj_name2id(m, mjOBJ_BODY, "fingertip"), target = mj_name2id(m, mjOBJ_BODY, "target");
+    auto dist = [&] {
+      double s = 0.0;
+      for (int i = 0; i < 3; ++i) s += (d->xpos[3 * tip + i] - d->xpos[3 * target + i]) *
+                                        (d->xpos[3 * tip + i] - d->xpos[3 * target + i]);
+      return std::sqrt(s);
+    };
+    Rng episode(2, Stream::kEpisode, 0), actions(2, Stream::kTest);
+    task.reset(episode);
+    std::vector<float> obs(info.nobs);
+    StepResult r;
+    int steps = 0;
+    while (r.terminal == Terminal::kNone) {
+      float a[2];
+      for (float& v : a) v = static_cast<float>(actions.uniform(-1.2, 1.2));
+      const double before = dist();
+      r = task.step(Action::continuous(a));
+      ++steps;
+      const double charged = four ? before : dist();
+      REQUIRE(r.reward == Approx(-charged - clipped_squares(a, 2)).margin(1e-12));
+      task.observe(obs.data());
+      REQUIRE(obs[0] == static_cast<float>(std::cos(d->qpos[0])));
+      REQUIRE(obs[1] == static_cast<float>(std::cos(d->qpos[1])));
+      REQUIRE(obs[2] == static_cast<float>(std::sin(d->qpos[0])));
+      REQUIRE(obs[3] == static_cast<float>(std::sin(d->qpos[1])));
+      REQUIRE(obs[4] == static_cast<float>(d->qpos[2]));
+      REQUIRE(obs[5] == static_cast<float>(d->qpos[3]));
+      REQUIRE(obs[6] == static_cast<float>(d->qvel[0]));
+      REQUIRE(obs[7] == static_cast<float>(d->qvel[1]));
+      for (int i = 0; i < (four ? 3 : 2); ++i)
+        REQUIRE(obs[8 + i] == static_cast<float>(d->xpos[3 * tip + i] - d->xpos[3 * target + i]));
+    }
+    CHECK(r.terminal == Terminal::kTimeout);
+    CHECK(steps == 50);
+    // the places the step left are a physics step behind its positions (gymnasium reads them
+    // so): kinematics of the final qpos move the fingertip
+    std::vector<double> stale(d->xpos + 3 * tip, d->xpos + 3 * tip + 3);
+    mj_kinematics(m, d);
+    CHECK(std::hypot(stale[0] - d->xpos[3 * tip], stale[1] - d->xpos[3 * tip + 1]) > 1e-6);
+  }
+  // resets: the arm's angles U(-0.1, 0.1) around qpos0, the target uniform on the disc, its
+  // speed 0, the arm's U(-0.005, 0.005)
+  LoadedTask loaded = load_task("reacher");
+  const mjModel* m = loaded.task->model();
+  mjData* d = loaded.task->data();
+  Moments arm, r2, vel;
+  for (int e = 0; e < 2000; ++e) {
+    Rng episode(4, Stream::kEpisode, e);
+    loaded.task->reset(episode);
+    for (int i = 0; i < 2; ++i) arm.add(d->qpos[i] - m->qpos0[i]);
+    for (int i = 0; i < 2; ++i) vel.add(d->qvel[i]);
+    REQUIRE(d->qvel[2] == 0.0);
+    REQUIRE(d->qvel[3] == 0.0);
+    const double rr = d->qpos[2] * d->qpos[2] + d->qpos[3] * d->qpos[3];
+    REQUIRE(rr < 0.04);
+    r2.add(rr / 0.04);  // uniform on the disc: r^2 / R^2 is uniform on [0, 1)
+    // the target's place is its joints' positions
+    const int target = mj_name2id(m, mjOBJ_BODY, "target");
+    REQUIRE(d->xpos[3 * target] == Approx(d->qpos[2]).margin(1e-12));
+    REQUIRE(d->xpos[3 * target + 1] == Approx(d->qpos[3]).margin(1e-12));
+  }
+  CHECK((arm.lo >= -0.1 && arm.hi <= 0.1 && vel.lo >= -0.005 && vel.hi <= 0.005));
+  CHECK(arm.var() == Approx(0.01 / 3).epsilon(0.06));
+  CHECK(r2.mean() == Approx(0.5).margin(0.02));
+}

@@ -43,13 +43,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include "core/error.h"
 #include "core/serial.h"
+#include "sim/tasks/locomotion/numbers.h"
 
 namespace superl {
 
@@ -166,31 +166,12 @@ LocomotionTask::LocomotionTask(const LocomotionSpec& spec, std::shared_ptr<const
   }
   skip_ = spec_.root_y ? 2 : 1;
   torso_ = s.require(mjOBJ_BODY, "torso", task);
-  if (m_->nu < 1) fail("the model has no actuators");
-  for (int a = 0; a < m_->nu; ++a) {
-    if (!m_->actuator_ctrllimited[a]) fail("every actuator must be ctrllimited");
-    ctrl_lo_.push_back(m_->actuator_ctrlrange[2 * a]);
-    ctrl_hi_.push_back(m_->actuator_ctrlrange[2 * a + 1]);
-  }
-
+  motor_ranges(s, task, ctrl_lo_, ctrl_hi_);
   auto number = [&](const char* key, double fallback, double lo, double hi) {
-    const std::string name = std::string("locomotion_") + key;
-    const double v = s.param(name.c_str(), fallback);
-    auto text = [](double x) {
-      char buf[32];
-      std::snprintf(buf, sizeof buf, "%g", x);
-      return std::string(buf);
-    };
-    if (!(v >= lo && v <= hi))
-      fail("custom numeric '" + name + "' = " + text(v) + " must be in [" + text(lo) + ", " +
-           text(hi) + "]");
-    return v;
+    return locomotion_number(s, task, key, fallback, lo, hi);
   };
   auto whole = [&](const char* key, int fallback, int lo, int hi) {
-    const double v = number(key, fallback, lo, hi);
-    if (v != std::floor(v))
-      fail(std::string("custom numeric 'locomotion_") + key + "' must be a whole number");
-    return static_cast<int>(v);
+    return static_cast<int>(locomotion_number(s, task, key, fallback, lo, hi, true));
   };
   frame_skip_ = whole("frame_skip", spec_.frame_skip, 1, 1000);
   forward_weight_ = number("forward_reward_weight", spec_.forward_reward_weight, 0.0, 1e6);

@@ -13,5 +13,6 @@ std::unique_ptr<Task> make_half_cheetah_task(std::shared_ptr<const Scene> scene)
 std::unique_ptr<Task> make_hopper_task(std::shared_ptr<const Scene> scene);
 std::unique_ptr<Task> make_walker2d_task(std::shared_ptr<const Scene> scene);
 std::unique_ptr<Task> make_swimmer_task(std::shared_ptr<const Scene> scene);
+std::unique_ptr<Task> make_reacher_task(std::shared_ptr<const Scene> scene);  // reacher.cc
 
 }  // namespace superl
