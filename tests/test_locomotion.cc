@@ -471,3 +471,100 @@ TEST_CASE("reacher: observation, reward after (v5) or before (v4) the step, 50 s
   CHECK(arm.var() == Approx(0.01 / 3).epsilon(0.06));
   CHECK(r2.mean() == Approx(0.5).margin(0.02));
 }
+
+TEST_CASE("ant: masses by hand; observation qpos[2:], qvel and (v5) the bodies' clipped forces; "
+          "reward alive + forward (torso xpos) - 0.5 |a|^2 - 5e-4 |forces|^2; healthy inclusive",
+          "[locomotion]") {
+  test::TempRoot tmp;
+  const std::string v4 =
+      test::edited_scene("ant", {{"locomotion_version", "4"}}, tmp.path + "/ant_v4.xml");
+  for (const bool four : {false, true}) {
+    LoadedTask loaded = four ? load_task("ant", v4) : load_task("ant");
+    Task& task = *loaded.task;
+    const TaskInfo& info = task.info();
+    const mjModel* m = task.model();
+    mjData* d = task.data();
+    INFO("v" << (four ? 4 : 5));
+    CHECK(m->nq == 15);
+    CHECK(m->nv == 14);
+    CHECK(m->nu == 8);
+    CHECK(m->nbody == 14);
+    CHECK(info.nobs == (four ? 27 : 105));
+    CHECK(info.control_dt == Approx(0.05));
+    CHECK(m->opt.integrator == mjINT_RK4);
+    CHECK(info.action_names == std::vector<std::string>({"hip_4", "ankle_4", "hip_1", "ankle_1",
+                                                         "hip_2", "ankle_2", "hip_3", "ankle_3"}));
+    CHECK(info.obs_names[0] == "root_2_pos");  // the torso's height: x and y are left out
+    CHECK(m->body_mass[1] == Approx(5.0 * 4.0 / 3.0 * M_PI * std::pow(0.25, 3)).epsilon(1e-9));
+    const double hip = std::sqrt(0.08), foot = std::sqrt(0.32), r = 0.08;
+    auto capsule = [&](double length) {
+      return 5.0 * (M_PI * r * r * length + 4.0 / 3.0 * M_PI * r * r * r);
+    };
+    for (const char* leg : {"front_left_leg", "front_right_leg", "back_leg", "right_back_leg"})
+      CHECK(m->body_mass[mj_name2id(m, mjOBJ_BODY, leg)] == Approx(capsule(hip)).epsilon(1e-9));
+    CHECK(m->body_mass[4] == Approx(capsule(foot)).epsilon(1e-9));  // the first ankle body
+    const int torso = mj_name2id(m, mjOBJ_BODY, "torso");
+    Rng episode(6, Stream::kEpisode, 0), actions(6, Stream::kTest);
+    std::vector<float> obs(info.nobs);
+    int episodes = 0, falls = 0;
+    bool touched = false;
+    task.reset(episode);
+    task.observe(obs.data());
+    if (!four)
+      for (int i = 27; i < 105; ++i) CHECK(obs[i] == 0.0f);  // no forces before a step
+    for (int t = 0; t < 6000 && episodes < 4; ++t) {
+      float a[8];
+      for (float& v : a) v = static_cast<float>(actions.uniform(-1.2, 1.2));
+      const double x0 = d->xpos[3 * torso];
+      const StepResult res = task.step(Action::continuous(a));
+      double contact = 0.0;
+      for (int i = 0; i < 6 * m->nbody; ++i) {
+        const double f = std::clamp(d->cfrc_ext[i], -1.0, 1.0);
+        contact += f * f;
+      }
+      const bool healthy = d->qpos[2] >= 0.2 && d->qpos[2] <= 1.0;
+      const double alive = healthy || four ? 1.0 : 0.0;
+      INFO("step " << task.steps());
+      REQUIRE(res.reward == Approx(alive + (d->xpos[3 * torso] - x0) / 0.05 -
+                                   0.5 * clipped_squares(a, 8) - (four ? 0.0 : 5e-4 * contact))
+                                .margin(1e-9));
+      REQUIRE((res.terminal == Terminal::kCollision) == !healthy);
+      task.observe(obs.data());
+      for (int i = 2; i < m->nq; ++i) REQUIRE(obs[i - 2] == static_cast<float>(d->qpos[i]));
+      for (int i = 0; i < m->nv; ++i) REQUIRE(obs[13 + i] == static_cast<float>(d->qvel[i]));
+      if (!four)
+        for (int i = 0; i < 78; ++i) {
+          REQUIRE(obs[27 + i] == static_cast<float>(std::clamp(d->cfrc_ext[6 + i], -1.0, 1.0)));
+          touched = touched || obs[27 + i] != 0.0f;
+        }
+      if (res.terminal != Terminal::kNone) {
+        falls += res.terminal == Terminal::kCollision;
+        ++episodes;
+        episode = Rng(6, Stream::kEpisode, episodes);
+        task.reset(episode);
+      }
+    }
+    CHECK(episodes >= 1);
+    if (!four) CHECK(touched);  // the feet meet the floor: forces are observed
+  }
+  // resets: U(-0.1, 0.1) on every qpos entry and 0.1 N(0, 1) on every qvel entry; the
+  // quaternion gets its noise too, and MuJoCo 2.2's mj_forward then normalises it in qpos
+  LoadedTask loaded = load_task("ant");
+  const mjModel* m = loaded.task->model();
+  mjData* d = loaded.task->data();
+  Moments q, v;
+  for (int e = 0; e < 400; ++e) {
+    Rng episode(8, Stream::kEpisode, e);
+    loaded.task->reset(episode);
+    for (int i = 0; i < m->nq; ++i)
+      if (i < 3 || i > 6) q.add(d->qpos[i] - m->qpos0[i]);
+    REQUIRE(std::hypot(std::hypot(d->qpos[3], d->qpos[4]), std::hypot(d->qpos[5], d->qpos[6])) ==
+            Approx(1.0).margin(1e-12));
+    REQUIRE(std::abs(d->qpos[4]) < 0.12);
+    for (int i = 0; i < m->nv; ++i) v.add(d->qvel[i]);
+  }
+  CHECK((q.lo >= -0.1 && q.hi <= 0.1));
+  CHECK(q.var() == Approx(0.01 / 3).epsilon(0.06));
+  CHECK(v.var() == Approx(0.01).epsilon(0.06));
+  CHECK(v.hi > 0.25);  // a normal's tail, not a uniform's
+}

@@ -86,7 +86,7 @@ const std::vector<TaskSpec>& task_specs() {
        [](std::shared_ptr<const Scene> s) { return make_aquatic_task(std::move(s)); }, 1500, 0.95,
        {}},
       // return thresholds: gymnasium's reward_threshold where it registers one (HalfCheetah
-      // 4800, Hopper 3800, Swimmer 360, Reacher -3.75); Walker2d has none: 4000, about what the off-policy learners reach
+      // 4800, Hopper 3800, Swimmer 360, Reacher -3.75, Ant 6000); Walker2d has none: 4000, about what the off-policy learners reach
       // in 1M steps (TD3's paper: 4682). Random returns: uniform actions in [-1, 1], measured
       // (tests/test_locomotion.cc checks them)
       locomotion("half_cheetah", "half_cheetah.xml",
@@ -107,6 +107,11 @@ const std::vector<TaskSpec>& task_specs() {
                  "gymnasium's Swimmer-v5 (= v4): three links in a viscous fluid, 2 motors; "
                  "reward: forward velocity minus control cost",
                  make_swimmer_task, 360.0, 0.9),
+      locomotion("ant", "ant.xml",
+                 "gymnasium's Ant-v5 (v4: locomotion_version 4): a four-legged body on a free "
+                 "joint, 8 motors; reward: alive bonus, forward velocity, control and contact "
+                 "costs; ends when its torso leaves heights 0.2 to 1 m",
+                 make_ant_task, 6000.0, -65.7),
       locomotion("reacher", "reacher.xml",
                  "gymnasium's Reacher-v5 (v4: locomotion_version 4): a two-link arm reaches for a "
                  "target, 2 motors, 50 steps; reward: minus the distance and the control cost",

@@ -39,6 +39,24 @@
 //                x = qpos[0] (slider1), dt = 4 * 0.01 s (RK4)
 //   termination  none; truncated after 1000 steps
 //   reset        qpos = qpos0 + U(-0.1, 0.1), qvel = U(-0.1, 0.1) per entry (both uniform)
+//
+// Ant (ant_v5.py; v4, ant_v4.py with its default use_contact_forces=False, with the scene numeric
+// locomotion_version 4):
+//   observation  qpos[2:] (the free joint's x and y left out; its quaternion as it is), qvel,
+//                then clip(cfrc_ext[1:], -1, 1), the 6 external force entries of every body but
+//                the world (MuJoCo's order: torque, then force): 13 + 14 + 78 = 105 values; v4
+//                without the forces: 27
+//   reward       healthy_reward (1) while healthy + forward_reward_weight (1) * dx / dt, x the
+//                torso's xpos (a physics step behind qpos, as gymnasium reads it), dt = 5 * 0.01
+//                s (RK4), - ctrl_cost_weight (0.5) * sum(action^2) - contact_cost_weight (5e-4) *
+//                sum(clip(cfrc_ext, -1, 1)^2) over all bodies; v4 has no contact cost and pays
+//                the healthy reward on the terminating step too
+//   healthy      every qpos and qvel entry finite and 0.2 <= qpos[2] (the torso's height) <= 1.0,
+//                inclusive; the episode ends when it is not
+//   episode      1000 steps, then a truncation
+//   reset        qpos = qpos0 + U(-0.1, 0.1) per entry (the quaternion too; gymnasium does not
+//                renormalise it, MuJoCo 2.2's mj_forward does, in qpos: the first observation
+//                of an episode holds a unit quaternion here), qvel = 0.1 * N(0, 1) per entry
 #include "sim/tasks/locomotion/locomotion.h"
 
 #include <algorithm>
@@ -61,45 +79,113 @@ enum class Noise {
   kNormal,   // s * N(0, 1)
 };
 
-// an open interval (lo, hi); `on` false: no check
+// an interval: open (lo, hi), or closed [lo, hi]; `on` false: no check
 struct Range {
   bool on = false;
   double lo = 0.0, hi = 0.0;
-  bool inside(double x) const { return !on || (x > lo && x < hi); }
+  bool closed = false;
+  bool inside(double x) const {
+    return !on || (closed ? (x >= lo && x <= hi) : (x > lo && x < hi));
+  }
 };
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct LocomotionSpec {
-  const char* name;
-  // the slide joints whose positions are the body's place, left out of the observation: x (the
-  // model's first degree of freedom, the forward position) and, for a body that moves in the
-  // plane (Swimmer), y (its second); null: a planar body with x alone
-  const char* root_x;
-  const char* root_y;
+  const char* name = "";
+  // the joints whose positions are the body's place, left out of the observation: a slide
+  // along x (the model's first degree of freedom, the forward position) and, for a body that
+  // moves in the plane (Swimmer), one along y (its second); or a free joint (Ant), whose x and
+  // y are left out
+  const char* root_x = "rootx";
+  const char* root_y = nullptr;
+  const char* root_free = nullptr;
   // gymnasium's defaults, each a scene numeric `locomotion_<key>` may override
-  int frame_skip;
-  double forward_reward_weight, ctrl_cost_weight, reset_noise_scale;
-  int max_steps;
-  Noise qpos_noise, qvel_noise;
-  double velocity_clip;  // |qvel| entries in the observation clipped to this; 0: none
+  int frame_skip = 1;
+  double forward_reward_weight = 1.0, ctrl_cost_weight = 0.0, reset_noise_scale = 0.0;
+  int max_steps = 1000;
+  Noise qpos_noise = Noise::kUniform, qvel_noise = Noise::kUniform;
+  double velocity_clip = 0.0;  // |qvel| entries in the observation clipped to this; 0: none
   // health (gymnasium's is_healthy): the paid reward while healthy, and the ranges; a task
   // with no range on never ends before its truncation
-  double healthy_reward;
-  Range healthy_z;      // qpos[1]
-  Range healthy_angle;  // qpos[2]
-  Range healthy_state;  // every entry of qpos[2:] and qvel
+  double healthy_reward = 0.0;
+  Range healthy_z;            // qpos[z_index], the torso's height
+  int z_index = 1;
+  Range healthy_angle;        // qpos[2], the torso's pitch (planar bodies)
+  Range healthy_state;        // every entry of qpos[2:] and qvel
+  bool healthy_finite = false;  // every entry of qpos and qvel finite (Ant)
+  // the forward velocity from the torso's place (xpos, Ant; a physics step behind qpos, as
+  // gymnasium reads it), else from qpos[0]
+  bool forward_from_xpos = false;
+  // > 0: the bodies' external forces (cfrc_ext, clipped to +-1) are observed and charged
+  // this weight per squared entry (Ant-v5; v4 neither observes nor charges them)
+  double contact_cost_weight = 0.0;
 };
 
-const LocomotionSpec kHalfCheetah = {"half_cheetah", "rootx", nullptr, 5, 1.0, 0.1, 0.1, 1000, Noise::kUniform,
-                                     Noise::kNormal, 0.0, 0.0, {}, {}, {}};
-const LocomotionSpec kHopper = {"hopper", "rootx", nullptr, 4, 1.0, 1e-3, 5e-3, 1000, Noise::kUniform,
-                                Noise::kUniform, 10.0, 1.0, {true, 0.7, kInf},
-                                {true, -0.2, 0.2}, {true, -100.0, 100.0}};
-const LocomotionSpec kWalker2d = {"walker2d", "rootx", nullptr, 4, 1.0, 1e-3, 5e-3, 1000, Noise::kUniform,
-                                  Noise::kUniform, 10.0, 1.0, {true, 0.8, 2.0},
-                                  {true, -1.0, 1.0}, {}};
-const LocomotionSpec kSwimmer = {"swimmer", "slider1", "slider2", 4, 1.0, 1e-4, 0.1, 1000,
-                                 Noise::kUniform, Noise::kUniform, 0.0, 0.0, {}, {}, {}};
+LocomotionSpec half_cheetah_spec() {
+  LocomotionSpec s;
+  s.name = "half_cheetah";
+  s.frame_skip = 5;
+  s.ctrl_cost_weight = 0.1;
+  s.reset_noise_scale = 0.1;
+  s.qvel_noise = Noise::kNormal;
+  return s;
+}
+
+LocomotionSpec hopper_spec() {
+  LocomotionSpec s;
+  s.name = "hopper";
+  s.frame_skip = 4;
+  s.ctrl_cost_weight = 1e-3;
+  s.reset_noise_scale = 5e-3;
+  s.velocity_clip = 10.0;
+  s.healthy_reward = 1.0;
+  s.healthy_z = {true, 0.7, kInf};
+  s.healthy_angle = {true, -0.2, 0.2};
+  s.healthy_state = {true, -100.0, 100.0};
+  return s;
+}
+
+LocomotionSpec walker2d_spec() {
+  LocomotionSpec s;
+  s.name = "walker2d";
+  s.frame_skip = 4;
+  s.ctrl_cost_weight = 1e-3;
+  s.reset_noise_scale = 5e-3;
+  s.velocity_clip = 10.0;
+  s.healthy_reward = 1.0;
+  s.healthy_z = {true, 0.8, 2.0};
+  s.healthy_angle = {true, -1.0, 1.0};
+  return s;
+}
+
+LocomotionSpec swimmer_spec() {
+  LocomotionSpec s;
+  s.name = "swimmer";
+  s.root_x = "slider1";
+  s.root_y = "slider2";
+  s.frame_skip = 4;
+  s.ctrl_cost_weight = 1e-4;
+  s.reset_noise_scale = 0.1;
+  return s;
+}
+
+LocomotionSpec ant_spec() {
+  LocomotionSpec s;
+  s.name = "ant";
+  s.root_x = nullptr;
+  s.root_free = "root";
+  s.frame_skip = 5;
+  s.ctrl_cost_weight = 0.5;
+  s.reset_noise_scale = 0.1;
+  s.qvel_noise = Noise::kNormal;
+  s.healthy_reward = 1.0;
+  s.healthy_z = {true, 0.2, 1.0, true};
+  s.z_index = 2;
+  s.healthy_finite = true;
+  s.forward_from_xpos = true;
+  s.contact_cost_weight = 5e-4;
+  return s;
+}
 
 class LocomotionTask final : public Task {
  public:
@@ -145,6 +231,8 @@ class LocomotionTask final : public Task {
   int frame_skip_ = 1;
   double forward_weight_ = 1.0, ctrl_weight_ = 0.0, noise_scale_ = 0.0, healthy_reward_ = 0.0;
   int version_ = 5;  // gymnasium's v5, or v4 (the healthy reward on the terminating step)
+  bool contacts_ = false;       // the bodies' external forces observed (Ant-v5)
+  double contact_weight_ = 0.0;  // and charged per squared clipped entry
   bool healthy() const;
   std::vector<double> ctrl_lo_, ctrl_hi_;  // (nu) each motor's ctrlrange
   int steps_ = 0;
@@ -156,15 +244,22 @@ LocomotionTask::LocomotionTask(const LocomotionSpec& spec, std::shared_ptr<const
   const Scene& s = *scene_;
   const std::string task = spec_.name;
   // the root: a slide joint along x whose qpos is the first, the forward position (and one
-  // along y, the second, for a body moving in the plane)
-  const char* roots[2] = {spec_.root_x, spec_.root_y};
-  for (int k = 0; k < 2 && roots[k]; ++k) {
-    const int j = s.require(mjOBJ_JOINT, roots[k], task);
-    if (m_->jnt_type[j] != mjJNT_SLIDE || m_->jnt_qposadr[j] != k)
-      fail(std::string("joint '") + roots[k] + "' must be a slide joint and the model's " +
-           (k == 0 ? "first" : "second") + " degree of freedom");
+  // along y, the second, for a body moving in the plane), or a free joint, the first
+  if (spec_.root_free) {
+    const int j = s.require(mjOBJ_JOINT, spec_.root_free, task);
+    if (m_->jnt_type[j] != mjJNT_FREE || m_->jnt_qposadr[j] != 0)
+      fail(std::string("joint '") + spec_.root_free + "' must be a free joint, the model's first");
+    skip_ = 2;
+  } else {
+    const char* roots[2] = {spec_.root_x, spec_.root_y};
+    for (int k = 0; k < 2 && roots[k]; ++k) {
+      const int j = s.require(mjOBJ_JOINT, roots[k], task);
+      if (m_->jnt_type[j] != mjJNT_SLIDE || m_->jnt_qposadr[j] != k)
+        fail(std::string("joint '") + roots[k] + "' must be a slide joint and the model's " +
+             (k == 0 ? "first" : "second") + " degree of freedom");
+    }
+    skip_ = spec_.root_y ? 2 : 1;
   }
-  skip_ = spec_.root_y ? 2 : 1;
   torso_ = s.require(mjOBJ_BODY, "torso", task);
   motor_ranges(s, task, ctrl_lo_, ctrl_hi_);
   auto number = [&](const char* key, double fallback, double lo, double hi) {
@@ -180,29 +275,43 @@ LocomotionTask::LocomotionTask(const LocomotionSpec& spec, std::shared_ptr<const
   const int max_steps = whole("max_steps", spec_.max_steps, 1, 1000000);
   healthy_reward_ = number("healthy_reward", spec_.healthy_reward, -1e6, 1e6);
   version_ = whole("version", 5, 4, 5);
+  // Ant-v5 observes and charges the bodies' external forces, v4 neither
+  contact_weight_ = version_ == 5 ? number("contact_cost_weight", spec_.contact_cost_weight, 0.0, 1e6)
+                                  : 0.0;
+  contacts_ = version_ == 5 && spec_.contact_cost_weight > 0.0;
 
   info_.name = task;
-  info_.nobs = m_->nq - skip_ + m_->nv;
+  info_.nobs = m_->nq - skip_ + m_->nv + (contacts_ ? 6 * (m_->nbody - 1) : 0);
   info_.nact = m_->nu;
   info_.discrete = false;
   info_.obs_low.assign(info_.nobs, -std::numeric_limits<float>::infinity());
   info_.obs_high.assign(info_.nobs, std::numeric_limits<float>::infinity());
-  // names: each joint's position entries after rootx, then its velocity entries
-  auto joint_of = [&](int adr, bool velocity) {
-    for (int j = 0; j < m_->njnt; ++j) {
-      const int start = velocity ? m_->jnt_dofadr[j] : m_->jnt_qposadr[j];
-      const int next = j + 1 < m_->njnt ? (velocity ? m_->jnt_dofadr[j + 1] : m_->jnt_qposadr[j + 1])
-                                        : (velocity ? m_->nv : m_->nq);
-      if (adr >= start && adr < next) {
-        const char* n = mj_id2name(m_, mjOBJ_JOINT, j);
-        std::string base = n ? n : "joint" + std::to_string(j);
-        return next - start > 1 ? base + "_" + std::to_string(adr - start) : base;
-      }
+  // names: every joint's position entries (those after the root's place), then its velocity
+  // entries, "<joint>_<k>" where a joint has several (a free joint: 7 and 6); then the bodies'
+  // forces
+  std::vector<std::string> positions, velocities;
+  for (int j = 0; j < m_->njnt; ++j) {
+    const char* n = mj_id2name(m_, mjOBJ_JOINT, j);
+    const std::string base = n ? n : "joint" + std::to_string(j);
+    const int type = m_->jnt_type[j];
+    const int nq = type == mjJNT_FREE ? 7 : type == mjJNT_BALL ? 4 : 1;
+    const int nv = type == mjJNT_FREE ? 6 : type == mjJNT_BALL ? 3 : 1;
+    for (int k = 0; k < nq; ++k)
+      positions.push_back(base + (nq > 1 ? "_" + std::to_string(k) : "") + "_pos");
+    for (int k = 0; k < nv; ++k)
+      velocities.push_back(base + (nv > 1 ? "_" + std::to_string(k) : "") + "_vel");
+  }
+  SUPERL_CHECK(static_cast<int>(positions.size()) == m_->nq &&
+                   static_cast<int>(velocities.size()) == m_->nv,
+               "joint widths");
+  info_.obs_names.assign(positions.begin() + skip_, positions.end());
+  info_.obs_names.insert(info_.obs_names.end(), velocities.begin(), velocities.end());
+  if (contacts_)
+    for (int b = 1; b < m_->nbody; ++b) {
+      const char* n = mj_id2name(m_, mjOBJ_BODY, b);
+      const std::string base = n ? n : "body" + std::to_string(b);
+      for (int k = 0; k < 6; ++k) info_.obs_names.push_back(base + "_force_" + std::to_string(k));
     }
-    return std::string("q") + std::to_string(adr);
-  };
-  for (int i = skip_; i < m_->nq; ++i) info_.obs_names.push_back(joint_of(i, false) + "_pos");
-  for (int i = 0; i < m_->nv; ++i) info_.obs_names.push_back(joint_of(i, true) + "_vel");
   // an unnamed motor (the standard Hopper's) is named after its joint
   for (int a = 0; a < m_->nu; ++a) {
     const char* n = mj_id2name(m_, mjOBJ_ACTUATOR, a);
@@ -247,6 +356,11 @@ void LocomotionTask::observe(float* obs) const {
     const double v = d->qvel[i];
     obs[k++] = static_cast<float>(clip > 0.0 ? std::clamp(v, -clip, clip) : v);
   }
+  // the bodies' external forces but the world's, clipped to +-1 (zero until a step's
+  // mj_rnePostConstraint: a reset's mj_forward leaves mj_resetData's zeros)
+  if (contacts_)
+    for (int i = 6; i < 6 * m_->nbody; ++i)
+      obs[k++] = static_cast<float>(std::clamp(d->cfrc_ext[i], -1.0, 1.0));
 }
 
 StepResult LocomotionTask::step(const Action& action) {
@@ -261,7 +375,9 @@ StepResult LocomotionTask::step(const Action& action) {
     ctrl_cost += d->ctrl[a] * d->ctrl[a];
   }
   ctrl_cost *= ctrl_weight_;
-  const double x_before = d->qpos[0];
+  // the forward position: qpos[0], or the torso's place (a physics step behind qpos)
+  auto forward = [&] { return spec_.forward_from_xpos ? d->xpos[3 * torso_] : d->qpos[0]; };
+  const double x_before = forward();
   bool diverged = false;
   for (int s = 0; s < frame_skip_ && !diverged; ++s) {
     mj_step(m_, d);
@@ -276,12 +392,21 @@ StepResult LocomotionTask::step(const Action& action) {
     return r;
   }
   mj_rnePostConstraint(m_, d);
-  const double velocity = (d->qpos[0] - x_before) / info_.control_dt;
+  const double velocity = (forward() - x_before) / info_.control_dt;
   const bool ok = healthy();
   // v4 paid the healthy reward whenever an unhealthy state ends the episode, so also on the
   // terminating step
   const double survive = ok || version_ == 4 ? healthy_reward_ : 0.0;
-  r.reward = survive + forward_weight_ * velocity - ctrl_cost;
+  // Ant-v5's contact cost: every body's clipped external force, the world's (0) included
+  double contact_cost = 0.0;
+  if (contacts_) {
+    for (int i = 0; i < 6 * m_->nbody; ++i) {
+      const double f = std::clamp(d->cfrc_ext[i], -1.0, 1.0);
+      contact_cost += f * f;
+    }
+    contact_cost *= contact_weight_;
+  }
+  r.reward = survive + forward_weight_ * velocity - ctrl_cost - contact_cost;
   r.dense_reward = r.reward;
   if (!ok) r.terminal = Terminal::kCollision;  // a fall: a terminal state
   else if (steps_ >= info_.max_steps) r.terminal = Terminal::kTimeout;
@@ -290,7 +415,14 @@ StepResult LocomotionTask::step(const Action& action) {
 
 bool LocomotionTask::healthy() const {
   const mjData* d = data_.get();
-  if (!spec_.healthy_z.inside(d->qpos[1]) || !spec_.healthy_angle.inside(d->qpos[2])) return false;
+  if (spec_.healthy_finite) {
+    for (int i = 0; i < m_->nq; ++i)
+      if (!std::isfinite(d->qpos[i])) return false;
+    for (int i = 0; i < m_->nv; ++i)
+      if (!std::isfinite(d->qvel[i])) return false;
+  }
+  if (!spec_.healthy_z.inside(d->qpos[spec_.z_index]) || !spec_.healthy_angle.inside(d->qpos[2]))
+    return false;
   if (spec_.healthy_state.on) {
     for (int i = 2; i < m_->nq; ++i)
       if (!spec_.healthy_state.inside(d->qpos[i])) return false;
@@ -314,19 +446,23 @@ void LocomotionTask::load_state(Reader& r) {
 }  // namespace
 
 std::unique_ptr<Task> make_half_cheetah_task(std::shared_ptr<const Scene> scene) {
-  return std::unique_ptr<Task>(new LocomotionTask(kHalfCheetah, std::move(scene)));
+  return std::unique_ptr<Task>(new LocomotionTask(half_cheetah_spec(), std::move(scene)));
 }
 
 std::unique_ptr<Task> make_hopper_task(std::shared_ptr<const Scene> scene) {
-  return std::unique_ptr<Task>(new LocomotionTask(kHopper, std::move(scene)));
+  return std::unique_ptr<Task>(new LocomotionTask(hopper_spec(), std::move(scene)));
 }
 
 std::unique_ptr<Task> make_walker2d_task(std::shared_ptr<const Scene> scene) {
-  return std::unique_ptr<Task>(new LocomotionTask(kWalker2d, std::move(scene)));
+  return std::unique_ptr<Task>(new LocomotionTask(walker2d_spec(), std::move(scene)));
 }
 
 std::unique_ptr<Task> make_swimmer_task(std::shared_ptr<const Scene> scene) {
-  return std::unique_ptr<Task>(new LocomotionTask(kSwimmer, std::move(scene)));
+  return std::unique_ptr<Task>(new LocomotionTask(swimmer_spec(), std::move(scene)));
+}
+
+std::unique_ptr<Task> make_ant_task(std::shared_ptr<const Scene> scene) {
+  return std::unique_ptr<Task>(new LocomotionTask(ant_spec(), std::move(scene)));
 }
 
 }  // namespace superl

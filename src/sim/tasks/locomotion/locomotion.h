@@ -13,6 +13,7 @@ std::unique_ptr<Task> make_half_cheetah_task(std::shared_ptr<const Scene> scene)
 std::unique_ptr<Task> make_hopper_task(std::shared_ptr<const Scene> scene);
 std::unique_ptr<Task> make_walker2d_task(std::shared_ptr<const Scene> scene);
 std::unique_ptr<Task> make_swimmer_task(std::shared_ptr<const Scene> scene);
+std::unique_ptr<Task> make_ant_task(std::shared_ptr<const Scene> scene);
 std::unique_ptr<Task> make_reacher_task(std::shared_ptr<const Scene> scene);  // reacher.cc
 
 }  // namespace superl
