@@ -64,7 +64,7 @@
              damping="0" stiffness="0" limited="false"/>
       <joint name="rooty" type="hinge" axis="0 1 0" pos="0 0 0" armature="0" damping="0"
              stiffness="0" limited="false"/>
-      <geom name="torso_geom" type="capsule" fromto="0 0 -0.2 0 0 0.2" size="0.05"
+      <geom name="torso_geom" type="capsule" fromto="0 0 0.2 0 0 -0.2" size="0.05"
             friction="0.9" material="body"/>
       <body name="thigh" pos="0 0 -0.2">
         <joint name="thigh_joint" type="hinge" axis="0 -1 0" pos="0 0 0" range="-150 0"/>

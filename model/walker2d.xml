@@ -11,6 +11,10 @@
      Where this file differs from the reference model, none of it physics:
        - the capsules are given by fromto, the reference's by pos, size and quat: the same
          segments, so the same masses and inertias;
+       - its figures in round numbers: the reference writes some as the doubles its coordinate
+         conversion left (0.19999999999999996 for 0.2, 0.70000000000000007 for 0.7, ...), one
+         bit apart. The compiled models differ only there, so long episodes drift apart in
+         rounding (rounding the reference's figures gives this file's episodes exactly);
        - the floor is drawn 2 km wide (a plane collides everywhere, whatever its size);
        - materials, colours, the light and the camera's look are our own (rendering only);
        - <compiler autolimits="true"/>, which MuJoCo 2.2 wants; the limited joints still say
@@ -64,7 +68,7 @@
              damping="0" stiffness="0" limited="false"/>
       <joint name="rooty" type="hinge" axis="0 1 0" pos="0 0 0" armature="0" damping="0"
              stiffness="0" limited="false"/>
-      <geom name="torso_geom" type="capsule" fromto="0 0 -0.2 0 0 0.2" size="0.05"
+      <geom name="torso_geom" type="capsule" fromto="0 0 0.2 0 0 -0.2" size="0.05"
             friction="0.9" material="body"/>
       <body name="thigh" pos="0 0 -0.2">
         <joint name="thigh_joint" type="hinge" axis="0 -1 0" pos="0 0 0" range="-150 0"/>

@@ -64,7 +64,7 @@ int cmd_list() {
   for (const auto& spec : task_specs()) {
     auto loaded = load_task(spec.name);
     const TaskInfo& info = loaded.task->info();
-    std::printf("  %-*s obs %2d  act %d %-10s  %s\n", width, spec.name.c_str(), info.nobs,
+    std::printf("  %-*s obs %3d  act %d %-10s  %s\n", width, spec.name.c_str(), info.nobs,
                 info.nact, info.discrete ? "discrete" : "continuous", spec.description.c_str());
   }
   std::printf("algorithms:\n");
