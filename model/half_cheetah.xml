@@ -53,7 +53,8 @@
 
   <worldbody>
     <light name="sun" directional="true" pos="0 0 5" dir="-0.3 0.2 -1" diffuse="0.6 0.6 0.6"/>
-    <geom name="floor" type="plane" size="1000 1000 40" conaffinity="1" condim="3" material="ground"/>
+    <geom name="floor" type="plane" size="1000 1000 40" conaffinity="1" condim="3"
+          material="ground"/>
     <body name="torso" pos="0 0 0.7">
       <camera name="track" mode="trackcom" pos="0 -3 0.3" xyaxes="1 0 0 0 0 1"/>
       <joint name="rootx" type="slide" axis="1 0 0" pos="0 0 0" armature="0" damping="0"

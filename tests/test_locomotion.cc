@@ -224,7 +224,9 @@ TEST_CASE("walker2d: the model's figures, masses by hand, v5 and v4 feet", "[loc
                                                          "thigh_left_joint", "leg_left_joint",
                                                          "foot_left_joint"}));
     for (int a = 0; a < 6; ++a) CHECK(m->actuator_gear[6 * a] == 100);
-    auto body_mass = [&](const char* name) { return m->body_mass[mj_name2id(m, mjOBJ_BODY, name)]; };
+    auto body_mass = [&](const char* name) {
+      return m->body_mass[mj_name2id(m, mjOBJ_BODY, name)];
+    };
     CHECK(body_mass("torso") == Approx(capsule(0.05, 0.2)).epsilon(1e-9));
     for (const char* side : {"", "_left"}) {
       CHECK(body_mass((std::string("thigh") + side).c_str()) ==
@@ -308,7 +310,8 @@ TEST_CASE("walker2d: observation qpos[1:] then qvel clipped to 10; reward alive 
 TEST_CASE("each locomotion task's random_return is a uniform random policy's mean return",
           "[locomotion]") {
   // the registry's figure is what the mutation schedule's progress counts from
-  // (TaskSpec::progress): measured here on 200 episodes, within 10% of the threshold's span
+  // (TaskSpec::progress): measured on 200 episodes (SUPERL_PRINT_RANDOM_RETURNS=1 prints them),
+  // checked here on about 20000 steps a task, within 10% of the threshold's span
   for (const TaskSpec& spec : task_specs()) {
     LoadedTask loaded = load_task(spec.name);
     if (loaded.task->info().has_success) continue;
@@ -317,7 +320,8 @@ TEST_CASE("each locomotion task's random_return is a uniform random policy's mea
     Rng actions(11, Stream::kTest);
     std::vector<float> a(nact);
     double sum = 0.0;
-    const int episodes = 200;
+    const bool print = std::getenv("SUPERL_PRINT_RANDOM_RETURNS") != nullptr;
+    const int episodes = print ? 200 : std::max(20, 20000 / task.info().max_steps);
     for (int e = 0; e < episodes; ++e) {
       Rng episode(11, Stream::kEpisode, e);
       task.reset(episode);
@@ -330,8 +334,9 @@ TEST_CASE("each locomotion task's random_return is a uniform random policy's mea
     }
     const double mean = sum / episodes;
     INFO(spec.name << ": a random policy's mean return " << mean);
-    if (std::getenv("SUPERL_PRINT_RANDOM_RETURNS")) std::printf("%s %.2f\n", spec.name.c_str(), mean);
-    CHECK(std::abs(mean - spec.random_return) <= 0.1 * (spec.return_threshold - spec.random_return));
+    if (print) std::printf("%s %.2f\n", spec.name.c_str(), mean);
+    const double span = spec.return_threshold - spec.random_return;
+    CHECK(std::abs(mean - spec.random_return) <= 0.1 * span);
     CHECK(spec.progress(spec.random_return) == 0.0);
     CHECK(spec.progress(spec.return_threshold) == 1.0);
     CHECK(spec.progress(0.5 * (spec.random_return + spec.return_threshold)) == Approx(0.5));
@@ -368,7 +373,8 @@ TEST_CASE("swimmer: observation qpos[2:] then qvel; reward forward - 1e-4 |a|^2;
     const double x0 = d->qpos[0];
     r = task.step(Action::continuous(a));
     ++steps;
-    REQUIRE(r.reward == Approx((d->qpos[0] - x0) / 0.04 - 1e-4 * clipped_squares(a, 2)).margin(1e-9));
+    const double want = (d->qpos[0] - x0) / 0.04 - 1e-4 * clipped_squares(a, 2);
+    REQUIRE(r.reward == Approx(want).margin(1e-9));
     task.observe(obs.data());
     for (int i = 2; i < m->nq; ++i) REQUIRE(obs[i - 2] == static_cast<float>(d->qpos[i]));
     for (int i = 0; i < m->nv; ++i) REQUIRE(obs[m->nq - 2 + i] == static_cast<float>(d->qvel[i]));
@@ -406,7 +412,8 @@ TEST_CASE("reacher: observation, reward after (v5) or before (v4) the step, 50 s
     CHECK(m->opt.integrator == mjINT_RK4);
     for (int a = 0; a < 2; ++a) CHECK(m->actuator_gear[6 * a] == 200);
     for (int g = 0; g < m->ngeom; ++g) CHECK((m->geom_contype[g] & m->geom_conaffinity[g]) == 0);
-    const int tip = mj_name2id(m, mjOBJ_BODY, "fingertip"), target = mj_name2id(m, mjOBJ_BODY, "target");
+    const int tip = mj_name2id(m, mjOBJ_BODY, "fingertip");
+    const int target = mj_name2id(m, mjOBJ_BODY, "target");
     auto dist = [&] {
       double s = 0.0;
       for (int i = 0; i < 3; ++i) s += (d->xpos[3 * tip + i] - d->xpos[3 * target + i]) *

@@ -65,7 +65,8 @@ std::vector<std::vector<float>> drive(PpoLearner& learner, int episodes, int ste
     for (int t = 0; t < steps_each; ++t) {
       int index = 0;
       learner.act(obs.data(), act, &index, values.data());
-      for (int i = 0; i < n; ++i) next[i] = obs[i] + 0.5f * values[0] + 0.1f * static_cast<float>(env.normal());
+      for (int i = 0; i < n; ++i)
+        next[i] = obs[i] + 0.5f * values[0] + 0.1f * static_cast<float>(env.normal());
       Transition tr;
       tr.obs = obs.data();
       tr.values = values.data();
@@ -104,7 +105,8 @@ TEST_CASE("running statistics: gymnasium's update, by hand and on a long stream"
   const double delta = 4.0 - mean1;
   const double var1 = (1e-4 + 4.0 * 1e-4 / 1.0001) / 1.0001;
   CHECK(s.mean[0] == Approx(mean1 + delta / total).epsilon(1e-14));
-  CHECK(s.var[0] == Approx((var1 * 1.0001 + delta * delta * 1.0001 / total) / total).epsilon(1e-14));
+  const double var2 = (var1 * 1.0001 + delta * delta * 1.0001 / total) / total;
+  CHECK(s.var[0] == Approx(var2).epsilon(1e-14));
 
   // the sample mean and the population variance of a long stream
   RunningMeanStd long_run(1);
@@ -248,7 +250,8 @@ TEST_CASE("PPO normalises what the environment emits, once each, and freezes it 
   CHECK(learner.obs_normalizer() == before);
 }
 
-TEST_CASE("PPO's normalisers and annealed rate survive save and load exactly", "[normalizer][ppo]") {
+TEST_CASE("PPO's normalisers and annealed rate survive save and load exactly",
+          "[normalizer][ppo]") {
   const TaskInfo info = toy_info(2, 1);
   PpoConfig cfg = normalising_config();
   cfg.anneal_lr = true;
@@ -376,7 +379,8 @@ TEST_CASE("a locomotion run's policy carries its normaliser into eval and verify
   CHECK(ck.acts.back() == Activation::kLinear);  // the preset's linear mean
   // the run's eval and a bare checkpoint's both apply it
   for (const bool bare : {false, true}) {
-    LoadedPolicy lp = bare ? load_policy("eval", "", ckpt, "") : load_policy("eval", r.folder, "", "");
+    LoadedPolicy lp =
+        bare ? load_policy("eval", "", ckpt, "") : load_policy("eval", r.folder, "", "");
     REQUIRE(lp.policy->input_normalizer() != nullptr);
     CHECK(*lp.policy->input_normalizer() == *ck.normalizer);
     float obs[11];

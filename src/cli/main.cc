@@ -203,8 +203,9 @@ int main(int argc, char** argv) {
   render_cmd->add_option("--speed", render_flags.video.speed,
                          "simulated seconds per video second (default 1: real time)");
   render_cmd->add_option("--camera", render_flags.video.camera,
-                         "follow (keeps robot and target in view) or a camera of the scene (default: the "
-                         "task's, the torso-tracking 'track' on locomotion, else follow)");
+                         "follow (keeps robot and target in view) or a camera of the scene "
+                         "(default: the task's, the torso-tracking 'track' on locomotion, else "
+                         "follow)");
   render_cmd->add_flag("--hq", render_flags.video.high_quality,
                        "the scene's multisampling, shadows and reflections (about 3x slower)");
 

@@ -27,7 +27,8 @@ struct TrainFlags {
   bool no_lcm = false;
   // which flags the command line gave
   CLI::Option *task_opt = nullptr, *algo_opt = nullptr, *seed_opt = nullptr,
-              *episodes_opt = nullptr, *steps_opt = nullptr, *scene_opt = nullptr, *config_opt = nullptr,
+              *episodes_opt = nullptr, *steps_opt = nullptr, *scene_opt = nullptr,
+              *config_opt = nullptr,
               *set_opt = nullptr, *out_opt = nullptr, *lcm_opt = nullptr;
 };
 

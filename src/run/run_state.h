@@ -125,9 +125,9 @@ struct ResumeCheck {
 
 // the trainer section, format 3: task, algo, seed, the numerics version and the config values
 // (run_config_values) the run depends on, then the counters; from format 5 on the return
-// window, the best full window's mean return and the evaluation steps follow. Format 2 had a u64 hash of the
-// config.toml text where the numerics version and the values now are; its numbers are version
-// 1, which this superl does not resume.
+// window, the best full window's mean return and the evaluation steps follow. Format 2 had a
+// u64 hash of the config.toml text where the numerics version and the values now are; its
+// numbers are version 1, which this superl does not resume.
 std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,
                          const PopulationStrategy* strategy, const Task& task,
                          const Learner* learner);

@@ -94,7 +94,8 @@ class Trainer {
   // a task without success its substitute, the progress of their mean return to the task's
   // threshold (TaskSpec::progress)
   double schedule_rate() const {
-    return loaded_.task->info().has_success ? st_.window.rate() : spec_.progress(st_.returns.mean());
+    return loaded_.task->info().has_success ? st_.window.rate()
+                                            : spec_.progress(st_.returns.mean());
   }
   EpisodeRecord play(int episode);
   EpisodeRecord count(int episode, const EpisodeStats& played);
@@ -547,9 +548,10 @@ TrainResult Trainer::finish() {
   if (!opt_.quiet)
     log_line("done: " + std::to_string(r.episodes) + " episodes, " +
              (loaded_.task->info().has_success
-                  ? "success rate " + std::to_string(100.0 * r.final_success_rate).substr(0, 5) + "%"
-                  : std::to_string(r.env_steps) + " steps, return " + short_number(r.final_return) +
-                        " (last 100 episodes)") +
+                  ? "success rate " +
+                        std::to_string(100.0 * r.final_success_rate).substr(0, 5) + "%"
+                  : std::to_string(r.env_steps) + " steps, return " +
+                        short_number(r.final_return) + " (last 100 episodes)") +
              ", " +
              format_duration(r.wall_seconds) +
              (!learner_   ? ", generations " + std::to_string(r.evaluations)

@@ -86,9 +86,9 @@ const std::vector<TaskSpec>& task_specs() {
        [](std::shared_ptr<const Scene> s) { return make_aquatic_task(std::move(s)); }, 1500, 0.95,
        {}},
       // return thresholds: gymnasium's reward_threshold where it registers one (HalfCheetah
-      // 4800, Hopper 3800, Swimmer 360, Reacher -3.75, Ant 6000); Walker2d has none: 4000, about what the off-policy learners reach
-      // in 1M steps (TD3's paper: 4682). Random returns: uniform actions in [-1, 1], measured
-      // (tests/test_locomotion.cc checks them)
+      // 4800, Hopper 3800, Swimmer 360, Reacher -3.75, Ant 6000); Walker2d has none: 4000,
+      // about what the off-policy learners reach in 1M steps (TD3's paper: 4682). Random
+      // returns: uniform actions in [-1, 1], measured (tests/test_locomotion.cc checks them)
       locomotion("half_cheetah", "half_cheetah.xml",
                  "gymnasium's HalfCheetah-v5 (= v4): a planar two-legged runner, 6 motors; "
                  "reward: forward velocity minus control cost",

@@ -63,7 +63,8 @@ class SupeRl : public PopulationStrategy {
   std::vector<std::string> columns() const override;
   // every `every` episodes, or each time the training steps pass a multiple of every_steps
   bool due(int episode, long steps_before, long steps_after) const override {
-    if (cfg_.every_steps > 0) return steps_after / cfg_.every_steps > steps_before / cfg_.every_steps;
+    if (cfg_.every_steps > 0)
+      return steps_after / cfg_.every_steps > steps_before / cfg_.every_steps;
     return episode % cfg_.every == 0;
   }
   GenerationReport generation(Learner* learner, const GenerationContext& context) override;

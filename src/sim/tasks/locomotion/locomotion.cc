@@ -276,8 +276,8 @@ LocomotionTask::LocomotionTask(const LocomotionSpec& spec, std::shared_ptr<const
   healthy_reward_ = number("healthy_reward", spec_.healthy_reward, -1e6, 1e6);
   version_ = whole("version", 5, 4, 5);
   // Ant-v5 observes and charges the bodies' external forces, v4 neither
-  contact_weight_ = version_ == 5 ? number("contact_cost_weight", spec_.contact_cost_weight, 0.0, 1e6)
-                                  : 0.0;
+  contact_weight_ =
+      version_ == 5 ? number("contact_cost_weight", spec_.contact_cost_weight, 0.0, 1e6) : 0.0;
   contacts_ = version_ == 5 && spec_.contact_cost_weight > 0.0;
 
   info_.name = task;

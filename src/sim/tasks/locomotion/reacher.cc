@@ -151,8 +151,9 @@ void ReacherTask::reset(Rng& rng) {
 double ReacherTask::distance() const {
   const double* tip = data_->xpos + 3 * fingertip_;
   const double* goal = data_->xpos + 3 * target_;
-  return std::sqrt((tip[0] - goal[0]) * (tip[0] - goal[0]) + (tip[1] - goal[1]) * (tip[1] - goal[1]) +
-                   (tip[2] - goal[2]) * (tip[2] - goal[2]));
+  double sum = 0.0;
+  for (int i = 0; i < 3; ++i) sum += (tip[i] - goal[i]) * (tip[i] - goal[i]);
+  return std::sqrt(sum);
 }
 
 void ReacherTask::observe(float* obs) const {
