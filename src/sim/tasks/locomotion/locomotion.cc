@@ -328,10 +328,7 @@ LocomotionTask::LocomotionTask(const LocomotionSpec& spec, std::shared_ptr<const
 }
 
 void LocomotionTask::restart() {
-  mjData* d = data_.get();
-  mj_resetData(m_, d);
-  mj_forward(m_, d);
-  clear_warnings(d);
+  restart_physics(m_, data_.get());
   steps_ = 0;
 }
 
@@ -366,32 +363,21 @@ void LocomotionTask::observe(float* obs) const {
 StepResult LocomotionTask::step(const Action& action) {
   SUPERL_CHECK(action.values != nullptr, "a locomotion task takes a continuous action");
   mjData* d = data_.get();
-  // the motors' commands: the action clipped to their ctrlrange (a non-finite entry is 0),
-  // and the control cost on what they get
-  double ctrl_cost = 0.0;
-  for (int a = 0; a < m_->nu; ++a) {
-    const double v = std::isfinite(action.values[a]) ? action.values[a] : 0.0;
-    d->ctrl[a] = std::clamp(v, ctrl_lo_[a], ctrl_hi_[a]);
-    ctrl_cost += d->ctrl[a] * d->ctrl[a];
-  }
-  ctrl_cost *= ctrl_weight_;
+  // the motors' commands: the action clipped to their ctrlrange, and the control cost on what
+  // they get
+  const double ctrl_cost =
+      ctrl_weight_ * command_motors(m_, d, action.values, ctrl_lo_, ctrl_hi_);
   // the forward position: qpos[0], or the torso's place (a physics step behind qpos)
   auto forward = [&] { return spec_.forward_from_xpos ? d->xpos[3 * torso_] : d->qpos[0]; };
   const double x_before = forward();
-  bool diverged = false;
-  for (int s = 0; s < frame_skip_ && !diverged; ++s) {
-    mj_step(m_, d);
-    ++physics_steps_;
-    diverged = sim_diverged(d);
-  }
+  const bool stepped = step_physics(m_, d, frame_skip_, physics_steps_);
   ++steps_;
   StepResult r;
-  if (diverged) {
+  if (!stepped) {
     r.terminal = Terminal::kDiverged;
     restart();
     return r;
   }
-  mj_rnePostConstraint(m_, d);
   const double velocity = (forward() - x_before) / info_.control_dt;
   const bool ok = healthy();
   // v4 paid the healthy reward whenever an unhealthy state ends the episode, so also on the
@@ -432,15 +418,10 @@ bool LocomotionTask::healthy() const {
   return true;
 }
 
-void LocomotionTask::save_state(Writer& w) const {
-  save_physics(w, m_, data_.get());
-  w.i32(steps_);
-}
+void LocomotionTask::save_state(Writer& w) const { save_episode(w, m_, data_.get(), steps_); }
 
 void LocomotionTask::load_state(Reader& r) {
-  load_physics(r, m_, data_.get());
-  steps_ = r.i32("episode steps");
-  if (steps_ < 0 || steps_ > info_.max_steps) r.fail("episode step count out of range");
+  steps_ = load_episode(r, m_, data_.get(), info_.max_steps);
 }
 
 }  // namespace

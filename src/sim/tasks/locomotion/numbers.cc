@@ -3,7 +3,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include <algorithm>
+
 #include "core/error.h"
+#include "core/serial.h"
 
 namespace superl {
 
@@ -41,6 +44,45 @@ void motor_ranges(const Scene& scene, const std::string& task, std::vector<doubl
     lo.push_back(m->actuator_ctrlrange[2 * a]);
     hi.push_back(m->actuator_ctrlrange[2 * a + 1]);
   }
+}
+
+double command_motors(const mjModel* m, mjData* d, const float* action,
+                      const std::vector<double>& lo, const std::vector<double>& hi) {
+  double squares = 0.0;
+  for (int a = 0; a < m->nu; ++a) {
+    const double v = std::isfinite(action[a]) ? action[a] : 0.0;
+    d->ctrl[a] = std::clamp(v, lo[a], hi[a]);
+    squares += d->ctrl[a] * d->ctrl[a];
+  }
+  return squares;
+}
+
+bool step_physics(const mjModel* m, mjData* d, int frame_skip, long& physics_steps) {
+  for (int s = 0; s < frame_skip; ++s) {
+    mj_step(m, d);
+    ++physics_steps;
+    if (sim_diverged(d)) return false;
+  }
+  mj_rnePostConstraint(m, d);
+  return true;
+}
+
+void restart_physics(const mjModel* m, mjData* d) {
+  mj_resetData(m, d);
+  mj_forward(m, d);
+  clear_warnings(d);
+}
+
+void save_episode(Writer& w, const mjModel* m, const mjData* d, int steps) {
+  save_physics(w, m, d);
+  w.i32(steps);
+}
+
+int load_episode(Reader& r, const mjModel* m, mjData* d, int max_steps) {
+  load_physics(r, m, d);
+  const int steps = r.i32("episode steps");
+  if (steps < 0 || steps > max_steps) r.fail("episode step count out of range");
+  return steps;
 }
 
 }  // namespace superl

@@ -123,10 +123,7 @@ ReacherTask::ReacherTask(std::shared_ptr<const Scene> scene)
 }
 
 void ReacherTask::restart() {
-  mjData* d = data_.get();
-  mj_resetData(m_, d);
-  mj_forward(m_, d);
-  clear_warnings(d);
+  restart_physics(m_, data_.get());
   steps_ = 0;
 }
 
@@ -171,28 +168,17 @@ void ReacherTask::observe(float* obs) const {
 StepResult ReacherTask::step(const Action& action) {
   SUPERL_CHECK(action.values != nullptr, "reacher takes a continuous action");
   mjData* d = data_.get();
-  double ctrl_cost = 0.0;
-  for (int a = 0; a < m_->nu; ++a) {
-    const double v = std::isfinite(action.values[a]) ? action.values[a] : 0.0;
-    d->ctrl[a] = std::clamp(v, ctrl_lo_[a], ctrl_hi_[a]);
-    ctrl_cost += d->ctrl[a] * d->ctrl[a];
-  }
+  const double ctrl_cost = command_motors(m_, d, action.values, ctrl_lo_, ctrl_hi_);
   // v4 charges the distance of the state the action was taken in
   const double before = distance();
-  bool diverged = false;
-  for (int s = 0; s < frame_skip_ && !diverged; ++s) {
-    mj_step(m_, d);
-    ++physics_steps_;
-    diverged = sim_diverged(d);
-  }
+  const bool stepped = step_physics(m_, d, frame_skip_, physics_steps_);
   ++steps_;
   StepResult r;
-  if (diverged) {
+  if (!stepped) {
     r.terminal = Terminal::kDiverged;
     restart();
     return r;
   }
-  mj_rnePostConstraint(m_, d);
   const double dist = version_ == 4 ? before : distance();
   r.reward = -dist_weight_ * dist - ctrl_weight_ * ctrl_cost;
   r.dense_reward = r.reward;
@@ -200,15 +186,10 @@ StepResult ReacherTask::step(const Action& action) {
   return r;
 }
 
-void ReacherTask::save_state(Writer& w) const {
-  save_physics(w, m_, data_.get());
-  w.i32(steps_);
-}
+void ReacherTask::save_state(Writer& w) const { save_episode(w, m_, data_.get(), steps_); }
 
 void ReacherTask::load_state(Reader& r) {
-  load_physics(r, m_, data_.get());
-  steps_ = r.i32("episode steps");
-  if (steps_ < 0 || steps_ > info_.max_steps) r.fail("episode step count out of range");
+  steps_ = load_episode(r, m_, data_.get(), info_.max_steps);
 }
 
 }  // namespace
