@@ -116,6 +116,16 @@ inline TrainOptions tiny_run(const std::string& task, const std::string& algo, i
   return opt;
 }
 
+// the run's config with each "key=value" of a comma-separated list set (every key must be one
+// the run reads)
+inline void set_keys(TrainOptions& opt, const std::string& list) {
+  Config cfg;
+  opt.config.bind(cfg);
+  std::stringstream ss(list);
+  for (std::string kv; std::getline(ss, kv, ',');) cfg.set(kv);
+  opt.config_text = cfg.to_toml();
+}
+
 // scene text with the data of some <custom><numeric> entries replaced (each must be there)
 inline std::string with_params(std::string xml,
                                const std::vector<std::pair<std::string, std::string>>& values) {

@@ -90,7 +90,7 @@ size_t head_content_at(const std::string& b, size_t nparams) {
 // same)
 std::string as_version(const std::string& v5, uint32_t version) {
   const CheckpointHeader h = decode_checkpoint_header(v5, "t.ckpt");
-  REQUIRE(h.version == 5);
+  REQUIRE(h.version == kCheckpointVersion);
   const size_t plcy = h.header_bytes;
   const size_t head = plcy + 12 + at<uint64_t>(v5, plcy + 4);
   REQUIRE(v5.compare(head, 4, "HEAD") == 0);
@@ -141,12 +141,12 @@ TEST_CASE("a policy head's output count, checks and text, by hand", "[checkpoint
   CHECK_THAT(bad.problem(), Catch::Contains("0 actions"));
 }
 
-TEST_CASE("format 5 writes the head as a HEAD section right after PLCY, byte by byte",
+TEST_CASE("this format writes the head as a HEAD section right after PLCY, byte by byte",
           "[checkpoint]") {
   const PolicyCheckpoint c = c51_sample();
   const std::string bytes = encode_checkpoint(c);
   const CheckpointHeader h = decode_checkpoint_header(bytes, "t.ckpt");
-  CHECK(h.version == 5);
+  CHECK(h.version == kCheckpointVersion);
   const size_t plcy = h.header_bytes;
   CHECK(bytes.compare(plcy, 4, "PLCY") == 0);
   CHECK(at<uint64_t>(bytes, plcy + 4) == 4 * c.genome.size());
@@ -185,7 +185,7 @@ TEST_CASE("format 5 writes the head as a HEAD section right after PLCY, byte by 
   CHECK(tb.compare(head, 4, "HEAD") == 0);
   CHECK(tb.compare(head + 12 + 44 + 16, 4, "TRAN") == 0);
   const TrainingCheckpoint back = decode_training_checkpoint(tb, "t.ckpt");
-  CHECK(back.version == 5);
+  CHECK(back.version == kCheckpointVersion);
   CHECK(back.state == "state bytes");
   REQUIRE(back.policy.head.has_value());
   CHECK(*back.policy.head == *c.head);

@@ -13,28 +13,35 @@ TEST_CASE("every algorithm: 1, 2 and 4 threads give byte-identical runs, seeds d
   struct Case {
     const AlgoSpec* algo;
     std::string task;
+    std::string extra;  // more keys set, "k=v,k=v"
   };
   std::vector<Case> cases;
   for (const AlgoSpec& algo : algo_specs()) {
     cases.push_back(
-        {&algo, algo.has_learner() && !algo.learner_spec().continuous ? "indoor" : "aquatic"});
-    // PPO on locomotion, with its normalisers (the task's presets)
-    if (algo.has_learner() && algo.learner == "ppo") cases.push_back({&algo, "hopper"});
+        {&algo, algo.has_learner() && !algo.learner_spec().continuous ? "indoor" : "aquatic", ""});
+    // PPO on locomotion, with its normalisers (the task's presets), on one environment and on
+    // three whose physics the threads share
+    if (algo.has_learner() && algo.learner == "ppo") {
+      cases.push_back({&algo, "hopper", ""});
+      cases.push_back({&algo, "hopper", "ppo.envs=3"});
+    }
   }
   for (const Case& c : cases) {
     const AlgoSpec& algo = *c.algo;
     const std::string& task = c.task;
-    DYNAMIC_SECTION(algo.name << " on " << task) {
+    DYNAMIC_SECTION(algo.name << " on " << task << (c.extra.empty() ? "" : " ") << c.extra) {
       // a standalone strategy (ga) plays 8 episodes a generation in tiny_run: 2 generations
       const int episodes = algo.has_learner() ? 6 : 16, every = episodes / 2;
       const std::string periodic = "/" + checkpoint_name(every);
       std::vector<TrainResult> runs;
       for (int threads : {1, 2, 4}) {
         TrainOptions opt = tiny_run(task, algo.name, episodes, tmp.path, 7, threads);
+        if (!c.extra.empty()) set_keys(opt, c.extra);
         opt.checkpoint_every = every;
         runs.push_back(train(opt));
       }
       TrainOptions other = tiny_run(task, algo.name, episodes, tmp.path, 8, 2);
+      if (!c.extra.empty()) set_keys(other, c.extra);
       other.checkpoint_every = every;
       const TrainResult seed8 = train(other);
       const std::string& one = runs[0].folder;

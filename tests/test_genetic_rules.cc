@@ -157,9 +157,11 @@ class StubLearner : public Learner {
   StubLearner(std::vector<float> genome, std::shared_ptr<Script> script, bool value_based)
       : genome_(std::move(genome)), script_(std::move(script)), value_based_(value_based) {}
   std::string name() const override { return "stub"; }
-  void act(const float* obs, Rng& rng, int* index, float* values) override { *index = 0; }
+  void act(const float* obs, Rng& rng, int* index, float* values, int env) override {
+    *index = 0;
+  }
   void observe(const Transition& t) override {}
-  void end_episode(bool success, double success_rate) override {}
+  void end_episode(bool success, double success_rate, int env) override {}
   int genome_size() const override { return static_cast<int>(genome_.size()); }
   const float* genome() const override { return genome_.data(); }
   std::unique_ptr<Policy> make_policy() const override {

@@ -64,7 +64,7 @@ std::vector<std::vector<float>> drive(PpoLearner& learner, int episodes, int ste
     emitted.push_back(obs);
     for (int t = 0; t < steps_each; ++t) {
       int index = 0;
-      learner.act(obs.data(), act, &index, values.data());
+      learner.act(obs.data(), act, &index, values.data(), 0);
       for (int i = 0; i < n; ++i)
         next[i] = obs[i] + 0.5f * values[0] + 0.1f * static_cast<float>(env.normal());
       Transition tr;
@@ -78,7 +78,7 @@ std::vector<std::vector<float>> drive(PpoLearner& learner, int episodes, int ste
       emitted.push_back(next);
       obs = next;
     }
-    learner.end_episode(false, 0.0);
+    learner.end_episode(false, 0.0, 0);
   }
   return emitted;
 }

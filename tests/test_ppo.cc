@@ -92,7 +92,7 @@ int train_toy(Learner& learner, bool discrete, int steps, uint64_t seed) {
   for (int s = 0; s < steps; ++s) {
     int index = 0;
     env.observe(obs);
-    learner.act(obs, action_rng, &index, values);
+    learner.act(obs, action_rng, &index, values, 0);
     bool terminal = false, truncated = false;
     const float reward = env.step(move_of(discrete, index, values), &terminal, &truncated);
     env.observe(next_obs);
@@ -106,7 +106,7 @@ int train_toy(Learner& learner, bool discrete, int steps, uint64_t seed) {
     t.truncated = truncated;
     learner.observe(t);
     if (terminal || truncated) {
-      learner.end_episode(terminal, 0.0);
+      learner.end_episode(terminal, 0.0, 0);
       ++episode;
       episode_rng = Rng(seed, Stream::kEpisode, episode);
       env.reset(episode_rng);
@@ -491,7 +491,7 @@ TEST_CASE("PPO rejects non-finite steps and keeps training finite", "[ppo]") {
   Rng rng(5, Stream::kAction);
   const float bad[1] = {NAN};
   float values[1] = {0.5f};
-  learner.act(bad, rng, nullptr, values);
+  learner.act(bad, rng, nullptr, values, 0);
   CHECK(values[0] == 0.0f);  // a neutral action, not NaN
   Transition t;
   t.obs = bad;
@@ -515,7 +515,7 @@ TEST_CASE("PPO config binds every field under ppo. and rejects bad values", "[pp
                           "ppo.normalize_advantages", "ppo.actor_hidden", "ppo.critic_hidden"})
     CHECK(c.has(key));
   for (const auto& key : c.keys()) CHECK(key.rfind("ppo.", 0) == 0);
-  CHECK(c.keys().size() == 32);  // a new field must be bound (and counted here)
+  CHECK(c.keys().size() == 33);  // a new field must be bound (and counted here)
   c.set("ppo.clip=0.1");
   CHECK(cfg.clip == 0.1);
   CHECK_THROWS_AS(c.set("ppo.clip=-1"), UsageError);

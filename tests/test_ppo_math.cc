@@ -46,7 +46,7 @@ void act_and_observe(PpoLearner& learner, Rng& rng, int from, int to, float rewa
   const std::vector<float> s = state(from), next = state(to);
   float values[1] = {0.0f};
   int index = 0;
-  learner.act(s.data(), rng, &index, values);
+  learner.act(s.data(), rng, &index, values, 0);
   Transition t;
   t.obs = s.data();
   t.action = index;
@@ -133,10 +133,10 @@ TEST_CASE("PPO rollout: success, collision, timeout and a diverged step give han
     act_and_observe(learner, rng, 0, 1, r[0], false, false);
     act_and_observe(learner, rng, 1, 2, r[1], false, false);
     act_and_observe(learner, rng, 2, 3, r[2], true, false);  // success
-    learner.end_episode(true, 0.0);
+    learner.end_episode(true, 0.0, 0);
     act_and_observe(learner, rng, 4, 5, r[3], false, false);
     act_and_observe(learner, rng, 5, 6, r[4], false, true);  // timeout
-    learner.end_episode(false, 0.0);
+    learner.end_episode(false, 0.0, 0);
     act_and_observe(learner, rng, 6, 7, r[5], false, false);
     act_and_observe(learner, rng, 7, 8, r[6], false, false);
     {
@@ -144,12 +144,12 @@ TEST_CASE("PPO rollout: success, collision, timeout and a diverged step give han
       const std::vector<float> s8 = state(8);
       float values[1];
       int index = 0;
-      learner.act(s8.data(), rng, &index, values);
-      learner.end_episode(false, 0.0);
+      learner.act(s8.data(), rng, &index, values, 0);
+      learner.end_episode(false, 0.0, 0);
     }
     REQUIRE(learner.rollout_size() == 7);
     act_and_observe(learner, rng, 9, 10, r[7], true, false);  // collision
-    learner.end_episode(false, 0.0);
+    learner.end_episode(false, 0.0, 0);
     act_and_observe(learner, rng, 11, 12, r[8], false, false);
     act_and_observe(learner, rng, 12, 13, r[9], false, false);
     act_and_observe(learner, rng, 13, 14, r[10], false, false);
@@ -402,4 +402,57 @@ TEST_CASE("PPO target_kl stops an update after its first epoch; gradient steps b
     CHECK(learner.skipped_updates() == 0);
     CHECK(learner.rollout_size() == 0);
   }
+}
+
+TEST_CASE("PPO with several environments: interleaved rows get each environment's own GAE",
+          "[ppo-math]") {
+  // two environments in lockstep, each a chain of scripted states with a terminal in the
+  // middle of one: the advantages of the interleaved rollout equal those of each chain alone,
+  // bit for bit (the rows link by environment, not by position)
+  PpoConfig cfg;
+  cfg.horizon = 64;  // no update: finish_rollout() is called by hand
+  cfg.minibatch = 4;
+  cfg.gamma = 0.9;
+  cfg.gae_lambda = 0.8;
+  cfg.normalize_advantages = false;
+  auto reward = [](int env, int k) { return 0.1f * static_cast<float>(((k + 3 * env) % 5) - 2); };
+  // env 0 walks s0 -> s1 -> ... ; env 1 walks s20 -> s21 -> ..., a collision at its step 4
+  auto feed = [&](PpoLearner& learner, int env, int k, int as_env) {
+    const int from = env * 20 + k;
+    const std::vector<float> s = state(from), next = state(from + 1);
+    const float values[1] = {0.3f * std::sin(static_cast<float>(from))};
+    Transition t;
+    t.obs = s.data();
+    t.values = values;
+    t.reward = reward(env, k);
+    t.next_obs = next.data();
+    t.terminal = env == 1 && k == 4;
+    t.env = as_env;
+    learner.observe(t);
+  };
+  const int steps = 9;
+  std::vector<std::vector<float>> alone;
+  for (int env = 0; env < 2; ++env) {
+    PpoLearner one(scripted_info(), cfg, 11);
+    for (int k = 0; k < steps; ++k) {
+      if (env == 1 && k == 5) one.end_episode(false, 0.0, 0);
+      feed(one, env, k, 0);
+    }
+    one.finish_rollout();
+    alone.push_back(one.advantages());
+  }
+  cfg.envs = 2;
+  PpoLearner both(scripted_info(), cfg, 11);
+  for (int k = 0; k < steps; ++k)
+    for (int env = 0; env < 2; ++env) {
+      if (env == 1 && k == 5) both.end_episode(false, 0.0, 1);
+      feed(both, env, k, env);
+    }
+  REQUIRE(both.rollout_size() == 2 * steps);
+  both.finish_rollout();
+  for (int k = 0; k < steps; ++k)
+    for (int env = 0; env < 2; ++env) {
+      INFO("env " << env << " step " << k);
+      CHECK(both.advantages()[2 * k + env] == alone[env][k]);
+    }
 }

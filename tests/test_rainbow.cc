@@ -88,7 +88,7 @@ TrainOutcome train_corridor(Learner& learner, Corridor env, int max_episodes, ui
     bool success = false;
     for (;;) {
       int a = 0;
-      learner.act(obs.data(), rng, &a, nullptr);
+      learner.act(obs.data(), rng, &a, nullptr, 0);
       bool terminal, truncated;
       Transition t;
       t.obs = obs.data();
@@ -104,7 +104,7 @@ TrainOutcome train_corridor(Learner& learner, Corridor env, int max_episodes, ui
       if (terminal || truncated) break;
     }
     successes += success ? 1 : 0;
-    learner.end_episode(success, static_cast<double>(successes) / (ep + 1));
+    learner.end_episode(success, static_cast<double>(successes) / (ep + 1), 0);
     ++out.episodes;
     if ((ep + 1) % check_every == 0 && greedy_solves(learner, env)) {
       out.solved = true;
@@ -708,12 +708,12 @@ TEST_CASE("schedules: epsilon per episode, beta per update, SGD lr by success ra
   RainbowLearner& r = as_rainbow(learner);
   CHECK(learner->exploration() == 1.0);
   CHECK(r.lr() == Approx(0.1));
-  learner->end_episode(false, 0.5);
+  learner->end_episode(false, 0.5, 0);
   CHECK(learner->exploration() == Approx(0.99));
   CHECK(r.lr() == Approx(0.01));  // 0.1 * (0.001/0.1)^0.5
-  learner->end_episode(true, 1.0);
+  learner->end_episode(true, 1.0, 0);
   CHECK(r.lr() == Approx(0.001));
-  for (int i = 0; i < 1000; ++i) learner->end_episode(false, 0.0);
+  for (int i = 0; i < 1000; ++i) learner->end_episode(false, 0.0, 0);
   CHECK(learner->exploration() == Approx(0.02));
   CHECK(r.lr() == Approx(0.1));
   // beta: +0.0005 per update from 0.4

@@ -118,6 +118,15 @@ TEST_CASE("resume is exact: K episodes, stop, resume to 2K equals 2K straight", 
       // episodes): off here; the stop-request test resumes an annealed run to its own total
       {"hopper", "ppo", false, "ppo.anneal_lr=false"},
       {"hopper", "gppo", false, "ppo.anneal_lr=false"},
+      // several environments in lockstep: the checkpoint falls in the others' episodes, so
+      // their tasks, observations and episode sums carry over, and the learner's rows of each
+      {"hopper", "ppo", false, "ppo.anneal_lr=false,ppo.envs=2"},
+      {"hopper", "gppo", false, "ppo.anneal_lr=false,ppo.envs=3"},
+      {"aquatic", "ppo", true, "ppo.envs=2"},
+      {"indoor", "ppo", true, "ppo.envs=2"},
+      // what these tasks read of the physics before a step (the bodies' positions one substep
+      // behind, the contact forces) carries over too
+      {"ant", "ppo", false, "ppo.anneal_lr=false,ppo.envs=2"},
   };
   const int total = 12;
   for (const Case& c : cases) {
@@ -128,13 +137,7 @@ TEST_CASE("resume is exact: K episodes, stop, resume to 2K equals 2K straight", 
                                                           : easy_indoor_scene(tmp.path);
       auto options = [&](int episodes, const std::string& out, int threads) {
         TrainOptions o = tiny_run(c.task, c.algo, episodes, tmp.path + out, 7, threads, scene);
-        if (c.extra) {
-          Config cfg;
-          o.config.bind(cfg);
-          std::stringstream ss(c.extra);
-          for (std::string kv; std::getline(ss, kv, ',');) cfg.set(kv);
-          o.config_text = cfg.to_toml();
-        }
+        if (c.extra) set_keys(o, c.extra);
         o.checkpoint_every = 4;
         return o;
       };
@@ -381,6 +384,74 @@ TEST_CASE("a task restored between episodes continues bit for bit, also after a 
             trace.insert(trace.end(), obs_a.begin(), obs_a.end());
             trace.push_back(static_cast<float>(s.reward));
           }
+        }
+      }
+      REQUIRE(trace_a.size() == trace_b.size());
+      CHECK(std::memcmp(trace_a.data(), trace_b.data(), sizeof(float) * trace_a.size()) == 0);
+    }
+  }
+}
+
+TEST_CASE("a task restored in the middle of an episode continues bit for bit", "[resume]") {
+  // what a run with several environments checkpoints: the others stand inside their episodes.
+  // The saved state is the observation's and the next step's whole input, including what a
+  // task reads of the physics' derived quantities (Ant's torso position one substep behind,
+  // Reacher-v4's distance before the step, the contact forces in Ant's observation)
+  TempRoot tmp;
+  struct Case {
+    std::string task, scene;
+  };
+  std::vector<Case> cases;
+  for (const TaskSpec& t : task_specs()) cases.push_back({t.name, ""});
+  cases.push_back({"ant", edited_scene("ant", {{"locomotion_version", "4"}}, tmp.path + "/a4.xml")});
+  cases.push_back(
+      {"reacher", edited_scene("reacher", {{"locomotion_version", "4"}}, tmp.path + "/r4.xml")});
+  for (const Case& c : cases) {
+    DYNAMIC_SECTION(c.task << (c.scene.empty() ? "" : " v4")) {
+      LoadedTask a = load_task(c.task, c.scene), b = load_task(c.task, c.scene);
+      const TaskInfo& info = a.task->info();
+      Rng actions(3, Stream::kTest);
+      std::vector<float> values(std::max(1, info.nact)), obs(info.nobs), obs_b(info.nobs);
+      auto random_action = [&]() {
+        if (info.discrete) return Action::discrete(static_cast<int>(actions.below(info.nact)));
+        for (float& v : values) v = static_cast<float>(actions.uniform(-1.0, 1.0));
+        return Action::continuous(values.data());
+      };
+      // into an episode that lasts: a few steps past its start (an episode that ends first
+      // is followed by another)
+      a.task->restart();
+      int episode = 0, steps = 0;
+      while (steps < 7) {
+        Rng rng(5, Stream::kEpisode, ++episode);
+        a.task->reset(rng);
+        steps = 0;
+        StepResult s;
+        while (steps < 7 && s.terminal == Terminal::kNone) {
+          s = a.task->step(random_action());
+          ++steps;
+        }
+        if (s.terminal != Terminal::kNone) steps = 0;
+      }
+      Writer w;
+      a.task->save_state(w);
+      b.task->restart();
+      Reader r(w.data(), "task state");
+      b.task->load_state(r);
+      r.finish();
+      CHECK(b.task->steps() == a.task->steps());
+      // the rest of the episode on both, the same actions: identical observations and rewards
+      const Rng::State action_state = actions.state();
+      std::vector<float> trace_a, trace_b;
+      for (LoadedTask* t : {&a, &b}) {
+        actions.set_state(action_state);
+        std::vector<float>& trace = t == &a ? trace_a : trace_b;
+        StepResult s;
+        for (int k = 0; k < 40 && s.terminal == Terminal::kNone; ++k) {
+          s = t->task->step(random_action());
+          t->task->observe(obs.data());
+          trace.insert(trace.end(), obs.begin(), obs.end());
+          trace.push_back(static_cast<float>(s.reward));
+          trace.push_back(static_cast<float>(s.terminal));
         }
       }
       REQUIRE(trace_a.size() == trace_b.size());

@@ -90,14 +90,22 @@ class Learner {
   virtual ~Learner() = default;
   virtual std::string name() const = 0;
 
-  // training-time action for obs (nobs), exploring with the explicit rng: discrete tasks set
-  // *index, continuous tasks fill values (nact, the executed action in [-1,1]); non-finite
-  // network outputs as for Policy::act
-  virtual void act(const float* obs, Rng& rng, int* index, float* values) = 0;
-  // the outcome of the last act(); the learner stores it and trains when its schedule says
+  // the training environments the learner's rollouts hold, stepping in lockstep (see the
+  // trainer): 1, or its config's number. Each step the trainer calls act() for every
+  // environment in order 0..envs-1, steps their physics, then observe() in the same order (a
+  // diverged step has none); the learner keeps what is per environment (the pending action,
+  // the episode's start, its rollout segment) by the env index
+  virtual int envs() const { return 1; }
+  // training-time action for obs (nobs) of environment env, exploring with the explicit rng:
+  // discrete tasks set *index, continuous tasks fill values (nact, the executed action in
+  // [-1,1]); non-finite network outputs as for Policy::act
+  virtual void act(const float* obs, Rng& rng, int* index, float* values, int env) = 0;
+  // the outcome of environment t.env's last act(); the learner stores it and trains when its
+  // schedule says
   virtual void observe(const Transition& t) = 0;
-  // end of a training episode; success_rate is over the last 100 episodes (schedules use it)
-  virtual void end_episode(bool success, double success_rate) = 0;
+  // end of a training episode of environment env; success_rate is over the last 100 episodes
+  // (schedules use it)
+  virtual void end_episode(bool success, double success_rate, int env) = 0;
 
   // the genome: the acting network's parameters as one flat buffer
   virtual int genome_size() const = 0;
@@ -126,7 +134,8 @@ class Learner {
   // nothing that a learner of the same configuration rebuilds anyway (scratch, workspaces).
   // load_state() reads what save_state() of a learner with the same configuration wrote and
   // throws superl::Error naming the field when a name, size or value does not fit; called
-  // between episodes (no act() waiting for its observe())
+  // between two lockstep steps (no act() waiting for its observe()), where the environments
+  // other than the one whose episode ended may be in the middle of theirs
   virtual void save_state(Writer& w) const = 0;
   virtual void load_state(Reader& r) = 0;
 };

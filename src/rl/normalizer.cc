@@ -83,9 +83,10 @@ std::string ObsNormalizer::problem() const {
 // ---------------------------------------------------------------------------------------------
 // reward scaling
 
-double RewardScaler::scale(double reward, bool terminated) {
-  accumulated_ = accumulated_ * gamma_ * (terminated ? 0.0 : 1.0) + reward;
-  stats_.update(accumulated_);
+double RewardScaler::scale(double reward, bool terminated, int env) {
+  double& g = accumulated_.at(static_cast<size_t>(env));
+  g = g * gamma_ * (terminated ? 0.0 : 1.0) + reward;
+  stats_.update(g);
   return std::clamp(reward / std(), -clip_, clip_);
 }
 
@@ -93,14 +94,17 @@ double RewardScaler::std() const { return std::sqrt(stats_.var[0] + epsilon_); }
 
 void RewardScaler::save(Writer& w) const {
   stats_.save(w);
-  w.f64(accumulated_);
+  for (double g : accumulated_) w.f64(g);
 }
 
 void RewardScaler::load(Reader& r) {
   stats_.load(r, 1, "reward scale statistics");
-  const double g = r.f64("reward scale accumulator");
-  if (!std::isfinite(g)) r.fail("reward scale accumulator is not finite");
-  accumulated_ = g;
+  std::vector<double> acc(accumulated_.size());
+  for (double& g : acc) {
+    g = r.f64("reward scale accumulator");
+    if (!std::isfinite(g)) r.fail("reward scale accumulator is not finite");
+  }
+  accumulated_ = std::move(acc);
 }
 
 // ---------------------------------------------------------------------------------------------

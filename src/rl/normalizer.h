@@ -64,11 +64,14 @@ struct ObsNormalizer {
 class RewardScaler {
  public:
   RewardScaler() = default;
-  RewardScaler(double gamma, double epsilon, double clip)
-      : gamma_(gamma), epsilon_(epsilon), clip_(clip), stats_(1) {}
-  // the scaled reward of one step; `terminated` resets the accumulator after this step's reward
-  // is added, as gymnasium does (its flag of the current step multiplies the old accumulator)
-  double scale(double reward, bool terminated);
+  // one accumulator per environment (gymnasium's vector form keeps one per sub-environment),
+  // one statistics stream over all of them
+  RewardScaler(double gamma, double epsilon, double clip, int envs = 1)
+      : gamma_(gamma), epsilon_(epsilon), clip_(clip), stats_(1), accumulated_(envs, 0.0) {}
+  // the scaled reward of one step of environment env; `terminated` resets its accumulator
+  // after this step's reward is added, as gymnasium does (its flag of the current step
+  // multiplies the old accumulator)
+  double scale(double reward, bool terminated, int env = 0);
   double std() const;  // sqrt(var(G) + epsilon), the divisor now
   void save(Writer& w) const;
   void load(Reader& r);
@@ -76,7 +79,7 @@ class RewardScaler {
  private:
   double gamma_ = 0.99, epsilon_ = 1e-8, clip_ = 10.0;
   RunningMeanStd stats_;
-  double accumulated_ = 0.0;  // G
+  std::vector<double> accumulated_ = {0.0};  // G of each environment
 };
 
 class NormalizedPolicy final : public Policy {

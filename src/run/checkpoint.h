@@ -3,7 +3,7 @@
 // bounded by the header's sizes and every field is checked before anything is used: a
 // truncated, corrupt, foreign or mismatched file is a clear error naming the file.
 //
-// format version 5 (all numbers in the machine's byte order, little-endian on x86 and arm):
+// format version 6 (all numbers in the machine's byte order, little-endian on x86 and arm):
 //   char[8]  magic "SUPERLCK"
 //   u32      version (5)
 //   u32+str  task, algo                              (each at most 256 bytes)
@@ -30,9 +30,10 @@
 //                              the network's input width
 //              f64 epsilon, clip; u64 n, f64 mean[n]; u64 n, f64 var[n]   (n > 0 only)
 //                                                                    (always, third; format 5)
-//     "TRAN" the training state (run/trainer.cc)                     (training checkpoints)
+//     "TRAN" the training state (run/run_state.h)                    (training checkpoints)
 // eval, render and verify read the policy, head and normaliser sections; `train --resume` needs
-// all. Version 4 is the same file without "NORM" (no policy of it normalises its input). Version
+// all. Version 5 is the same file with a training state of one environment between episodes
+// (no "ENVS" in TRAN, run/run_state.h): read as it is, and resumed. Version 4 is the same file without "NORM" (no policy of it normalises its input). Version
 // 3 is the same file without "HEAD": the head is the run's config's (config.toml), or
 // the algorithm's defaults for a bare checkpoint, as it was before version 4. Version 2 is
 // version 3 with another trainer section inside TRAN (a hash of config.toml's text instead of
@@ -52,7 +53,7 @@
 namespace superl {
 
 constexpr char kCheckpointMagic[8] = {'S', 'U', 'P', 'E', 'R', 'L', 'C', 'K'};
-constexpr uint32_t kCheckpointVersion = 5;
+constexpr uint32_t kCheckpointVersion = 6;
 
 struct PolicyCheckpoint {
   std::string task;                 // registry name

@@ -1,6 +1,7 @@
 #include "run/run_state.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "run/checkpoint.h"
 
@@ -48,10 +49,11 @@ std::string config_change(const std::string& then, const std::string& now) {
 }  // namespace
 
 // "TRAN": trainer ("TRNR"), the population strategy's counters and state ("GENE"), task
-// ("TASK"), learner ("LRNR")
+// ("TASK"), learner ("LRNR"), the environments ("ENVS", format 6 on)
 std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,
-                         const PopulationStrategy* strategy, const Task& task,
+                         const PopulationStrategy* strategy, const std::vector<Task*>& tasks,
                          const Learner* learner) {
+  SUPERL_CHECK(!tasks.empty() && tasks.size() == st.envs.size(), "one task per environment");
   Writer w;
   w.begin("TRNR");
   w.str(rs.task);
@@ -72,6 +74,7 @@ std::string encode_state(const RunSettings& rs, const std::string& values, const
   st.returns.save(w);
   w.f64(st.best_full_return);
   w.i64(st.eval_steps);
+  w.i64(st.begun);  // format 6 on
   w.end();
   w.begin("GENE");
   w.i32(st.generation);
@@ -80,17 +83,35 @@ std::string encode_state(const RunSettings& rs, const std::string& values, const
   if (strategy) strategy->save_state(w);
   w.end();
   w.begin("TASK");
-  task.save_state(w);
+  tasks[0]->save_state(w);
   w.end();
   w.begin("LRNR");  // empty for a standalone strategy's run
   if (learner) learner->save_state(w);
+  w.end();
+  // format 6 on: where each environment is, and the other environments' tasks
+  w.begin("ENVS");
+  w.i32(static_cast<int32_t>(st.envs.size()));
+  for (size_t e = 0; e < st.envs.size(); ++e) {
+    const EnvProgress& p = st.envs[e];
+    w.flag(p.running);
+    if (p.running) {
+      w.i64(p.episode);
+      w.i32(p.stats.steps);
+      w.f64(p.stats.reward);
+      w.f64(p.stats.dense_reward);
+      w.floats(p.obs);
+    }
+    if (e > 0) tasks[e]->save_state(w);
+  }
   w.end();
   return w.take();
 }
 
 void decode_state(const std::string& bytes, const std::string& path, const RunSettings& rs,
                   const ResumeCheck& check, int64_t header_episode, RunState& st,
-                  PopulationStrategy* strategy, Task& task, Learner* learner) {
+                  PopulationStrategy* strategy, const std::vector<Task*>& tasks,
+                  Learner* learner) {
+  SUPERL_CHECK(!tasks.empty() && tasks.size() == st.envs.size(), "one task per environment");
   Reader all(bytes, "checkpoint " + path);
   Reader r = all.section("TRNR", "trainer");
   const std::string task_name = r.str("task"), algo = r.str("algo");
@@ -129,10 +150,13 @@ void decode_state(const std::string& bytes, const std::string& path, const RunSe
     st.eval_steps = static_cast<long>(r.i64("evaluation steps"));
     if (st.eval_steps < 0) r.fail("inconsistent counters");
   }
+  // format 5 and before: one environment, checkpointed between episodes
+  st.begun = check.format >= 6 ? r.i64("episodes begun") : st.episode;
   // format 4 and before: no return window (a resumed run starts it afresh), evaluation steps
   // from 0
   r.finish();
-  if (st.env_steps < 0 || st.diverged < 0 || st.episode_rows != st.episode || st.genetic_rows < 0)
+  if (st.env_steps < 0 || st.diverged < 0 || st.episode_rows != st.episode ||
+      st.genetic_rows < 0 || st.begun < st.episode)
     r.fail("inconsistent counters");
 
   Reader g = all.section("GENE", "genetic layer");
@@ -146,11 +170,45 @@ void decode_state(const std::string& bytes, const std::string& path, const RunSe
     g.fail("inconsistent counters");
 
   Reader t = all.section("TASK", "task");
-  task.load_state(t);
+  tasks[0]->load_state(t);
   t.finish();
   Reader l = all.section("LRNR", "learner");
   if (learner) learner->load_state(l);
   l.finish();
+  const int envs = static_cast<int>(st.envs.size());
+  if (check.format >= 6) {
+    Reader v = all.section("ENVS", "environments");
+    const int n = v.i32("environments");
+    if (n != envs)
+      v.fail("holds " + std::to_string(n) + " environments; this run steps " +
+             std::to_string(envs));
+    int64_t running = 0;
+    for (int e = 0; e < envs; ++e) {
+      EnvProgress& p = st.envs[e];
+      p.running = v.flag("running flag");
+      if (p.running) {
+        p.episode = v.i64("episode key");
+        p.stats = EpisodeStats{};
+        p.stats.steps = v.i32("episode steps");
+        p.stats.reward = v.f64("episode return");
+        p.stats.dense_reward = v.f64("episode dense return");
+        v.floats(p.obs, "observation");
+        if (p.episode < 1 || p.episode > st.begun || p.stats.steps < 1 ||
+            !std::isfinite(p.stats.reward) || !std::isfinite(p.stats.dense_reward))
+          v.fail("environment " + std::to_string(e) + "'s episode is invalid");
+        ++running;
+      }
+      if (e > 0) tasks[e]->load_state(v);
+    }
+    // every episode begun has ended (counted) or is running
+    if (st.begun != st.episode + running) v.fail("inconsistent counters");
+    v.finish();
+  } else {
+    if (envs != 1)
+      throw Error("checkpoint " + path + ": written before runs had several environments; "
+                  "this run steps " + std::to_string(envs));
+    st.envs[0].running = false;
+  }
   all.finish();
 }
 

@@ -12,6 +12,7 @@
 #include "evo/strategy.h"
 #include "rl/learner.h"
 #include "run/algorithms.h"
+#include "sim/rollout.h"
 #include "sim/task.h"
 
 namespace superl {
@@ -91,6 +92,15 @@ class ReturnWindow {
   std::deque<double> q_;
 };
 
+// a training environment between two lockstep steps: the episode it plays, if any (the
+// learner's environments step together, so when one episode ends the others are in theirs)
+struct EnvProgress {
+  bool running = false;     // in an episode; else its next step begins one
+  int64_t episode = 0;      // the running episode's key: its seed, the count of episodes begun
+  EpisodeStats stats;       // the running episode so far
+  std::vector<float> obs;   // (nobs) the observation the next act() reads
+};
+
 // everything of the training loop that decides what comes next; with the task's and the
 // learner's state it is the "TRAN" section of a checkpoint
 struct RunState {
@@ -105,6 +115,8 @@ struct RunState {
   long eval_steps = 0;                   // environment steps of the genetic evaluations of a
                                          // learner (a standalone strategy's are env_steps)
   Rng action_rng;                // one exploration stream for the whole run
+  int64_t begun = 0;             // training episodes begun (each one's key: its seed)
+  std::vector<EnvProgress> envs; // the learner's environments (one for a standalone strategy)
   // the genetic layer's counters; the evaluator itself keeps nothing between generations
   // (every evaluation episode restarts its task and is keyed by generation, member, episode)
   int generation = 0, evaluations = 0, genetic_updates = 0;
@@ -125,16 +137,21 @@ struct ResumeCheck {
 
 // the trainer section, format 3: task, algo, seed, the numerics version and the config values
 // (run_config_values) the run depends on, then the counters; from format 5 on the return
-// window, the best full window's mean return and the evaluation steps follow. Format 2 had a
-// u64 hash of the config.toml text where the numerics version and the values now are; its
-// numbers are version 1, which this superl does not resume.
+// window, the best full window's mean return and the evaluation steps follow, from format 6
+// on the episodes begun. Format 2 had a u64 hash of the config.toml text where the numerics
+// version and the values now are; its numbers are version 1, which this superl does not
+// resume. `tasks` are the environments' (st.envs), the first in section TASK; from format 6
+// on section ENVS holds every environment's progress and the other tasks' states (before it,
+// a run had one environment, between episodes)
 std::string encode_state(const RunSettings& rs, const std::string& values, const RunState& st,
-                         const PopulationStrategy* strategy, const Task& task,
+                         const PopulationStrategy* strategy, const std::vector<Task*>& tasks,
                          const Learner* learner);
-// reads what encode_state wrote (or format 2's layout) into st, the strategy, the task and the
-// learner; throws superl::Error naming the checkpoint, the section and the field
+// reads what encode_state wrote (or format 2's layout) into st, the strategy, the tasks (as
+// many as st.envs, which it keeps) and the learner; throws superl::Error naming the
+// checkpoint, the section and the field
 void decode_state(const std::string& bytes, const std::string& path, const RunSettings& rs,
                   const ResumeCheck& check, int64_t header_episode, RunState& st,
-                  PopulationStrategy* strategy, Task& task, Learner* learner);
+                  PopulationStrategy* strategy, const std::vector<Task*>& tasks,
+                  Learner* learner);
 
 }  // namespace superl

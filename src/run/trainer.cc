@@ -2,6 +2,14 @@
 // time: play it, report it, let the population strategy run its generation when due, then
 // videos, checkpoints and progress. The run folder (run/run_folder.h) and the run state with its
 // checkpoint encoding (run/run_state.h) live beside it.
+//
+// A learner with several environments (Learner::envs(), e.g. ppo.envs) plays them in lockstep:
+// each step acts in every environment in order, steps their physics in parallel (one task and
+// mjData each, on the run's threads), then hands the learner their transitions in order. When
+// episodes end, each is reported in environment order as if it were the only one, and the
+// environment begins its next episode at the next step; so threads change only the speed.
+// Episodes are keyed (seeded) in the order they begin. With one environment this is exactly
+// the episode loop of run_episode().
 #include "run/trainer.h"
 
 #include <omp.h>
@@ -80,8 +88,8 @@ class Trainer {
   explicit Trainer(const TrainOptions& opt);
   void open();
   bool done() const { return budget_spent() || result_.interrupted != 0; }
-  // one training episode and what follows it; for a standalone strategy one generation,
-  // whose episodes are the run's
+  // lockstep steps until episodes end, and what follows each; for a standalone strategy one
+  // generation, whose episodes are the run's
   void step();
   TrainResult finish();
 
@@ -97,7 +105,8 @@ class Trainer {
     return loaded_.task->info().has_success ? st_.window.rate()
                                             : spec_.progress(st_.returns.mean());
   }
-  EpisodeRecord play(int episode);
+  std::vector<int> play();
+  EpisodeRecord end_episode(int env);
   EpisodeRecord count(int episode, const EpisodeStats& played);
   void report(EpisodeRecord& rec);
   GenerationReport generation();
@@ -133,7 +142,19 @@ class Trainer {
   double wall_offset_ = 0.0;   // wall seconds of the sessions before this one (resume)
   std::unique_ptr<CsvSink> csv_;
   std::vector<MetricsSink*> sinks_;
-  std::unique_ptr<RolloutScratch> scratch_;
+  // the learner's environments, st_.envs[e] their progress: the first is loaded_.task
+  struct Env {
+    Task* task = nullptr;
+    std::unique_ptr<Task> own;       // the others' own task on the run's scene
+    std::vector<float> next_obs;     // (nobs)
+    std::vector<float> values;       // (max(1, nact)) the continuous action
+    int index = 0;                   // the discrete action
+    StepResult result;               // of the last step
+  };
+  std::vector<Env> envs_;
+  std::vector<Task*> tasks_;         // envs_' tasks, for checkpoints
+  int threads_ = 1;
+  long due_steps_ = 0;               // training steps when the strategy was last asked if due
   Timer wall_;
   double cpu_start_ = 0.0;
   TimeAccount time_;  // wall and cpu filled in by finish()
@@ -168,14 +189,29 @@ Trainer::Trainer(const TrainOptions& opt)
   cfg_.resolve_defaults();
   const TaskInfo& info = loaded_.task->info();
   if (cfg_.has_learner()) learner_ = make_learner(algo_, info, cfg_);
-  const int threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
+  threads_ = opt.threads > 0 ? opt.threads : omp_get_num_procs();
   if (const StrategySettings* s = cfg_.strategy())
-    strategy_ = s->make(spec_, loaded_.scene, seed_, threads);
+    strategy_ = s->make(spec_, loaded_.scene, seed_, threads_);
   SUPERL_CHECK(learner_ || strategy_, "a run with neither a learner nor a strategy");
   config_values_ = run_config_values(cfg_);
   st_.action_rng = Rng(seed_, Stream::kAction);
-  loaded_.task->restart();
-  scratch_ = std::make_unique<RolloutScratch>(info);
+  const int envs = learner_ ? learner_->envs() : 1;
+  envs_.resize(static_cast<size_t>(envs));
+  st_.envs.resize(static_cast<size_t>(envs));
+  for (int e = 0; e < envs; ++e) {
+    Env& env = envs_[e];
+    if (e == 0) {
+      env.task = loaded_.task.get();
+    } else {
+      env.own = spec_.make(loaded_.scene);
+      env.task = env.own.get();
+    }
+    env.task->restart();
+    env.next_obs.assign(info.nobs, 0.0f);
+    env.values.assign(std::max(1, info.nact), 0.0f);
+    st_.envs[e].obs.assign(info.nobs, 0.0f);
+    tasks_.push_back(env.task);
+  }
   tty_ = isatty(STDERR_FILENO);
 }
 
@@ -200,8 +236,9 @@ void Trainer::resume() {
   ResumeCheck check;
   check.format = ck.version;
   check.values = config_values_;
-  decode_state(ck.state, path, rs, check, ck.episode, st_, strategy_.get(), *loaded_.task,
+  decode_state(ck.state, path, rs, check, ck.episode, st_, strategy_.get(), tasks_,
                learner_.get());
+  due_steps_ = st_.env_steps;
   const int target = opt_.episodes > 0 ? opt_.episodes : rs.episodes;
   const long steps_target = opt_.steps > 0 ? opt_.steps : rs.steps;
   if (opt_.episodes > 0 && target < st_.episode)
@@ -276,32 +313,85 @@ void Trainer::open() {
   cpu_start_ = cpu_seconds();
 }
 
-// Algorithm 1, lines 3-9: one training episode
-EpisodeRecord Trainer::play(int episode) {
-  Task& task = *loaded_.task;
-  Timer all;
-  double learning = 0.0;
-  Rng episode_rng(seed_, Stream::kEpisode, static_cast<uint64_t>(episode));
-  task.reset(episode_rng);
-  const EpisodeStats played = run_episode(
-      task, *scratch_,
-      [&](const float* obs, int* index, float* values) {
-        Timer acting;
-        learner_->act(obs, st_.action_rng, index, values);
-        time_.acting += acting.seconds();
-      },
-      [&](const Transition& t, const StepResult&) {
+// Algorithm 1, lines 3-9, for every environment at once: lockstep steps until an episode
+// ends; returns the environments whose episode ended, in order
+std::vector<int> Trainer::play() {
+  const TaskInfo& info = loaded_.task->info();
+  const int n = static_cast<int>(envs_.size());
+  std::vector<int> ended;
+  while (ended.empty()) {
+    Timer all;
+    double learning = 0.0;
+    for (int e = 0; e < n; ++e) {
+      EnvProgress& p = st_.envs[e];
+      if (p.running) continue;
+      p.episode = ++st_.begun;
+      Rng episode_rng(seed_, Stream::kEpisode, static_cast<uint64_t>(p.episode));
+      envs_[e].task->reset(episode_rng);
+      envs_[e].task->observe(p.obs.data());
+      p.stats = EpisodeStats{};
+      p.running = true;
+    }
+    {
+      Timer acting;
+      for (int e = 0; e < n; ++e) {
+        Env& env = envs_[e];
+        env.index = 0;
+        learner_->act(st_.envs[e].obs.data(), st_.action_rng, &env.index, env.values.data(), e);
+      }
+      time_.acting += acting.seconds();
+    }
+    // the physics: each environment its own task and mjData, nothing shared but the model
+    auto physics = [&](int e) {
+      Env& env = envs_[e];
+      env.result = take_step(*env.task, env.index, env.values.data(), env.next_obs.data());
+    };
+    if (n > 1 && threads_ > 1) {
+#pragma omp parallel for num_threads(std::min(threads_, n)) schedule(static)
+      for (int e = 0; e < n; ++e) physics(e);
+    } else {
+      for (int e = 0; e < n; ++e) physics(e);
+    }
+    for (int e = 0; e < n; ++e) {
+      Env& env = envs_[e];
+      EnvProgress& p = st_.envs[e];
+      const StepResult& s = env.result;
+      add_step(p.stats, s);
+      ++st_.env_steps;
+      if (s.terminal != Terminal::kDiverged) {
+        Transition t = make_transition(info, p.obs.data(), env.index, env.values.data(), s,
+                                       env.next_obs.data());
+        t.env = e;
         Timer observe;
         learner_->observe(t);
         learning += observe.seconds();
-      });
-  EpisodeRecord rec = count(episode, played);
-  Timer end;
-  learner_->end_episode(rec.success, schedule_rate());
-  learning += end.seconds();
+        std::swap(p.obs, env.next_obs);
+      }
+      if (s.terminal != Terminal::kNone) {
+        p.running = false;
+        ended.push_back(e);
+      }
+    }
+    time_.learner += learning;
+    time_.env += all.seconds() - learning;
+  }
+  return ended;
+}
+
+// environment env's episode has ended: counted, the learner told, reported, and the population
+// strategy's generation when due
+EpisodeRecord Trainer::end_episode(int env) {
+  EpisodeRecord rec = count(++st_.episode, st_.envs[env].stats);
+  {
+    const AddTime timed(time_.learner);
+    learner_->end_episode(rec.success, schedule_rate(), env);
+  }
   rec.exploration = learner_->exploration();
-  time_.learner += learning;
-  time_.env += all.seconds() - learning;
+  report(rec);
+  if (strategy_ && strategy_->due(st_.episode, due_steps_, st_.env_steps)) record(generation());
+  due_steps_ = st_.env_steps;
+  if (st_.episode % 10 == 0 || budget_spent())
+    for (MetricsSink* s : sinks_) s->learner(st_.episode, learner_->updates(), learner_->stats());
   return rec;
 }
 
@@ -316,7 +406,6 @@ EpisodeRecord Trainer::count(int episode, const EpisodeStats& played) {
   rec.reason = terminal_name(played.terminal);
   st_.window.push(rec.success);
   st_.returns.push(rec.reward);
-  st_.env_steps += rec.steps;
   st_.diverged += played.diverged();
   return rec;
 }
@@ -408,7 +497,7 @@ void Trainer::write_checkpoint(const std::string& rel) {
   TrainingCheckpoint ck;
   ck.policy = policy_checkpoint(cfg_.run, *run_policy());
   ck.episode = st_.episode;
-  ck.state = encode_state(cfg_.run, config_values_, st_, strategy_.get(), *loaded_.task,
+  ck.state = encode_state(cfg_.run, config_values_, st_, strategy_.get(), tasks_,
                           learner_.get());
   try {
     save_checkpoint(result_.folder + "/" + rel, ck);
@@ -482,16 +571,15 @@ void Trainer::step() {
   const int before = st_.episode;
   EpisodeRecord last;
   if (learner_) {
-    last = play(++st_.episode);
-    report(last);
-    if (strategy_ && strategy_->due(st_.episode, st_.env_steps - last.steps, st_.env_steps))
-      record(generation());
-    if (st_.episode % 10 == 0 || budget_spent())
-      for (MetricsSink* s : sinks_) s->learner(st_.episode, learner_->updates(), learner_->stats());
+    // every episode that ended in the step, even past the budget: a resumed run with a larger
+    // one then goes on exactly as one that had it from the start
+    for (int env : play()) last = end_episode(env);
   } else {
     GenerationReport g = generation();
     SUPERL_CHECK(!g.episodes.empty(), "a standalone generation that played no episode");
     for (const EpisodeStats& played : g.episodes) {
+      st_.env_steps += played.steps;
+      st_.begun += 1;
       last = count(++st_.episode, played);
       last.exploration = g.exploration;
       report(last);

@@ -1,6 +1,8 @@
-// the one episode loop: training, genetic and `eval` evaluation, videos and bench all run their
-// episodes through run_episode(), so an action that is not finite, a diverged physics step,
-// the transition a learner sees and the observation swap are handled in one place.
+// the one episode loop: genetic and `eval` evaluation, videos and bench run their episodes
+// through run_episode(), and training, whose environments step in lockstep, runs each of its
+// steps through take_step() and make_transition(), the same loop's body; so an action that is
+// not finite, a diverged physics step, the transition a learner sees and the observation swap
+// are handled in one place.
 //
 //   obs = observe()
 //   loop: act(obs) -> action
@@ -32,6 +34,8 @@ struct Transition {
   const float* next_obs = nullptr;  // (nobs) s_{t+1}
   bool terminal = false;            // s_{t+1} is terminal: do not bootstrap
   bool truncated = false;           // the episode was cut (timeout) without a terminal state
+  int env = 0;                      // the training environment it came from (0..envs-1), for a
+                                    // learner whose rollouts hold several in lockstep
 };
 
 // whether an action may reach the physics: a discrete index >= 0, or finite continuous values
@@ -63,6 +67,48 @@ struct RolloutScratch {
 //     *index, continuous tasks fill values (nact)
 //   on_step(const Transition&, const StepResult&): every step that did not diverge, after the
 //     physics; the transition's pointers are valid during the call only
+// one control step of an episode loop, after the policy chose (index, values): the physics,
+// unless the action is not finite (then the step ends the episode as diverged and the physics
+// never sees it), and unless the step diverged the next observation into next_obs (nobs)
+inline StepResult take_step(Task& task, int index, const float* values, float* next_obs) {
+  const TaskInfo& info = task.info();
+  StepResult s;
+  if (action_finite(info.discrete, index, values, info.nact))
+    s = task.step(info.discrete ? Action::discrete(index) : Action::continuous(values));
+  else
+    s.terminal = Terminal::kDiverged;  // a NaN action never reaches the physics
+  if (s.terminal != Terminal::kDiverged) task.observe(next_obs);
+  return s;
+}
+
+// the step in an episode's sums
+inline void add_step(EpisodeStats& stats, const StepResult& s) {
+  ++stats.steps;
+  stats.reward += s.reward;
+  stats.dense_reward += s.dense_reward;
+  stats.terminal = s.terminal;
+}
+
+// the transition of a step that did not diverge; its pointers are the caller's buffers
+inline Transition make_transition(const TaskInfo& info, const float* obs, int index,
+                                  const float* values, const StepResult& s,
+                                  const float* next_obs) {
+  Transition t;
+  t.obs = obs;
+  t.action = index;
+  t.values = info.discrete ? nullptr : values;
+  t.reward = static_cast<float>(s.reward);
+  t.next_obs = next_obs;
+  t.terminal = ends_mdp(s.terminal);
+  t.truncated = s.terminal == Terminal::kTimeout;
+  return t;
+}
+
+// runs one episode of `task` from its current state (the caller has reset it) to its end.
+//   act(const float* obs, int* index, float* values): the action for obs; discrete tasks set
+//     *index, continuous tasks fill values (nact)
+//   on_step(const Transition&, const StepResult&): every step that did not diverge, after the
+//     physics; the transition's pointers are valid during the call only
 template <class Act, class OnStep>
 EpisodeStats run_episode(Task& task, RolloutScratch& scratch, Act&& act, OnStep&& on_step) {
   const TaskInfo& info = task.info();
@@ -72,26 +118,12 @@ EpisodeStats run_episode(Task& task, RolloutScratch& scratch, Act&& act, OnStep&
     int index = 0;
     float* values = scratch.values.data();
     act(static_cast<const float*>(scratch.obs.data()), &index, values);
-    StepResult s;
-    if (action_finite(info.discrete, index, values, info.nact))
-      s = task.step(info.discrete ? Action::discrete(index) : Action::continuous(values));
-    else
-      s.terminal = Terminal::kDiverged;  // a NaN action never reaches the physics
-    ++stats.steps;
-    stats.reward += s.reward;
-    stats.dense_reward += s.dense_reward;
-    stats.terminal = s.terminal;
+    const StepResult s = take_step(task, index, values, scratch.next_obs.data());
+    add_step(stats, s);
     if (s.terminal == Terminal::kDiverged) break;
-    task.observe(scratch.next_obs.data());
-    Transition t;
-    t.obs = scratch.obs.data();
-    t.action = index;
-    t.values = info.discrete ? nullptr : values;
-    t.reward = static_cast<float>(s.reward);
-    t.next_obs = scratch.next_obs.data();
-    t.terminal = ends_mdp(s.terminal);
-    t.truncated = s.terminal == Terminal::kTimeout;
-    on_step(static_cast<const Transition&>(t), static_cast<const StepResult&>(s));
+    const Transition t =
+        make_transition(info, scratch.obs.data(), index, values, s, scratch.next_obs.data());
+    on_step(t, static_cast<const StepResult&>(s));
     std::swap(scratch.obs, scratch.next_obs);
   }
   return stats;

@@ -90,11 +90,13 @@ class Task {
   // physics steps taken since construction (for benchmarks)
   virtual long physics_steps() const = 0;
 
-  // what carries over from one episode to the next, for checkpoints taken between episodes:
-  // the physics state and the task's own members that the next reset() and step() read (the
-  // pose kept after a success, the sea, motor thrust, sensor errors). load_state() follows
-  // restart() on a task of the same scene and throws superl::Error naming the field when the
-  // state does not fit; afterwards the task continues exactly as the saved one would have
+  // the task's whole state between two control steps, for checkpoints: between episodes what
+  // carries over to the next one, inside an episode what the rest of it reads; the physics
+  // state and the task's own members that reset(), step() and observe() read (the pose kept
+  // after a success, the sea, motor thrust, sensor errors, the episode's step count, derived
+  // physics quantities a step reads before its own mj_step). load_state() follows restart()
+  // on a task of the same scene and throws superl::Error naming the field when the state does
+  // not fit; afterwards the task continues exactly as the saved one would have
   virtual void save_state(Writer& w) const = 0;
   virtual void load_state(Reader& r) = 0;
 

@@ -17,6 +17,9 @@ namespace superl {
 void PpoConfig::bind(Config& c) {
   c.add("ppo.horizon", &horizon, "steps per rollout, one update each (paper appendix D)", 2,
         1 << 20);
+  c.add("ppo.envs", &envs,
+        "environments stepping in lockstep, their physics in parallel; the rollout of "
+        "ppo.horizon steps interleaves theirs", 1, 64);
   c.add("ppo.minibatch", &minibatch, "samples per gradient step (paper appendix D)", 1, 1 << 16);
   c.add("ppo.epochs", &epochs, "passes over a rollout per update", 1, 1000);
   c.add("ppo.gamma", &gamma, "discount factor", 0.0, 1.0);
@@ -66,6 +69,9 @@ void PpoConfig::bind(Config& c) {
 }
 
 void PpoConfig::validate() const {
+  if (envs > horizon)
+    throw UsageError("ppo.envs (" + std::to_string(envs) + ") must not exceed ppo.horizon (" +
+                     std::to_string(horizon) + "): every environment has a step in a rollout");
   if (minibatch > horizon)
     throw UsageError("ppo.minibatch (" + std::to_string(minibatch) +
                      ") must not exceed ppo.horizon (" + std::to_string(horizon) + ")");
@@ -80,16 +86,22 @@ void PpoConfig::validate() const {
 
 void compute_gae(float* advantages, float* returns, const float* rewards, const float* values,
                  const float* next_values, const uint8_t* terminal, const uint8_t* truncated,
-                 int n, double gamma, double lambda) {
-  double next_advantage = 0.0;  // A_{t+1} of the same segment
+                 int n, double gamma, double lambda, const int32_t* env, int envs) {
+  // backwards, each environment's rows come newest first: next_advantage[e] is A_t' of env e's
+  // row after t, and seen[e] whether there is one
+  std::vector<double> next_advantage(static_cast<size_t>(envs), 0.0);
+  std::vector<uint8_t> seen(static_cast<size_t>(envs), 0);
   for (int t = n - 1; t >= 0; --t) {
-    const bool ends = terminal[t] || truncated[t] || t == n - 1;
+    const int e = env ? env[t] : 0;
+    SUPERL_CHECK(e >= 0 && e < envs, "compute_gae: environment index outside 0..envs-1");
+    const bool ends = terminal[t] || truncated[t] || !seen[e];
     const double bootstrap = terminal[t] ? 0.0 : static_cast<double>(next_values[t]);
     const double delta = rewards[t] + gamma * bootstrap - values[t];
-    const double a = delta + (ends ? 0.0 : gamma * lambda * next_advantage);
+    const double a = delta + (ends ? 0.0 : gamma * lambda * next_advantage[e]);
     advantages[t] = static_cast<float>(a);
     returns[t] = static_cast<float>(a + values[t]);
-    next_advantage = a;
+    next_advantage[e] = a;
+    seen[e] = 1;
   }
 }
 
@@ -223,7 +235,8 @@ PpoLearner::PpoLearner(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed
     norm_.clip = cfg_.obs_clip;
     refresh_normalizer();
   }
-  if (cfg_.normalize_reward) reward_scaler_ = RewardScaler(cfg_.gamma, 1e-8, cfg_.reward_clip);
+  if (cfg_.normalize_reward)
+    reward_scaler_ = RewardScaler(cfg_.gamma, 1e-8, cfg_.reward_clip, cfg_.envs);
 
   actor_grad_.assign(actor_.nparams(), 0.0f);
   log_std_grad_.assign(nact_, 0.0f);
@@ -246,13 +259,20 @@ PpoLearner::PpoLearner(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed
   rewards_.assign(H, 0.0f);
   terminal_.assign(H, 0);
   truncated_.assign(H, 0);
+  env_.assign(H, 0);
+  continues_.assign(H, 0);
   advantages_.assign(H, 0.0f);
   returns_.assign(H, 0.0f);
 
-  pending_obs_.assign(nobs_, 0.0f);
-  pending_x_.assign(nobs_, 0.0f);
+  slots_.resize(static_cast<size_t>(cfg_.envs));
+  for (EnvSlot& e : slots_) {
+    e.obs.assign(nobs_, 0.0f);
+    e.x.assign(nobs_, 0.0f);
+    e.raw.assign(nact_, 0.0f);
+    e.last_next.assign(nobs_, 0.0f);
+  }
+  episode_start_.assign(static_cast<size_t>(cfg_.envs), 1);
   next_x_.assign(nobs_, 0.0f);
-  pending_raw_.assign(nact_, 0.0f);
   act_out_.assign(nact_, 0.0f);
   act_logp_.assign(nact_, 0.0f);
   order_.assign(H, 0);
@@ -275,8 +295,10 @@ double PpoLearner::log_prob_of(const float* obs, int index, const float* raw) {
   return gaussian_log_prob(raw, act_out_.data(), log_std_.data(), nact_);
 }
 
-void PpoLearner::act(const float* obs, Rng& rng, int* index, float* values) {
-  pending_ = false;
+void PpoLearner::act(const float* obs, Rng& rng, int* index, float* values, int env) {
+  SUPERL_CHECK(env >= 0 && env < cfg_.envs, "ppo act(): environment index outside ppo.envs");
+  EnvSlot& p = slots_[static_cast<size_t>(env)];
+  p.pending = false;
   if (!all_finite(obs, nobs_)) {
     // never feed NaN forward: a neutral action, nothing cached, the step is not learned from
     ++rejected_steps_;
@@ -284,13 +306,13 @@ void PpoLearner::act(const float* obs, Rng& rng, int* index, float* values) {
     else std::fill(values, values + nact_, 0.0f);
     return;
   }
-  if (cfg_.normalize_obs && episode_start_) {
+  if (cfg_.normalize_obs && episode_start_[env]) {
     // the episode's first observation; every later one was counted by observe() as next_obs
     obs_rms_.update(obs);
     refresh_normalizer();
   }
-  episode_start_ = false;
-  const float* x = network_input(obs, pending_x_.data());
+  episode_start_[env] = 0;
+  const float* x = network_input(obs, p.x.data());
   float value = 0.0f;
   critic_.forward(x, &value);
   actor_.forward(x, act_out_.data());  // (nact) mean or logits
@@ -300,20 +322,26 @@ void PpoLearner::act(const float* obs, Rng& rng, int* index, float* values) {
   }
   if (discrete_) {
     log_softmax(act_out_.data(), nact_, act_logp_.data());
-    pending_index_ = categorical_sample(act_logp_.data(), nact_, rng);
-    pending_log_prob_ = act_logp_[pending_index_];
-    *index = pending_index_;
+    p.index = categorical_sample(act_logp_.data(), nact_, rng);
+    p.log_prob = act_logp_[p.index];
+    *index = p.index;
   } else {
     // sample a ~ N(mean, sigma^2); execute clip(a, -1, 1); keep log N(a) of the raw sample
-    gaussian_sample(act_out_.data(), log_std_.data(), nact_, rng, pending_raw_.data());
-    pending_log_prob_ = static_cast<float>(
-        gaussian_log_prob(pending_raw_.data(), act_out_.data(), log_std_.data(), nact_));
-    for (int i = 0; i < nact_; ++i) values[i] = std::clamp(pending_raw_[i], -1.0f, 1.0f);
+    gaussian_sample(act_out_.data(), log_std_.data(), nact_, rng, p.raw.data());
+    p.log_prob = static_cast<float>(
+        gaussian_log_prob(p.raw.data(), act_out_.data(), log_std_.data(), nact_));
+    for (int i = 0; i < nact_; ++i) values[i] = std::clamp(p.raw[i], -1.0f, 1.0f);
   }
-  pending_value_ = value;
-  std::copy(obs, obs + nobs_, pending_obs_.begin());
-  if (x != pending_x_.data()) std::copy(x, x + nobs_, pending_x_.begin());
-  pending_ = true;
+  p.value = value;
+  std::copy(obs, obs + nobs_, p.obs.begin());
+  if (x != p.x.data()) std::copy(x, x + nobs_, p.x.begin());
+  p.pending = true;
+}
+
+void PpoLearner::end_episode(bool success, double success_rate, int env) {
+  SUPERL_CHECK(env >= 0 && env < cfg_.envs, "ppo end_episode(): environment outside ppo.envs");
+  ++episodes_;
+  episode_start_[env] = 1;
 }
 
 const float* PpoLearner::network_input(const float* x, float* out) const {
@@ -331,30 +359,33 @@ void PpoLearner::observe(const Transition& t) {
   SUPERL_CHECK(t.obs && t.next_obs, "ppo observe() needs obs and next_obs");
   SUPERL_CHECK(discrete_ || t.values, "ppo observe() on a continuous task needs the action values");
   SUPERL_CHECK(!discrete_ || (t.action >= 0 && t.action < nact_), "ppo observe(): action index");
-  const bool had_pending = pending_;
-  pending_ = false;
+  SUPERL_CHECK(t.env >= 0 && t.env < cfg_.envs, "ppo observe(): environment outside ppo.envs");
+  EnvSlot& p = slots_[static_cast<size_t>(t.env)];
+  const bool had_pending = p.pending;
+  p.pending = false;
   if (!all_finite(t.obs, nobs_) || !all_finite(t.next_obs, nobs_) || !std::isfinite(t.reward) ||
       (!discrete_ && !all_finite(t.values, nact_))) {
-    // dropped; the gap is seen as a discontinuity (truncation) by finish_rollout()
+    // dropped; the environment's last row is cut there (finish_rollout() bootstraps it)
     ++rejected_steps_;
+    p.last_row = -1;
     return;
   }
 
   // the step act() just computed, unless the caller observed something else
-  bool matches = had_pending && same_floats(t.obs, pending_obs_.data(), nobs_);
-  if (matches && discrete_) matches = t.action == pending_index_;
+  bool matches = had_pending && same_floats(t.obs, p.obs.data(), nobs_);
+  if (matches && discrete_) matches = t.action == p.index;
   if (matches && !discrete_)
     for (int i = 0; i < nact_; ++i)
-      matches = matches && t.values[i] == std::clamp(pending_raw_[i], -1.0f, 1.0f);
+      matches = matches && t.values[i] == std::clamp(p.raw[i], -1.0f, 1.0f);
 
   const int row = size_;
   float* raw = discrete_ ? nullptr : raw_actions_.data() + static_cast<size_t>(row) * nact_;
   float* x = obs_.data() + static_cast<size_t>(row) * nobs_;
   if (matches) {
-    if (raw) std::copy(pending_raw_.begin(), pending_raw_.end(), raw);
-    std::copy(pending_x_.begin(), pending_x_.end(), x);
-    log_probs_[row] = pending_log_prob_;
-    values_[row] = pending_value_;
+    if (raw) std::copy(p.raw.begin(), p.raw.end(), raw);
+    std::copy(p.x.begin(), p.x.end(), x);
+    log_probs_[row] = p.log_prob;
+    values_[row] = p.value;
   } else {
     // an action act() did not sample (e.g. a scripted step): its density under the current
     // actor, with the executed action standing in for the raw sample
@@ -364,6 +395,14 @@ void PpoLearner::observe(const Transition& t) {
     log_probs_[row] = static_cast<float>(log_prob_of(x, t.action, raw));
     critic_.forward(x, &values_[row]);
   }
+  // the environment's previous row continues into this one when this step starts where it
+  // ended (compared as the environment gave the states: other environments' steps move the
+  // normaliser in between)
+  if (p.last_row >= 0 && same_floats(p.last_next.data(), t.obs, nobs_)) continues_[p.last_row] = 1;
+  continues_[row] = 0;
+  env_[row] = t.env;
+  p.last_row = row;
+  std::copy(t.next_obs, t.next_obs + nobs_, p.last_next.begin());
   // the next observation is the environment's newest: counted, then normalised with it, as
   // gymnasium's NormalizeObservation returns it (and as the next act() reads it)
   if (cfg_.normalize_obs) {
@@ -374,7 +413,7 @@ void PpoLearner::observe(const Transition& t) {
   std::copy(next, next + nobs_, next_obs_.begin() + static_cast<size_t>(row) * nobs_);
   action_index_[row] = t.action;
   rewards_[row] = static_cast<float>(
-      cfg_.normalize_reward ? reward_scaler_.scale(t.reward, t.terminal) : t.reward);
+      cfg_.normalize_reward ? reward_scaler_.scale(t.reward, t.terminal, t.env) : t.reward);
   const bool ends = t.terminal || (t.truncated && !cfg_.bootstrap_truncation);
   terminal_[row] = ends ? 1 : 0;
   truncated_[row] = (t.truncated && !ends) ? 1 : 0;
@@ -384,18 +423,22 @@ void PpoLearner::observe(const Transition& t) {
 
 void PpoLearner::finish_rollout() {
   const int n = size_;
-  // bootstrap values V(s_{t+1}): the next row's value when the rollout continues there, a
-  // critic forward where it is cut (truncation, a dropped step, the rollout's last row)
+  // bootstrap values V(s_{t+1}): the value of the environment's next row when the rollout
+  // continues there, a critic forward where it is cut (truncation, a dropped step, a new
+  // episode, the environment's last row)
+  std::vector<int> next_row(static_cast<size_t>(n), -1), seen(slots_.size(), -1);
+  for (int t = n - 1; t >= 0; --t) {
+    next_row[t] = seen[env_[t]];
+    seen[env_[t]] = t;
+  }
   for (int t = 0; t < n; ++t) {
     const float* next = next_obs_.data() + static_cast<size_t>(t) * nobs_;
     if (terminal_[t]) {
       next_values_[t] = 0.0f;
       continue;
     }
-    const bool continues = !truncated_[t] && t + 1 < n &&
-                           same_floats(next, obs_.data() + static_cast<size_t>(t + 1) * nobs_, nobs_);
-    if (continues) {
-      next_values_[t] = values_[t + 1];
+    if (!truncated_[t] && continues_[t] && next_row[t] >= 0) {
+      next_values_[t] = values_[next_row[t]];
     } else {
       critic_.forward(next, &next_values_[t]);
       truncated_[t] = 1;  // a cut segment for GAE, bootstrapped from next_values_[t]
@@ -403,7 +446,7 @@ void PpoLearner::finish_rollout() {
   }
   compute_gae(advantages_.data(), returns_.data(), rewards_.data(), values_.data(),
               next_values_.data(), terminal_.data(), truncated_.data(), n, cfg_.gamma,
-              cfg_.gae_lambda);
+              cfg_.gae_lambda, env_.data(), cfg_.envs);
   // explained variance of the old values on the returns: 1 = perfect critic, <= 0 = useless
   {
     double ss = 0.0, var = variance_of(returns_.data(), n);
@@ -510,7 +553,7 @@ void PpoLearner::update() {
   ++rollouts_;
   if (!all_finite(advantages_.data(), n) || !all_finite(returns_.data(), n)) {
     ++skipped_updates_;
-    size_ = 0;  // the rollout is consumed either way
+    consume_rollout();  // the rollout is consumed either way
     return;
   }
   const int nminibatches = n / B;  // the shuffled remainder (n % B) waits for the next epoch
@@ -574,13 +617,18 @@ void PpoLearner::update() {
     }
     if (cfg_.target_kl > 0.0 && epoch_steps > 0 && epoch_kl / epoch_steps > cfg_.target_kl) break;
   }
-  size_ = 0;
+  consume_rollout();
   if (counted > 0) {
     const double c = counted;
     last_ = {sum.total_loss / c, sum.policy_loss / c, sum.value_loss / c,
              sum.entropy / c, sum.approx_kl / c, sum.clip_fraction / c};
     if (discrete_) last_entropy_normalised_ = last_.entropy / std::log(static_cast<double>(nact_));
   }
+}
+
+void PpoLearner::consume_rollout() {
+  size_ = 0;
+  for (EnvSlot& e : slots_) e.last_row = -1;
 }
 
 std::unique_ptr<Policy> PpoLearner::make_policy() const {
@@ -646,7 +694,7 @@ double PpoLearner::exploration() const {
 
 // ---------------------------------------------------------------------------------------------
 // checkpoints: only the rollout's filled rows; the pending act() is not state (checkpoints are
-// taken between episodes, and the next act() starts afresh)
+// taken between lockstep steps, and each environment's next act() starts afresh)
 
 void PpoLearner::save_state(Writer& w) const {
   w.str(name());
@@ -682,6 +730,17 @@ void PpoLearner::save_state(Writer& w) const {
                    last_.approx_kl, last_.clip_fraction, last_explained_variance_,
                    last_entropy_normalised_})
     w.f64(v);
+  // several environments: whose each row is, how the rows link, and where each environment is
+  // (one environment's checkpoints come between its episodes: load_state() derives those)
+  if (cfg_.envs > 1) {
+    w.ints(env_.data(), n);
+    w.bytes(continues_.data(), n);
+    for (size_t e = 0; e < slots_.size(); ++e) {
+      w.i32(slots_[e].last_row);
+      w.floats(slots_[e].last_next);
+      w.flag(episode_start_[e] != 0);
+    }
+  }
 }
 
 void PpoLearner::load_state(Reader& r) {
@@ -733,8 +792,33 @@ void PpoLearner::load_state(Reader& r) {
                     &last_.approx_kl, &last_.clip_fraction, &last_explained_variance_,
                     &last_entropy_normalised_})
     *v = r.f64("statistics");
-  pending_ = false;
-  episode_start_ = true;
+  for (EnvSlot& e : slots_) e.pending = false;
+  if (cfg_.envs > 1) {
+    r.ints(env_.data(), n, "rollout environments");
+    r.bytes(continues_.data(), n, "rollout links");
+    for (int t = 0; t < n; ++t)
+      if (env_[t] < 0 || env_[t] >= cfg_.envs || continues_[t] > 1)
+        r.fail("rollout step " + std::to_string(t) + " is invalid");
+    for (size_t e = 0; e < slots_.size(); ++e) {
+      const int last = r.i32("environment's last row");
+      if (last < -1 || last >= n || (last >= 0 && env_[last] != static_cast<int>(e)))
+        r.fail("environment " + std::to_string(e) + "'s last row is invalid");
+      slots_[e].last_row = last;
+      r.floats(slots_[e].last_next, "environment's next observation");
+      episode_start_[e] = r.flag("environment's episode start") ? 1 : 0;
+    }
+  } else {
+    // between episodes: the rows form one chain, linked where a row's next state is the next
+    // row's state (as the networks read them: nothing moved the normaliser in between), and
+    // the next row starts a new episode
+    std::fill(env_.begin(), env_.begin() + n, 0);
+    for (int t = 0; t < n; ++t)
+      continues_[t] = t + 1 < n && same_floats(next_obs_.data() + static_cast<size_t>(t) * nobs_,
+                                               obs_.data() + static_cast<size_t>(t + 1) * nobs_,
+                                               nobs_);
+    slots_[0].last_row = -1;
+    episode_start_[0] = 1;
+  }
 }
 
 PolicyHead ppo_head(const TaskInfo& info, const PpoConfig& cfg) {

@@ -41,7 +41,10 @@ namespace superl {
 
 struct PpoConfig {
   // rollout
-  int horizon = 256;                 // steps per rollout, one update each (paper appendix D)
+  int horizon = 256;                 // steps per rollout, one update each (paper appendix D),
+                                     //   over all environments together
+  int envs = 1;                      // environments stepping in lockstep, their physics in
+                                     //   parallel; the rollout interleaves their steps
   int minibatch = 64;                // samples per gradient step (paper appendix D)
   int epochs = 10;                   // passes over a rollout per update (Schulman et al. 2017)
   double gamma = 0.99;               // discount factor (Schulman et al. 2017)
@@ -94,14 +97,17 @@ struct PpoConfig {
 
 // GAE(lambda) over n steps of one rollout, written into advantages (n) and returns (n):
 //   delta_t = r_t + gamma * (terminal_t ? 0 : next_values_t) - values_t
-//   A_t     = delta_t + gamma * lambda * A_{t+1}   unless step t ends a segment (A_t = delta_t)
+//   A_t     = delta_t + gamma * lambda * A_t'      unless step t ends a segment (A_t = delta_t)
 //   R_t     = A_t + values_t                       (the value target)
-// a segment ends at a terminal (no bootstrap), a truncation (bootstrap from next_values_t, the
-// value of s_{t+1}) and at t = n-1 (bootstrap). next_values_t = V(s_{t+1}) for every step that
-// is not terminal; for a step that continues, it equals values_{t+1}.
+// where t' is the next row of t's environment: rows interleave the environments' steps, env_t
+// says whose each is (null: all one environment's, t' = t+1). A segment ends at a terminal (no
+// bootstrap), a truncation (bootstrap from next_values_t, the value of s_{t+1}) and at the
+// environment's last row (bootstrap). next_values_t = V(s_{t+1}) for every step that is not
+// terminal; for a step that continues, it equals values_t'.
 void compute_gae(float* advantages, float* returns, const float* rewards, const float* values,
                  const float* next_values, const uint8_t* terminal, const uint8_t* truncated,
-                 int n, double gamma, double lambda);
+                 int n, double gamma, double lambda, const int32_t* env = nullptr,
+                 int envs = 1);
 
 // one sample of the clipped surrogate, with r = exp(logp_new - logp_old):
 //   loss = -min(r * A, clip(r, 1-eps, 1+eps) * A)
@@ -138,12 +144,10 @@ class PpoLearner final : public Learner {
   PpoLearner(const TaskInfo& info, const PpoConfig& cfg, uint64_t seed);
 
   std::string name() const override { return "ppo"; }
-  void act(const float* obs, Rng& rng, int* index, float* values) override;
+  int envs() const override { return cfg_.envs; }
+  void act(const float* obs, Rng& rng, int* index, float* values, int env) override;
   void observe(const Transition& t) override;
-  void end_episode(bool success, double success_rate) override {
-    ++episodes_;
-    episode_start_ = true;
-  }
+  void end_episode(bool success, double success_rate, int env) override;
 
   int genome_size() const override { return actor_.nparams(); }
   const float* genome() const override { return actor_.params(); }
@@ -191,6 +195,8 @@ class PpoLearner final : public Learner {
 
  private:
   void update();
+  // the rollout's rows are spent: empty, and no environment's next row continues one
+  void consume_rollout();
   // the observation the networks read: x itself, or normalised into `out` (nobs)
   const float* network_input(const float* x, float* out) const;
   void refresh_normalizer();
@@ -217,7 +223,8 @@ class PpoLearner final : public Learner {
   RunningMeanStd obs_rms_;          // (nobs) every observation the environment emitted
   ObsNormalizer norm_;              // obs_rms_ as the frozen transform act() and policies apply
   RewardScaler reward_scaler_;
-  bool episode_start_ = true;       // the next act() sees an episode's first observation
+  std::vector<uint8_t> episode_start_;  // (envs) the env's next act() sees an episode's first
+                                        //   observation
   long budget_steps_ = 0, budget_episodes_ = 0;
 
   // the rollout, horizon rows; row t is step t
@@ -230,19 +237,29 @@ class PpoLearner final : public Learner {
   std::vector<float> next_values_;  // (horizon) V_old(s_{t+1}) (0 where terminal)
   std::vector<float> rewards_;      // (horizon) r_t
   std::vector<uint8_t> terminal_;   // (horizon) s_{t+1} terminal
-  std::vector<uint8_t> truncated_;  // (horizon) cut: truncation, or s_{t+1} != next row's s_t
+  std::vector<uint8_t> truncated_;  // (horizon) cut: a truncation, or the env's segment ends
+  std::vector<int32_t> env_;        // (horizon) the environment of row t
+  std::vector<uint8_t> continues_;  // (horizon) the env's next row starts at s_{t+1} (no step of
+                                    //   it was dropped in between, no new episode)
   std::vector<float> advantages_;   // (horizon) GAE, normalised if configured
   std::vector<float> returns_;      // (horizon) value targets A_t + V_old(s_t)
   int size_ = 0;                    // steps stored
 
-  // what the last act() computed, for the observe() that follows
-  bool pending_ = false;
-  std::vector<float> pending_obs_;  // (nobs) as the environment gave it
-  std::vector<float> pending_x_;    // (nobs) as the networks read it (normalised)
+  // per environment: what its last act() computed, for the observe() that follows, and its
+  // last row in the rollout with the next observation as the environment gave it (the next
+  // row continues it when it starts there)
+  struct EnvSlot {
+    bool pending = false;
+    std::vector<float> obs;         // (nobs) as the environment gave it
+    std::vector<float> x;           // (nobs) as the networks read it (normalised)
+    std::vector<float> raw;         // (nact) continuous sample before clipping
+    int index = 0;
+    float value = 0.0f, log_prob = 0.0f;
+    int last_row = -1;              // -1: none in this rollout, or cut after it
+    std::vector<float> last_next;   // (nobs) s_{t+1} of last_row, raw
+  };
+  std::vector<EnvSlot> slots_;      // (envs)
   std::vector<float> next_x_;       // (nobs) scratch: a next observation normalised
-  std::vector<float> pending_raw_;  // (nact) continuous sample before clipping
-  int pending_index_ = 0;
-  float pending_value_ = 0.0f, pending_log_prob_ = 0.0f;
 
   // scratch, made once
   std::vector<float> act_out_;      // (nact) actor output of one observation

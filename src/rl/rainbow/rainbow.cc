@@ -527,7 +527,8 @@ void RainbowLearner::build_noisy(const Mlp& mu, const std::vector<float>& sigma,
   for (int i = 0; i < n; ++i) e[i] = m[i] + sigma[i] * noise[i];
 }
 
-void RainbowLearner::act(const float* obs, Rng& rng, int* index, float* values) {
+void RainbowLearner::act(const float* obs, Rng& rng, int* index, float* values, int env) {
+  SUPERL_CHECK(env == 0, "rainbow steps one environment");
   // epsilon-greedy (epsilon is 0 with noisy layers): one uniform draw decides, a second picks
   if (epsilon_ > 0.0 && rng.uniform() < epsilon_) {
     *index = static_cast<int>(rng.below(nact_));
@@ -547,6 +548,7 @@ void RainbowLearner::act(const float* obs, Rng& rng, int* index, float* values) 
 }
 
 void RainbowLearner::observe(const Transition& t) {
+  SUPERL_CHECK(t.env == 0, "rainbow steps one environment");
   SUPERL_CHECK(t.action >= 0 && t.action < nact_, "rainbow: action index out of range");
   ++env_steps_;
   if (!std::isfinite(t.reward) || !all_finite(t.obs, nobs_) || !all_finite(t.next_obs, nobs_)) {
@@ -565,7 +567,8 @@ void RainbowLearner::observe(const Transition& t) {
   }
 }
 
-void RainbowLearner::end_episode(bool success, double success_rate) {
+void RainbowLearner::end_episode(bool success, double success_rate, int env) {
+  SUPERL_CHECK(env == 0, "rainbow steps one environment");
   // an episode that ended without a terminal/truncated flag still ends its n-step chains
   nstep_.flush(false, replay_);
   if (!cfg_.noisy) epsilon_ = std::max(cfg_.epsilon_min, epsilon_ * cfg_.epsilon_decay);

@@ -188,9 +188,10 @@ class RainbowLearner : public Learner {
   RainbowLearner(const TaskInfo& info, const RainbowConfig& cfg, uint64_t seed);
 
   std::string name() const override { return "rainbow"; }
-  void act(const float* obs, Rng& rng, int* index, float* values) override;
+  // one environment (envs() is 1): env is 0
+  void act(const float* obs, Rng& rng, int* index, float* values, int env) override;
   void observe(const Transition& t) override;
-  void end_episode(bool success, double success_rate) override;
+  void end_episode(bool success, double success_rate, int env) override;
 
   int genome_size() const override { return online_.nparams(); }
   const float* genome() const override { return online_.params(); }

@@ -1,9 +1,9 @@
 #include "sim/tasks/locomotion/numbers.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
-
-#include <algorithm>
+#include <vector>
 
 #include "core/error.h"
 #include "core/serial.h"
@@ -76,12 +76,29 @@ void restart_physics(const mjModel* m, mjData* d) {
 void save_episode(Writer& w, const mjModel* m, const mjData* d, int steps) {
   save_physics(w, m, d);
   w.i32(steps);
+  // what step() and observe() read of the derived quantities: the bodies' positions, which
+  // mj_step leaves one substep behind qpos (load_physics' mj_forward would bring them up to
+  // date), and the contact forces of the last mj_rnePostConstraint
+  w.doubles(d->xpos, 3 * static_cast<size_t>(m->nbody));
+  w.doubles(d->cfrc_ext, 6 * static_cast<size_t>(m->nbody));
 }
 
 int load_episode(Reader& r, const mjModel* m, mjData* d, int max_steps) {
   load_physics(r, m, d);
   const int steps = r.i32("episode steps");
   if (steps < 0 || steps > max_steps) r.fail("episode step count out of range");
+  // checkpoint format 5 ended the task's section here: its states come between episodes,
+  // where reset() rebuilds both (a state inside a longer section always has them)
+  if (r.left() == 0) return steps;
+  std::vector<mjtNum> xpos(3 * static_cast<size_t>(m->nbody)), cfrc(6 * static_cast<size_t>(m->nbody));
+  r.doubles(xpos.data(), xpos.size(), "body positions");
+  r.doubles(cfrc.data(), cfrc.size(), "contact forces");
+  for (mjtNum v : xpos)
+    if (!std::isfinite(v)) r.fail("the body positions are not finite");
+  for (mjtNum v : cfrc)
+    if (!std::isfinite(v)) r.fail("the contact forces are not finite");
+  std::copy(xpos.begin(), xpos.end(), d->xpos);
+  std::copy(cfrc.begin(), cfrc.end(), d->cfrc_ext);
   return steps;
 }
 

@@ -31,7 +31,8 @@ bool step_physics(const mjModel* m, mjData* d, int frame_skip, long& physics_ste
 // mj_resetData, mj_forward and no warnings: a task's state before its first episode
 void restart_physics(const mjModel* m, mjData* d);
 
-// a task's state between episodes: the physics and the episode's step count (0..max_steps)
+// a task's state between two control steps: the physics, the episode's step count
+// (0..max_steps) and the derived quantities the next step and observe() read
 void save_episode(Writer& w, const mjModel* m, const mjData* d, int steps);
 int load_episode(Reader& r, const mjModel* m, mjData* d, int max_steps);
 
