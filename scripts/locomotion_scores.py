@@ -2,10 +2,12 @@
 """PPO and GPPO on the locomotion tasks against the published scores: a benchmark, not a test.
 
 Usage: scripts/locomotion_scores.py [--tasks hopper,half_cheetah,walker2d] [--algos ppo,gppo]
-           [--seeds 1,2,3] [--steps 1000000] [--form v4|v5] [--jobs 2] [--out runs/locomotion]
-           [--set KEY=VALUE ...]
+           [--seeds 1,2,3] [--steps 1000000] [--form v4|v5] [--jobs 2] [--threads 1]
+           [--out runs/locomotion] [--set KEY=VALUE ...]
 
-Each (task, algo, seed) is one `superl train` with --threads 1, `--jobs` of them at a time. A run
+Each (task, algo, seed) is one `superl train` with `--threads` threads (1 by default; give 2
+with --set ppo.envs=2 --jobs 1 for runs whose environments step in parallel), `--jobs` of them
+at a time. A run
 whose folder already holds summary.json is kept, so a killed sweep goes on where it stopped.
 --form v4 (the default) trains on the v4 forms the published scores were measured on:
 model/hopper_v4.xml, model/walker2d_v4.xml, and half_cheetah.xml (v4 and v5 are the same
@@ -48,16 +50,16 @@ def train(job):
     folder = run_folder(parent)
     if folder and os.path.exists(os.path.join(folder, "summary.json")):
         return folder
+    threads = ["--threads", str(args.threads)]
     cmd = [os.path.join(ROOT, "superl"), "train", "--task", task, "--algo", algo, "--seed",
-           str(seed), "--steps", str(args.steps), "--threads", "1", "--no-lcm", "--quiet",
-           "--out", parent]
+           str(seed), "--steps", str(args.steps), *threads, "--no-lcm", "--quiet", "--out", parent]
     if args.form == "v4" and task in V4_SCENES:
         cmd += ["--scene", os.path.join(ROOT, "model", V4_SCENES[task])]
     for s in args.set:
         cmd += ["--set", s]
     if folder:  # started, not finished: go on from its checkpoint
-        cmd = [os.path.join(ROOT, "superl"), "train", "--resume", folder, "--threads", "1",
-               "--no-lcm", "--quiet"]
+        cmd = [os.path.join(ROOT, "superl"), "train", "--resume", folder, *threads, "--no-lcm",
+               "--quiet"]
     out = subprocess.run(cmd, capture_output=True, text=True)
     if out.returncode != 0:
         sys.exit(f"locomotion_scores: {' '.join(cmd)} failed:\n{out.stderr}")
@@ -87,6 +89,7 @@ def main():
     p.add_argument("--steps", type=int, default=1000000)
     p.add_argument("--form", choices=["v4", "v5"], default="v4")
     p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--threads", type=int, default=1, help="threads of each run")
     p.add_argument("--out", default=os.path.join(ROOT, "runs", "locomotion"))
     p.add_argument("--set", action="append", default=[], help="KEY=VALUE for every run")
     args = p.parse_args()

@@ -257,8 +257,8 @@ TEST_CASE("summary.json accounts for the run's time by phase", "[eval-window]") 
   // written after the run's wall_seconds was taken
   CHECK(t.wall >= wall * (1 - 1e-5));
   CHECK(t.wall < wall + 1.0);
-  for (const char* key : {"training_episodes", "learner", "genetic_evaluation", "checkpoints",
-                          "videos", "other", "cpu_seconds"}) {
+  for (const char* key : {"training_episodes", "acting", "physics", "learner",
+                          "genetic_evaluation", "checkpoints", "videos", "other", "cpu_seconds"}) {
     INFO(key);
     CHECK(json_number(json, key) >= 0.0);
   }
@@ -269,6 +269,10 @@ TEST_CASE("summary.json accounts for the run's time by phase", "[eval-window]") 
   CHECK(t.genetic > 0.0);       // 4 generations ran
   CHECK(t.checkpoints > 0.0);   // ep000004 and final
   CHECK(t.env > 0.0);
+  // acting and physics are parts of the episodes' time
+  CHECK(t.acting > 0.0);
+  CHECK(t.physics > 0.0);
+  CHECK(t.acting + t.physics <= t.env);
   CHECK(t.other() >= 0.0);
   CHECK(json_number(json, "since_episode") == 0.0);
 }

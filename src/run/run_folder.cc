@@ -140,6 +140,7 @@ std::string summary_json(const TrainResult& r, const RunSettings& s) {
   os << "  \"time\": {\"since_episode\": " << r.start_episode << ", \"wall_seconds\": " << t.wall
      << ", \"cpu_seconds\": " << t.cpu << ", \"training_episodes\": " << t.env
      << ", \"acting\": " << t.acting
+     << ", \"physics\": " << t.physics
      << ", \"learner\": " << t.learner << ", \"genetic_evaluation\": " << t.genetic
      << ", \"checkpoints\": " << t.checkpoints << ", \"videos\": " << t.videos
      << ", \"other\": " << t.other() << "},\n"

@@ -346,11 +346,14 @@ std::vector<int> Trainer::play() {
       Env& env = envs_[e];
       env.result = take_step(*env.task, env.index, env.values.data(), env.next_obs.data());
     };
-    if (n > 1 && threads_ > 1) {
+    {
+      const AddTime timed(time_.physics);
+      if (n > 1 && threads_ > 1) {
 #pragma omp parallel for num_threads(std::min(threads_, n)) schedule(static)
-      for (int e = 0; e < n; ++e) physics(e);
-    } else {
-      for (int e = 0; e < n; ++e) physics(e);
+        for (int e = 0; e < n; ++e) physics(e);
+      } else {
+        for (int e = 0; e < n; ++e) physics(e);
+      }
     }
     for (int e = 0; e < n; ++e) {
       Env& env = envs_[e];

@@ -59,6 +59,8 @@ struct TimeAccount {
                               // speed varies between runs)
   double env = 0.0;           // training episodes: physics, sensing, acting (greedy or not)
   double acting = 0.0;        //   of which the learner's act(): its networks' forward passes
+  double physics = 0.0;       //   of which the environments' steps: physics and sensing (in
+                              //   parallel with several environments: the wall time of all)
   double learner = 0.0;       // the learner's observe() and end_episode(): storing, updates
   double genetic = 0.0;       // the population strategy's generations
   double checkpoints = 0.0;
