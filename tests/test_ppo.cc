@@ -515,7 +515,7 @@ TEST_CASE("PPO config binds every field under ppo. and rejects bad values", "[pp
                           "ppo.normalize_advantages", "ppo.actor_hidden", "ppo.critic_hidden"})
     CHECK(c.has(key));
   for (const auto& key : c.keys()) CHECK(key.rfind("ppo.", 0) == 0);
-  CHECK(c.keys().size() == 33);  // a new field must be bound (and counted here)
+  CHECK(c.keys().size() == 34);  // a new field must be bound (and counted here)
   c.set("ppo.clip=0.1");
   CHECK(cfg.clip == 0.1);
   CHECK_THROWS_AS(c.set("ppo.clip=-1"), UsageError);

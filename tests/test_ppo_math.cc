@@ -456,3 +456,26 @@ TEST_CASE("PPO with several environments: interleaved rows get each environment'
       CHECK(both.advantages()[2 * k + env] == alone[env][k]);
     }
 }
+
+TEST_CASE("PPO advantage_norm = minibatch standardises each minibatch's advantages",
+          "[ppo-math]") {
+  // at the parameters that sampled the rollout every ratio is 1, so the surrogate loss of a
+  // minibatch is minus the mean of its advantages as the loss sees them: 0 when each minibatch
+  // is standardised on its own (CleanRL), not 0 when the rollout was standardised once
+  auto policy_loss = [](const std::string& scope) {
+    PpoConfig cfg;
+    cfg.horizon = 64;
+    cfg.minibatch = 8;
+    cfg.advantage_norm = scope;
+    PpoLearner learner(scripted_info(), cfg, 5);
+    Rng rng(5, Stream::kAction);
+    for (int k = 0; k < 24; ++k)
+      act_and_observe(learner, rng, k, k + 1, 0.1f * static_cast<float>((k * 7) % 5) - 0.2f,
+                      k == 11, false);
+    learner.finish_rollout();
+    const int idx[8] = {0, 3, 5, 8, 13, 17, 20, 22};
+    return learner.minibatch_gradients(idx, 8).policy_loss;
+  };
+  CHECK(std::abs(policy_loss("minibatch")) < 1e-6);
+  CHECK(std::abs(policy_loss("rollout")) > 1e-3);
+}

@@ -26,6 +26,9 @@ void PpoConfig::bind(Config& c) {
   c.add("ppo.gae_lambda", &gae_lambda, "GAE lambda", 0.0, 1.0);
   c.add("ppo.normalize_advantages", &normalize_advantages,
         "advantages to zero mean and unit std per rollout");
+  c.add("ppo.advantage_norm", &advantage_norm,
+        "what normalize_advantages standardises over: the rollout once, or each minibatch (with "
+        "the sample std, CleanRL's)", {"rollout", "minibatch"});
   c.add("ppo.clip", &clip, "surrogate clip: ratio kept in [1-clip, 1+clip]", 1e-6, 10.0);
   c.add("ppo.clip_value", &clip_value, "clip the value update to +-clip around the old value");
   c.add("ppo.value_coef", &value_coef, "weight of the value loss 0.5*(V-R)^2", 0.0, 1e3);
@@ -453,7 +456,7 @@ void PpoLearner::finish_rollout() {
     for (int t = 0; t < n; ++t) ss += (returns_[t] - values_[t]) * (returns_[t] - values_[t]);
     last_explained_variance_ = var > 0.0 ? 1.0 - (ss / n) / var : 0.0;
   }
-  if (cfg_.normalize_advantages && n > 1) {
+  if (cfg_.normalize_advantages && cfg_.advantage_norm == "rollout" && n > 1) {
     const double m = mean_of(advantages_.data(), n);
     const double sd = std::sqrt(variance_of(advantages_.data(), n));
     for (int t = 0; t < n; ++t) advantages_[t] = static_cast<float>((advantages_[t] - m) / (sd + 1e-8));
@@ -481,9 +484,23 @@ PpoMinibatchStats PpoLearner::minibatch_gradients(const int* idx, int count) {
   const Eigen::MatrixXf& out = forward_batch(actor_, mb_obs_.data(), B, actor_ws_);  // (nact, B)
   const Eigen::MatrixXf& v = forward_batch(critic_, mb_obs_.data(), B, critic_ws_);   // (1, B)
   const double inv_b = 1.0 / B;
+  // advantage_norm = minibatch: A standardised by this minibatch's mean and sample std
+  // (CleanRL's (A - A.mean()) / (A.std() + 1e-8), torch's std with Bessel's correction)
+  double adv_mean = 0.0, adv_scale = 1.0;
+  if (cfg_.normalize_advantages && cfg_.advantage_norm == "minibatch" && B > 1) {
+    for (int j = 0; j < B; ++j) adv_mean += advantages_[idx[j]];
+    adv_mean /= B;
+    double ss = 0.0;
+    for (int j = 0; j < B; ++j) {
+      const double d = advantages_[idx[j]] - adv_mean;
+      ss += d * d;
+    }
+    adv_scale = 1.0 / (std::sqrt(ss / (B - 1)) + 1e-8);
+  }
   double policy_sum = 0.0, value_sum = 0.0, entropy_sum = 0.0, kl_sum = 0.0, clip_count = 0.0;
   for (int j = 0; j < B; ++j) {
     const int t = idx[j];
+    const double advantage = (advantages_[t] - adv_mean) * adv_scale;
     const float* o = out.data() + static_cast<size_t>(j) * nact_;  // mean or logits, (nact)
     float* dout = mb_dout_.data() + static_cast<size_t>(j) * nact_;
     double logp = 0.0;
@@ -496,7 +513,7 @@ PpoMinibatchStats PpoLearner::minibatch_gradients(const int* idx, int count) {
       logp = gaussian_log_prob(raw_actions_.data() + static_cast<size_t>(t) * nact_, o,
                                log_std_.data(), nact_);
     }
-    const SurrogateTerm s = clipped_surrogate(logp, log_probs_[t], advantages_[t], cfg_.clip);
+    const SurrogateTerm s = clipped_surrogate(logp, log_probs_[t], advantage, cfg_.clip);
     policy_sum += s.loss;
     kl_sum += (s.ratio - 1.0) - (logp - log_probs_[t]);
     clip_count += std::abs(s.ratio - 1.0) > cfg_.clip ? 1.0 : 0.0;

@@ -50,6 +50,8 @@ struct PpoConfig {
   double gamma = 0.99;               // discount factor (Schulman et al. 2017)
   double gae_lambda = 0.95;          // GAE lambda (Schulman et al. 2017)
   bool normalize_advantages = true;  // advantages to zero mean, unit std per rollout
+  std::string advantage_norm = "rollout";  // over what: rollout (once, population std) |
+                                     //   minibatch (each minibatch's, sample std: CleanRL's)
   // loss
   double clip = 0.2;                 // surrogate clip: ratio kept in [1-clip, 1+clip] (Schulman)
   bool clip_value = true;            // clip the value update to +-clip around the old value (CleanRL)
