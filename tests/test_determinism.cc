@@ -32,7 +32,6 @@ TEST_CASE("every algorithm: 1, 2 and 4 threads give byte-identical runs, seeds d
     DYNAMIC_SECTION(algo.name << " on " << task << (c.extra.empty() ? "" : " ") << c.extra) {
       // a standalone strategy (ga) plays 8 episodes a generation in tiny_run: 2 generations
       const int episodes = algo.has_learner() ? 6 : 16, every = episodes / 2;
-      const std::string periodic = "/" + checkpoint_name(every);
       std::vector<TrainResult> runs;
       for (int threads : {1, 2, 4}) {
         TrainOptions opt = tiny_run(task, algo.name, episodes, tmp.path, 7, threads);
@@ -49,7 +48,13 @@ TEST_CASE("every algorithm: 1, 2 and 4 threads give byte-identical runs, seeds d
       for (size_t i = 1; i < runs.size(); ++i) {
         const std::string& f = runs[i].folder;
         CHECK(read_file(f + "/checkpoints/final.ckpt") == read_file(one + "/checkpoints/final.ckpt"));
-        CHECK(read_file(f + periodic) == read_file(one + periodic));
+        // every checkpoint, the periodic one included (with several environments two
+        // episodes may end in one step: it is named by the count after the step)
+        const std::vector<std::string> files = list_folder(one + "/checkpoints");
+        CHECK(files.size() == 2u);
+        CHECK(list_folder(f + "/checkpoints") == files);
+        for (const std::string& name : files)
+          CHECK(read_file(f + "/checkpoints/" + name) == read_file(one + "/checkpoints/" + name));
         CHECK(csv_rows(f + "/episodes.csv") == csv_rows(one + "/episodes.csv"));
         if (algo.genetic()) CHECK(csv_rows(f + "/genetic.csv") == csv_rows(one + "/genetic.csv"));
       }

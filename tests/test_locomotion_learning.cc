@@ -431,6 +431,7 @@ TEST_CASE("locomotion presets give PPO CleanRL's settings; navigation keeps the 
     hopper.apply_algo_defaults(algo_spec(algo), load_task("hopper").task->info());
     const PpoConfig& p = hopper.learner_values<PpoConfig>();
     CHECK(p.horizon == 2048);
+    CHECK(p.envs == 2);
     CHECK(p.minibatch == 64);
     CHECK(p.actor_hidden == 64);
     CHECK(p.actor_output == "linear");
@@ -448,6 +449,7 @@ TEST_CASE("locomotion presets give PPO CleanRL's settings; navigation keeps the 
     aquatic.apply_algo_defaults(algo_spec(algo), load_task("aquatic").task->info());
     const PpoConfig& q = aquatic.learner_values<PpoConfig>();
     CHECK(q.horizon == 256);
+    CHECK(q.envs == 1);
     CHECK(q.actor_hidden == 32);
     CHECK(q.actor_output == "tanh");
     CHECK_FALSE(q.normalize_obs);

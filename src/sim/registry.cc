@@ -30,11 +30,15 @@ namespace {
 // with a linear mean output and log-std 0, orthogonal init, one Adam of lr 3e-4 (eps 1e-5)
 // annealed to 0, one gradient-norm clip of 0.5 over both networks, observations normalised and
 // rewards scaled (both clipped at 10), clip 0.2 with a clipped value loss, no entropy bonus.
+// Two environments step in lockstep, their physics on two threads, their steps interleaved in
+// the 2048-step rollout: 1.3-1.5x the speed of one on two cores, scores as one's (README;
+// CleanRL's published runs have one: ppo.envs=1 is that setting exactly).
 // Supe-RL's evaluation by training steps, in the spirit of ERL's protocol (Khadka and Tumer
 // 2018: 10 members, 1 to 5 episodes each): every 50k steps, 10 children, 1 episode each, so
 // that the evaluations of a 1M-step run hold at most 20 x 11 x 1000 = 220k steps
 std::vector<std::string> locomotion_presets() {
   return {
+      "ppo.envs=2",
       "ppo.horizon=2048",        "ppo.minibatch=64",          "ppo.epochs=10",
       "ppo.gamma=0.99",          "ppo.gae_lambda=0.95",       "ppo.clip=0.2",
       "ppo.clip_value=true",     "ppo.value_coef=0.5",        "ppo.entropy_coef=0",

@@ -6,6 +6,9 @@
 //   update()   bootstrap values -> GAE(lambda) -> normalised advantages -> `epochs` passes of
 //              shuffled minibatches: clipped surrogate + (clipped) value loss - entropy bonus,
 //              hand-written d loss / d outputs, backward_batch, grad-norm clip, Adam
+// several environments (ppo.envs): act() and observe() carry the environment's index; each
+// keeps its pending action, its episode start and its reward-scale accumulator, and its rows
+// in the one rollout link to its own next row, so GAE runs along each environment's chain
 //
 // continuous tasks: actor nobs-H-H-nact, tanh hidden and tanh outputs (the paper's 3-32-32-2;
 // linear outputs with ppo.actor_output, CleanRL's); the output is the mean of a Gaussian with a
@@ -49,7 +52,7 @@ struct PpoConfig {
   int epochs = 10;                   // passes over a rollout per update (Schulman et al. 2017)
   double gamma = 0.99;               // discount factor (Schulman et al. 2017)
   double gae_lambda = 0.95;          // GAE lambda (Schulman et al. 2017)
-  bool normalize_advantages = true;  // advantages to zero mean, unit std per rollout
+  bool normalize_advantages = true;  // advantages to zero mean, unit std (advantage_norm)
   std::string advantage_norm = "rollout";  // over what: rollout (once, population std) |
                                      //   minibatch (each minibatch's, sample std: CleanRL's)
   // loss
