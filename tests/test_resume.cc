@@ -403,7 +403,8 @@ TEST_CASE("a task restored in the middle of an episode continues bit for bit", "
   };
   std::vector<Case> cases;
   for (const TaskSpec& t : task_specs()) cases.push_back({t.name, ""});
-  cases.push_back({"ant", edited_scene("ant", {{"locomotion_version", "4"}}, tmp.path + "/a4.xml")});
+  cases.push_back(
+      {"ant", edited_scene("ant", {{"locomotion_version", "4"}}, tmp.path + "/a4.xml")});
   cases.push_back(
       {"reacher", edited_scene("reacher", {{"locomotion_version", "4"}}, tmp.path + "/r4.xml")});
   for (const Case& c : cases) {

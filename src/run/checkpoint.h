@@ -32,14 +32,15 @@
 //                                                                    (always, third; format 5)
 //     "TRAN" the training state (run/run_state.h)                    (training checkpoints)
 // eval, render and verify read the policy, head and normaliser sections; `train --resume` needs
-// all. Version 5 is the same file with a training state of one environment between episodes
-// (no "ENVS" in TRAN, run/run_state.h): read as it is, and resumed. Version 4 is the same file without "NORM" (no policy of it normalises its input). Version
-// 3 is the same file without "HEAD": the head is the run's config's (config.toml), or
-// the algorithm's defaults for a bare checkpoint, as it was before version 4. Version 2 is
-// version 3 with another trainer section inside TRAN (a hash of config.toml's text instead of
-// the numerics version and the config values, run/trainer.cc): read as it is, and resumed when
-// the run's config.toml is the one it was written with. Version 1 files (the same header
-// without `episode`, the payload the bare parameters) are still read as policies.
+// all. Version 5 is the same file with a training state of one environment between episodes (no
+// "ENVS" in TRAN, run/run_state.h): read as it is, and resumed. Version 4 is the same file without
+// "NORM" (no policy of it normalises its input). Version 3 is the same file without "HEAD": the
+// head is the run's config's (config.toml), or the algorithm's defaults for a bare checkpoint, as
+// it was before version 4. Version 2 is version 3 with another trainer section inside TRAN (a hash
+// of config.toml's text instead of the numerics version and the config values, run/trainer.cc):
+// read as it is, and resumed when the run's config.toml is the one it was written with. Version 1
+// files (the same header without `episode`, the payload the bare parameters) are still read as
+// policies.
 #pragma once
 #include <cstdint>
 #include <optional>

@@ -90,7 +90,8 @@ int load_episode(Reader& r, const mjModel* m, mjData* d, int max_steps) {
   // checkpoint format 5 ended the task's section here: its states come between episodes,
   // where reset() rebuilds both (a state inside a longer section always has them)
   if (r.left() == 0) return steps;
-  std::vector<mjtNum> xpos(3 * static_cast<size_t>(m->nbody)), cfrc(6 * static_cast<size_t>(m->nbody));
+  const size_t nbody = static_cast<size_t>(m->nbody);
+  std::vector<mjtNum> xpos(3 * nbody), cfrc(6 * nbody);
   r.doubles(xpos.data(), xpos.size(), "body positions");
   r.doubles(cfrc.data(), cfrc.size(), "contact forces");
   for (mjtNum v : xpos)
