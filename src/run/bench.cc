@@ -209,6 +209,60 @@ void bench_mlp(double seconds) {
               flops / (us * 1e-6) / 1e9);
 }
 
+// the median seconds of one call of `body`, over rounds of `reps` calls for `seconds` in all
+template <class Body>
+double median_call(double seconds, int reps, Body&& body) {
+  std::vector<double> samples;
+  Timer total;
+  while (total.seconds() < seconds || samples.empty()) {
+    Timer t;
+    for (int i = 0; i < reps; ++i) body();
+    samples.push_back(t.seconds() / reps);
+  }
+  return median(samples);
+}
+
+// the off-policy learners' cost (TD3, DDPG, SAC at CleanRL's sizes on hopper): one batch of 256
+// through the actor 11-256-256-3 and each of the twin critics 14-256-256-1, forward and
+// backward, against the machine's float GEMM rate at the same width (256 x 256 times 256 x 256,
+// Eigen, one thread): what fraction of the peak the gradient step reaches
+void bench_gradient_step(double seconds) {
+  Rng rng(5, Stream::kBench);
+  const int n = 256;
+  Eigen::MatrixXf a = Eigen::MatrixXf::Random(n, n), b = Eigen::MatrixXf::Random(n, n), c(n, n);
+  const double gemm_s = median_call(seconds / 2, 20, [&] { c.noalias() = a * b; });
+  const double peak = 2.0 * n * n * n / gemm_s / 1e9;
+
+  const int batch = 256, nobs = 11, nact = 3, h = 256;
+  Mlp actor({nobs, h, h, nact}, {Activation::kRelu, Activation::kRelu, Activation::kTanh});
+  Mlp critic({nobs + nact, h, h, 1}, {Activation::kRelu, Activation::kRelu, Activation::kLinear});
+  actor.init(rng);
+  critic.init(rng);
+  std::vector<float> xa(batch * nobs), xc(batch * (nobs + nact)), da(batch * nact), dq(batch);
+  for (auto* v : {&xa, &xc, &da, &dq})
+    for (float& f : *v) f = static_cast<float>(rng.uniform(-1, 1));
+  std::vector<float> ga(actor.nparams(), 0.0f), gc(critic.nparams(), 0.0f);
+  std::vector<float> dx(batch * (nobs + nact));
+  MlpWorkspace wa, w1, w2;
+  const double step_s = median_call(seconds / 2, 10, [&] {
+    forward_batch(actor, xa.data(), batch, wa);
+    backward_batch(actor, wa, da.data(), ga.data());
+    for (MlpWorkspace* w : {&w1, &w2}) {  // the twin critics, the input gradient included
+      forward_batch(critic, xc.data(), batch, *w);
+      backward_batch(critic, *w, dq.data(), gc.data(), dx.data());
+    }
+  });
+  // forward 2*MACs, backward 4*MACs (dW and dX), per sample
+  const double macs_actor = double(nobs) * h + double(h) * h + double(h) * nact;
+  const double macs_critic = double(nobs + nact) * h + double(h) * h + double(h);
+  const double flops = 6.0 * batch * (macs_actor + 2 * macs_critic);
+  const double rate = flops / step_s / 1e9;
+  std::printf("gradient step, batch 256: actor 11-256-256-3 and twin critics 14-256-256-1 "
+              "forward+backward %.1f us (median), %.2f GFLOP/s = %.0f%% of the GEMM peak "
+              "(256x256x256 float, one thread: %.2f GFLOP/s)\n",
+              step_s * 1e6, rate, 100.0 * rate / peak, peak);
+}
+
 // one genetic evaluation of the paper's sizes (appendix D): the agent and N = 10 children, every
 // member on the same 10 episodes (the paper runs 10-20), the children mutated at the first rate
 // of Algorithm 2 (a fraction 0.75 of the weights, each += N(0, 0.1)). Fixed here, whatever a
@@ -312,6 +366,7 @@ void run_bench(const BenchOptions& opt) {
     bench_profile(spec, Scene::load(default_scene_path(spec)), opt.seconds);
   }
   bench_mlp(opt.seconds);
+  bench_gradient_step(opt.seconds);
   for (const auto& spec : task_specs()) {
     if (!opt.only_task.empty() && spec.name != opt.only_task) continue;
     bench_genetic(spec, Scene::load(default_scene_path(spec)), all, 3);
