@@ -97,6 +97,29 @@ struct FileSizeLimit {
   }
 };
 
+// uniform random actions for a task, from one seeded stream whose state a test can rewind
+struct RandomActions {
+  const TaskInfo& info;
+  Rng rng{3, Stream::kTest};
+  std::vector<float> values;
+  explicit RandomActions(const TaskInfo& i) : info(i), values(std::max(1, i.nact)) {}
+  Action next() {
+    if (info.discrete) return Action::discrete(static_cast<int>(rng.below(info.nact)));
+    for (float& v : values) v = static_cast<float>(rng.uniform(-1.0, 1.0));
+    return Action::continuous(values.data());
+  }
+};
+
+// the state of `from` written and read back into `to` (restarted first), as a checkpoint does
+void copy_task_state(const Task& from, Task& to) {
+  Writer w;
+  from.save_state(w);
+  to.restart();
+  Reader r(w.data(), "task state");
+  to.load_state(r);
+  r.finish();
+}
+
 }  // namespace
 
 TEST_CASE("resume is exact: K episodes, stop, resume to 2K equals 2K straight", "[resume]") {
@@ -344,13 +367,8 @@ TEST_CASE("a task restored between episodes continues bit for bit, also after a 
       const std::string scene = aquatic ? easy_aquatic_scene(tmp.path) : easy_indoor_scene(tmp.path);
       LoadedTask a = load_task(name, scene), b = load_task(name, scene);
       const TaskInfo& info = a.task->info();
-      Rng actions(3, Stream::kTest);
-      std::vector<float> values(info.nact), obs_a(info.nobs), obs_b(info.nobs);
-      auto random_action = [&]() {
-        if (info.discrete) return Action::discrete(static_cast<int>(actions.below(info.nact)));
-        for (float& v : values) v = static_cast<float>(actions.uniform(-1.0, 1.0));
-        return Action::continuous(values.data());
-      };
+      RandomActions actions(info);
+      std::vector<float> obs_a(info.nobs);
       // episodes until one ends in a success: the next one keeps the pose
       a.task->restart();
       Terminal last = Terminal::kNone;
@@ -359,27 +377,22 @@ TEST_CASE("a task restored between episodes continues bit for bit, also after a 
         Rng rng(5, Stream::kEpisode, ++episode);
         a.task->reset(rng);
         last = Terminal::kNone;
-        while (last == Terminal::kNone) last = a.task->step(random_action()).terminal;
+        while (last == Terminal::kNone) last = a.task->step(actions.next()).terminal;
       }
       REQUIRE(last == Terminal::kSuccess);
-      Writer w;
-      a.task->save_state(w);
-      b.task->restart();
-      Reader r(w.data(), "task state");
-      b.task->load_state(r);
-      r.finish();
+      copy_task_state(*a.task, *b.task);
       // the next two episodes on both, the same actions: identical observations and rewards
-      const Rng::State action_state = actions.state();
+      const Rng::State action_state = actions.rng.state();
       std::vector<float> trace_a, trace_b;
       for (LoadedTask* t : {&a, &b}) {
-        actions.set_state(action_state);
+        actions.rng.set_state(action_state);
         std::vector<float>& trace = t == &a ? trace_a : trace_b;
         for (int e = 1; e <= 2; ++e) {
           Rng rng(5, Stream::kEpisode, episode + e);
           t->task->reset(rng);
           StepResult s;
           while (s.terminal == Terminal::kNone) {
-            s = t->task->step(random_action());
+            s = t->task->step(actions.next());
             t->task->observe(obs_a.data());
             trace.insert(trace.end(), obs_a.begin(), obs_a.end());
             trace.push_back(static_cast<float>(s.reward));
@@ -411,13 +424,8 @@ TEST_CASE("a task restored in the middle of an episode continues bit for bit", "
     DYNAMIC_SECTION(c.task << (c.scene.empty() ? "" : " v4")) {
       LoadedTask a = load_task(c.task, c.scene), b = load_task(c.task, c.scene);
       const TaskInfo& info = a.task->info();
-      Rng actions(3, Stream::kTest);
-      std::vector<float> values(std::max(1, info.nact)), obs(info.nobs), obs_b(info.nobs);
-      auto random_action = [&]() {
-        if (info.discrete) return Action::discrete(static_cast<int>(actions.below(info.nact)));
-        for (float& v : values) v = static_cast<float>(actions.uniform(-1.0, 1.0));
-        return Action::continuous(values.data());
-      };
+      RandomActions actions(info);
+      std::vector<float> obs(info.nobs);
       // into an episode that lasts: a few steps past its start (an episode that ends first
       // is followed by another)
       a.task->restart();
@@ -428,27 +436,22 @@ TEST_CASE("a task restored in the middle of an episode continues bit for bit", "
         steps = 0;
         StepResult s;
         while (steps < 7 && s.terminal == Terminal::kNone) {
-          s = a.task->step(random_action());
+          s = a.task->step(actions.next());
           ++steps;
         }
         if (s.terminal != Terminal::kNone) steps = 0;
       }
-      Writer w;
-      a.task->save_state(w);
-      b.task->restart();
-      Reader r(w.data(), "task state");
-      b.task->load_state(r);
-      r.finish();
+      copy_task_state(*a.task, *b.task);
       CHECK(b.task->steps() == a.task->steps());
       // the rest of the episode on both, the same actions: identical observations and rewards
-      const Rng::State action_state = actions.state();
+      const Rng::State action_state = actions.rng.state();
       std::vector<float> trace_a, trace_b;
       for (LoadedTask* t : {&a, &b}) {
-        actions.set_state(action_state);
+        actions.rng.set_state(action_state);
         std::vector<float>& trace = t == &a ? trace_a : trace_b;
         StepResult s;
         for (int k = 0; k < 40 && s.terminal == Terminal::kNone; ++k) {
-          s = t->task->step(random_action());
+          s = t->task->step(actions.next());
           t->task->observe(obs.data());
           trace.insert(trace.end(), obs.begin(), obs.end());
           trace.push_back(static_cast<float>(s.reward));
