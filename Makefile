@@ -18,7 +18,7 @@ DEFS     := -DEIGEN_DONT_PARALLELIZE -DEIGEN_MPL2_ONLY
 INCS     := -Isrc -isystem /usr/include/eigen3
 CXXFLAGS ?= $(OPT) $(ARCH) -g1 -fno-math-errno
 ALLFLAGS  = $(CXXSTD) $(WARN) $(DEFS) $(INCS) -fopenmp $(CXXFLAGS) $(EXTRA)
-LDLIBS   := -lmujoco -lOSMesa -lpthread
+LDLIBS   := -lmujoco -lOSMesa -lglpk -lpthread
 BUILD    ?= build
 
 SRCS     := $(shell find src -name '*.cc' ! -path src/cli/main.cc | sort)

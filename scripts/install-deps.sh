@@ -15,6 +15,7 @@ packages=(
   catch2                   # tests
   libcli11-dev             # flags
   libtomlplusplus-dev      # configs
+  libglpk-dev              # the LP solver of the verifier's branch-and-bound leaves (GPL-3+)
   python3-matplotlib python3-numpy python3-scipy  # scripts/: plots and statistics only
   clang libclang-rt-14-dev libomp-14-dev  # fuzzing (libFuzzer, OpenMP for clang)
   xvfb x11-apps imagemagick  # screenshots of lcm-spy

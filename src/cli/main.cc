@@ -251,8 +251,19 @@ int main(int argc, char** argv) {
           ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   verify_cmd->add_flag("--all", verify_all, "every property of the checkpoint's task (the default)")
       ->excludes(verify_props);
-  verify_cmd->add_option("--depth", verify_opt.depth, "most bisections along any path (default 20)");
-  verify_cmd->add_option("--bounds", verify_opt.bounds, "interval or symbolic (default symbolic)");
+  verify_cmd->add_option("--depth", verify_opt.depth,
+                         "most input bisections along any path (default 20; bab 12)");
+  verify_cmd->add_option("--method,--bounds", verify_opt.method,
+                         "bab, symbolic or interval (default: bab for ReLU networks with a "
+                         "linear output, else symbolic)");
+  verify_cmd->add_option("--bab-from", verify_opt.bab_from,
+                         "input depth where the branch-and-bound on ReLU phases starts (default 6)");
+  verify_cmd->add_option("--bab-budget", verify_opt.bab_budget,
+                         "branch-and-bound domains per question and box (default 300)");
+  verify_cmd->add_option("--max-domains", verify_opt.max_domains,
+                         "stop a property after this many domains (default 0: no limit)");
+  verify_cmd->add_option("--confidence", verify_opt.confidence,
+                         "confidence of the counting bound (default 0.99)");
   verify_cmd->add_option("--split", verify_opt.split, "widest or smart (default smart)");
   verify_cmd->add_option("--threads", verify_opt.threads, "threads (default: all cores)");
   verify_cmd->add_option("--max-boxes", verify_opt.max_boxes,

@@ -15,6 +15,7 @@
 #include "run/run_folder.h"
 #include "run/algorithms.h"
 #include "sim/registry.h"
+#include "verify/bab.h"
 #include "verify/property.h"
 
 namespace superl {
@@ -149,27 +150,49 @@ std::string VerifyTarget::normalizer_clips(const std::vector<double>& lo,
   return "";
 }
 
+namespace {
+
+const char* counterexample_source(const Counterexample& c) {
+  return c.from_violated_box ? "centre of a violated box"
+         : c.from_search     ? "branch-and-bound point in a mixed box"
+                             : "centre of an undecided box";
+}
+
+}  // namespace
+
 int run_verify(const VerifyOptions& opt) {
   // options
   if (opt.run.empty() == opt.checkpoint.empty())
     throw UsageError("verify needs exactly one of --run FOLDER or --checkpoint FILE");
-  if (opt.depth < 0 || opt.depth > 200)
+  if (opt.depth < -1 || opt.depth > 200)
     throw UsageError("--depth must be in [0, 200] (got " + std::to_string(opt.depth) + ")");
   if (opt.threads < 0)
     throw UsageError("--threads must be positive (got " + std::to_string(opt.threads) + ")");
   if (opt.max_boxes < 0) throw UsageError("--max-boxes must be positive or 0 (no limit)");
   VerifierOptions vo;
-  if (opt.bounds == "interval") vo.bounds = BoundMethod::kInterval;
-  else if (opt.bounds == "symbolic") vo.bounds = BoundMethod::kSymbolic;
-  else throw UsageError("--bounds " + opt.bounds + ": expected interval or symbolic");
+  if (opt.method == "interval") vo.bounds = BoundMethod::kInterval;
+  else if (opt.method == "symbolic" || opt.method == "bab" || opt.method.empty())
+    vo.bounds = BoundMethod::kSymbolic;
+  else throw UsageError("--method " + opt.method + ": expected bab, symbolic or interval");
   if (opt.split == "widest") vo.split = SplitRule::kWidest;
   else if (opt.split == "smart") vo.split = SplitRule::kSmart;
   else throw UsageError("--split " + opt.split + ": expected widest or smart");
-  vo.depth = opt.depth;
   vo.threads = opt.threads > 0 ? opt.threads : omp_get_num_procs();
   vo.max_boxes = opt.max_boxes;
   if (opt.samples < 0) throw UsageError("--samples must be positive or 0 (none)");
   vo.samples = opt.samples;
+  if (opt.bab_from < 0 || opt.bab_from > 200)
+    throw UsageError("--bab-from must be in [0, 200] (got " + std::to_string(opt.bab_from) + ")");
+  if (opt.bab_budget < 1)
+    throw UsageError("--bab-budget must be at least 1 (got " + std::to_string(opt.bab_budget) +
+                     ")");
+  if (opt.max_domains < 0) throw UsageError("--max-domains must be positive or 0 (no limit)");
+  if (!(opt.confidence > 0.0 && opt.confidence < 1.0))
+    throw UsageError("--confidence must be in (0, 1) (got " + num(opt.confidence, 6) + ")");
+  vo.bab_from = opt.bab_from;
+  vo.bab_budget = opt.bab_budget;
+  vo.max_domains = opt.max_domains;
+  vo.confidence = opt.confidence;
 
   // the checkpoint and its run
   std::string folder = opt.run, ckpt = opt.checkpoint;
@@ -204,34 +227,63 @@ int run_verify(const VerifyOptions& opt) {
   const std::string dir = opt.properties_dir.empty() ? properties_dir() : opt.properties_dir;
   const std::vector<Property> props = select_properties(opt.properties, dir, info);
 
-  std::fprintf(stderr, "verify: %s/%s %s -> %s (%s%s); bounds %s, split %s, depth %d, "
+  // the method: bab wherever the network is piecewise linear, unless another is asked for
+  std::string why;
+  const bool bab_ok = bab_supported(target.net, &why);
+  const std::string method = !opt.method.empty() ? opt.method : bab_ok ? "bab" : "symbolic";
+  if (method == "bab" && !bab_ok)
+    throw UsageError("--method bab: the branch-and-bound on ReLU phases needs a ReLU network "
+                     "with a linear output, and " + target.net.description + " is not: " + why +
+                     " (use --method symbolic)");
+  vo.bab = method == "bab";
+  vo.depth = opt.depth >= 0 ? opt.depth : vo.bab ? 12 : 20;
+
+  std::fprintf(stderr, "verify: %s/%s %s -> %s (%s%s); method %s, split %s, depth %d, "
                "threads %d\n", ck.task.c_str(), ck.algo.c_str(), target.net.description.c_str(),
                target.outputs.c_str(), target.head.c_str(),
-               ck.head ? "; recorded in the checkpoint" : "", opt.bounds.c_str(),
+               ck.head ? "; recorded in the checkpoint" : "", method.c_str(),
                opt.split.c_str(), vo.depth, vo.threads);
+  if (vo.bab)
+    std::fprintf(stderr, "verify: branch-and-bound from depth %d, %ld domains per question and "
+                 "box%s\n", vo.bab_from, vo.bab_budget,
+                 vo.max_domains ? (", at most " + std::to_string(vo.max_domains) +
+                                   " per property").c_str() : "");
 
   // verify, one table row each
   std::vector<VerifyResult> results;
-  std::printf("%-12s %11s %9s %12s %10s %9s %12s %10s\n", "property", "violated %", "safe %",
-              "undecided %", "boxes", "time (s)", "memory (MB)", "sampled %");
+  const std::string counting_head = "viol. % " + num(100.0 * vo.confidence, 4) + "% bound";
+  std::printf("%-12s %-9s %10s %9s %9s %11s %9s %10s %8s %9s %18s %9s\n", "property", "verdict",
+              "violated %", "mixed %", "safe %", "undecided %", "boxes", "domains", "time (s)",
+              "memory MB", counting_head.c_str(), "sampled %");
   for (const Property& p : props) {
     const std::string clips = target.normalizer_clips(p.lo, p.hi);
     if (!clips.empty()) throw Error("property " + p.name + ": " + clips);
   }
   for (const Property& p : props) {
     VerifyResult r = verify_property(target.net, p, vo);
-    std::printf("%-12s %11.3f %9.3f %12.3f %10ld %9.2f %12.3f", p.name.c_str(), r.violated_pct,
-                r.safe_pct, r.undecided_pct, r.boxes, r.seconds, r.memory_mb);
-    if (r.samples > 0) std::printf(" %10.3f", r.sampled_pct);
-    else std::printf(" %10s", "-");
+    std::printf("%-12s %-9s %10.3f %9.3f %9.3f %11.3f %9ld %10ld %8.2f %9.3f", p.name.c_str(),
+                r.verdict.c_str(), r.violated_pct, r.mixed_pct, r.safe_pct, r.undecided_pct,
+                r.boxes, r.domains, r.seconds, r.memory_mb);
+    if (r.samples > 0) {
+      const std::string bound = num(r.counting_low_pct, 3) + " - " + num(r.counting_high_pct, 3);
+      std::printf(" %18s %9.3f", bound.c_str(), r.sampled_pct);
+    } else {
+      std::printf(" %18s %9s", "-", "-");
+    }
     std::printf("\n");
     std::fflush(stdout);
     results.push_back(std::move(r));
   }
 
+  std::printf("(verdict: safe, every box proved safe; violated, a counterexample checked by a "
+              "forward pass; undecided, neither. violated %% is proved; the violated volume "
+              "lies in [violated, violated + mixed + undecided]%s)\n",
+              vo.bab ? "; mixed boxes were shown to hold both a violation and a safe point" : "");
   if (vo.samples > 0)
-    std::printf("(sampled %%: violations among %ld uniform random inputs of the box, a statistical "
-                "estimate, not part of the proof)\n", vo.samples);
+    std::printf("(bound: the violation rate at %s%% confidence, from %ld uniform inputs of the "
+                "mixed and undecided boxes (Clopper-Pearson) and the proved volumes; sampled %%: "
+                "violations among %ld uniform inputs of the whole box, a plain estimate)\n",
+                num(100.0 * vo.confidence, 4).c_str(), vo.samples, vo.samples);
 
   // counterexamples
   auto action_text = [&](int a) {
@@ -247,9 +299,7 @@ int run_verify(const VerifyOptions& opt) {
     std::printf("  %s: input %s\n    -> %s %s", props[k].name.c_str(), vec_text(c.input).c_str(),
                 target.outputs.c_str(), vec_text(c.output).c_str());
     if (props[k].discrete) std::printf(", greedy %s", action_text(c.greedy).c_str());
-    std::printf(" (%s at depth %d)\n",
-                c.from_violated_box ? "centre of a violated box" : "centre of an undecided box",
-                c.depth);
+    std::printf(" (%s at depth %d)\n", counterexample_source(c), c.depth);
   }
 
   // verify.json
@@ -261,7 +311,12 @@ int run_verify(const VerifyOptions& opt) {
   js << "  \"network\": " << json_string(target.net.description) << ",\n";
   js << "  \"outputs\": " << json_string(target.outputs) << ",\n";
   js << "  \"head\": " << json_string(target.head) << ",\n";
-  js << "  \"bounds\": " << json_string(opt.bounds) << ",\n";
+  js << "  \"method\": " << json_string(method) << ",\n";
+  js << "  \"bounds\": " << json_string(bound_method_name(vo.bounds)) << ",\n";
+  js << "  \"bab_from\": " << (vo.bab ? std::to_string(vo.bab_from) : "null") << ",\n";
+  js << "  \"bab_budget\": " << (vo.bab ? std::to_string(vo.bab_budget) : "null") << ",\n";
+  js << "  \"max_domains\": " << vo.max_domains << ",\n";
+  js << "  \"confidence\": " << num(vo.confidence, 6) << ",\n";
   js << "  \"split\": " << json_string(opt.split) << ",\n";
   js << "  \"depth\": " << vo.depth << ",\n";
   js << "  \"threads\": " << vo.threads << ",\n";
@@ -280,13 +335,23 @@ int run_verify(const VerifyOptions& opt) {
     js << "      \"input_lo\": " << json_array(p.lo) << ",\n";
     js << "      \"input_hi\": " << json_array(p.hi) << ",\n";
     js << "      \"output\": " << json_string(p.output_text) << ",\n";
+    js << "      \"verdict\": " << json_string(r.verdict) << ",\n";
     js << "      \"violated_pct\": " << num(r.violated_pct, 10) << ",\n";
+    js << "      \"mixed_pct\": " << num(r.mixed_pct, 10) << ",\n";
+    js << "      \"violated_volume_bracket_pct\": [" << num(r.violated_pct, 10) << ", "
+       << num(r.violated_pct + r.mixed_pct + r.undecided_pct, 10) << "],\n";
     js << "      \"safe_pct\": " << num(r.safe_pct, 10) << ",\n";
     js << "      \"undecided_pct\": " << num(r.undecided_pct, 10) << ",\n";
     js << "      \"boxes\": " << r.boxes << ",\n";
     js << "      \"violated_boxes\": " << r.violated_boxes << ",\n";
     js << "      \"safe_boxes\": " << r.safe_boxes << ",\n";
     js << "      \"undecided_boxes\": " << r.undecided_boxes << ",\n";
+    js << "      \"mixed_boxes\": " << r.mixed_boxes << ",\n";
+    js << "      \"domains\": " << r.domains << ",\n";
+    js << "      \"lp_leaves\": " << r.lps << ",\n";
+    js << "      \"lp_unsettled\": " << r.lp_unknown << ",\n";
+    js << "      \"bab_exhausted\": " << r.bab_exhausted << ",\n";
+    js << "      \"hit_domain_limit\": " << (r.hit_domain_limit ? "true" : "false") << ",\n";
     js << "      \"undecided_violating\": " << r.undecided_violating << ",\n";
     js << "      \"deepest\": " << r.deepest << ",\n";
     js << "      \"hit_box_limit\": " << (r.hit_box_limit ? "true" : "false") << ",\n";
@@ -303,6 +368,12 @@ int run_verify(const VerifyOptions& opt) {
        << (r.samples ? "[" + num(r.sampled_low_pct, 8) + ", " + num(r.sampled_high_pct, 8) + "]"
                      : "null")
        << ",\n";
+    js << "      \"counting_bound_pct\": "
+       << (r.samples ? "[" + num(r.counting_low_pct, 8) + ", " + num(r.counting_high_pct, 8) + "]"
+                     : "null")
+       << ",\n";
+    js << "      \"counting_confidence\": " << num(r.confidence, 6) << ",\n";
+    js << "      \"counting_samples\": " << r.open_samples << ",\n";
     js << "      \"counterexamples\": [";
     for (size_t e = 0; e < r.counterexamples.size(); ++e) {
       const Counterexample& c = r.counterexamples[e];
@@ -317,7 +388,7 @@ int run_verify(const VerifyOptions& opt) {
         js << ", \"greedy\": " << json_string(action_text(c.greedy)) << ", \"greedy_float\": "
            << json_string(action_text(target.policy_greedy(c.input.data())));
       js << ", \"depth\": " << c.depth << ", \"in\": "
-         << json_string(c.from_violated_box ? "violated box" : "undecided box") << "}";
+         << json_string(counterexample_source(c)) << "}";
     }
     js << (r.counterexamples.empty() ? "]\n" : "\n      ]\n");
     js << "    }";

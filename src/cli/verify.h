@@ -1,16 +1,20 @@
 // `superl verify`: a trained policy against its task's safety properties (the paper's Table 2).
 //
-//   superl verify --run runs/indoor__rainbow__1__... [--property Theta_I0 ...] [--depth 20]
-//                 [--bounds symbolic|interval] [--split smart|widest] [--threads N]
-//                 [--samples 100000] [--max-boxes N]
+//   superl verify --run runs/indoor__rainbow__1__... [--property Theta_I0 ...]
+//                 [--method bab|symbolic|interval] [--depth N] [--split smart|widest]
+//                 [--bab-from 6] [--bab-budget 300] [--max-domains N] [--threads N]
+//                 [--samples 100000] [--confidence 0.99] [--max-boxes N]
 //
 // loads the checkpoint (its recorded head says how to read the outputs; for files of format 1
 // to 3 the run's config.toml, or the algorithm's defaults, says it), makes the
 // acting network (the dueling head folded into Q exactly), reads the properties from
-// data/properties, verifies each by bisection, prints a table like the paper's Table 2 on
-// stdout (one row per property: violated %, safe %, undecided %, boxes, time, memory, and the
-// sampled violation rate beside the proof) followed by counterexamples, and writes verify.json
-// (crash-safe, replacing any earlier one) in the run folder.
+// data/properties, verifies each, prints a table like the paper's Table 2 on stdout (one row
+// per property: verdict, violated %, mixed %, safe %, undecided %, boxes, domains, time,
+// memory, the counting bound and the sampled violation rate) followed by counterexamples, and
+// writes verify.json (crash-safe, replacing any earlier one) in the run folder.
+// methods: interval or symbolic bound each box of the input bisection (verify/verifier.h); bab
+// (the default for ReLU networks with a linear output; symbolic otherwise) decides each box the
+// bounds leave open from depth --bab-from on by branch-and-bound on ReLU phases (verify/bab.h)
 #pragma once
 #include <memory>
 #include <optional>
@@ -33,8 +37,13 @@ struct VerifyOptions {
   std::string checkpoint;               // or a checkpoint file (its run folder is used if found)
   std::vector<std::string> properties;  // names, file stems or .toml paths; empty: all of the task
   std::string properties_dir;           // empty: properties_dir() (data/properties)
-  int depth = 20;                       // most bisections along any path
-  std::string bounds = "symbolic";      // "interval" or "symbolic"
+  int depth = -1;                       // most bisections along any path; -1: 20, bab 12
+  std::string method;                   // "interval", "symbolic", "bab"; empty: bab where the
+                                        // network allows it, else symbolic
+  int bab_from = 6;                     // input depth where branch-and-bound starts
+  long bab_budget = 300;                // domains per question and box
+  long max_domains = 0;                 // 0: no limit per property
+  double confidence = 0.99;             // of the counting bound
   std::string split = "smart";          // "widest" or "smart"
   int threads = 0;                      // 0: all cores
   long max_boxes = 0;                   // 0: no limit per property

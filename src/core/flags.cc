@@ -21,6 +21,10 @@ const std::vector<FlagRange>& flag_ranges() {
       {"verify", "--depth", 0, 200, false},
       {"verify", "--max-boxes", 0, 1e15, false},
       {"verify", "--samples", 0, 1e12, false},
+      {"verify", "--bab-from", 0, 200, false},
+      {"verify", "--bab-budget", 1, 1e12, false},
+      {"verify", "--max-domains", 0, 1e15, false},
+      {"verify", "--confidence", 0, 0.999999, true},
       {"render", "--speed", 0, 100, true},
   };
   return ranges;

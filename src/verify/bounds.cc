@@ -93,6 +93,13 @@ Bounder::Bounder(const VerifyNet& net, const Eigen::MatrixXd& objectives)
   grad_hi_.setZero(width, nobj());
   grad_c_.setZero(width, nobj());
   grad_r_.setZero(width, nobj());
+  hidden_offset_.assign(L, 0);
+  for (int l = 0; l < L; ++l) {
+    hidden_offset_[l] = nhidden_;
+    if (l < L - 1) nhidden_ += net.sizes[l + 1];
+  }
+  coef_.setZero(width);
+  coef_next_.setZero(width);
 }
 
 size_t Bounder::scratch_bytes() const {
@@ -273,8 +280,55 @@ void Bounder::concretise_lower(int rows, double* out) {
   o.noalias() -= a_abs.transpose() * radius_.head(n);
 }
 
+bool Bounder::clip_phases(int l) {
+  const int8_t* p = phases_ + hidden_offset_[l];
+  for (int j = 0; j < net_.sizes[l + 1]; ++j) {
+    if (p[j] > 0) {
+      if (zhi_[l](j) < 0.0) return false;
+      zlo_[l](j) = std::max(zlo_[l](j), 0.0);
+    } else if (p[j] < 0) {
+      if (zlo_[l](j) > 0.0) return false;
+      zhi_[l](j) = std::min(zhi_[l](j), 0.0);
+    }
+  }
+  return true;
+}
+
+void Bounder::branch_scores(int row, double* scores) {
+  const int L = net_.nlayers();
+  for (int q = 0; q < nhidden_; ++q) scores[q] = 0.0;
+  // the row's coefficients over x_L, then back through the layers as back_substitute does for
+  // its lower bound
+  int n = net_.nout();
+  coef_.head(n) = objectives_.row(row).transpose();
+  for (int l = L - 1; l >= 0; --l) {
+    n = net_.sizes[l + 1];
+    const int m = net_.sizes[l];
+    if (net_.acts[l] != Activation::kLinear) {
+      if (l < L - 1 && net_.acts[l] == Activation::kRelu) {
+        const int8_t* p = phases_ ? phases_ + hidden_offset_[l] : nullptr;
+        for (int j = 0; j < n; ++j) {
+          const double lo = zlo_[l](j), hi = zhi_[l](j), a = coef_(j);
+          if ((p && p[j] != 0) || !(lo < 0.0 && hi > 0.0)) continue;
+          scores[hidden_offset_[l] + j] =
+              a < 0.0 ? -a * hi * (-lo) / (hi - lo) : 0.25 * a * std::min(hi, -lo);
+        }
+      }
+      for (int j = 0; j < n; ++j)
+        coef_(j) *= coef_(j) > 0.0 ? lower_slope_[l](j) : upper_slope_[l](j);
+    }
+    coef_next_.head(m).noalias() = net_.weight[l].transpose() * coef_.head(n);
+    coef_.swap(coef_next_);
+  }
+}
+
+void Bounder::lower_argmin(int row, double* x) const {
+  for (int i = 0; i < net_.nin(); ++i) x[i] = a_(i, row) > 0.0 ? xlo_[0](i) : xhi_[0](i);
+}
+
 void Bounder::symbolic_bound(double* lower, double* upper) {
   const int L = net_.nlayers();
+  infeasible_ = false;
   const bool nonlinear_out = net_.acts[L - 1] != Activation::kLinear;
   for (int l = 0; l < L; ++l) {
     const int nin = net_.sizes[l], n = net_.sizes[l + 1];
@@ -288,6 +342,11 @@ void Bounder::symbolic_bound(double* lower, double* upper) {
     sym_lower_.head(n).noalias() = net_.weight_abs[l] * radius_.head(nin);
     zlo_[l] -= sym_lower_.head(n);
     zhi_[l] += sym_lower_.head(n);
+    const bool constrained = phases_ && l < L - 1 && act == Activation::kRelu;
+    if (constrained && !clip_phases(l)) {
+      infeasible_ = true;
+      return;
+    }
     // the first layer's interval bounds are exact; the output layer's pre-activations are
     // needed only to relax a nonlinear output activation. A ReLU the interval bounds already
     // fix (always on or off) has an exact relaxation: only the unstable ones are refined
@@ -314,6 +373,10 @@ void Bounder::symbolic_bound(double* lower, double* upper) {
           zlo_[l](j) = lo;
           zhi_[l](j) = hi;
         }
+      }
+      if (constrained && !clip_phases(l)) {
+        infeasible_ = true;
+        return;
       }
     }
     relax(l);  // the lines, and the post-activation bounds x_{l+1}

@@ -33,6 +33,7 @@
 // and was never split.)
 #pragma once
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "verify/network.h"
@@ -57,6 +58,30 @@ class Bounder {
   // layer bounds of the last bound() call; zero-width inputs get 0
   void influence(const int* rows, int nrows, double* out);
 
+  // ReLU phase constraints for the symbolic method (the branch-and-bound's domains,
+  // verify/bab.h): phases[hidden_offset(l) + j] is +1 when neuron j of hidden layer l is
+  // constrained active (z >= 0), -1 inactive (z <= 0), 0 free; nullptr: none. The pointer is
+  // kept: the array must outlive the bound() calls. Each constrained pre-activation interval is
+  // clipped to its side before the neuron is relaxed, which is sound on the domain (the box
+  // intersected with the constraints): the bounds stay valid there, and only the domain matters.
+  void set_phases(const int8_t* phases) { phases_ = phases; }
+  // after a symbolic bound() with phases: a constrained neuron's interval lies wholly on its
+  // other side, so the domain holds no point (the objective bounds are then meaningless)
+  bool infeasible() const { return infeasible_; }
+  // neurons of the hidden layers (every layer but the last), and where layer l starts
+  int nhidden() const { return nhidden_; }
+  int hidden_offset(int l) const { return hidden_offset_[l]; }
+  // after a symbolic bound(): the branching score of every hidden neuron (nhidden) for raising
+  // the lower bound of objective `row`: BaBSR's intercept score (Bunel et al. 2020), the
+  // row's back-substituted coefficient a_j on the neuron's output times the intercept of its
+  // upper line when a_j < 0 (the bound loses -a_j * u (-l) / (u - l) there), else, for the
+  // lower line's slack, |a_j| min(u, -l) / 4 (a smaller weight, so intercepts go first);
+  // 0 for a stable or constrained neuron
+  void branch_scores(int row, double* scores);
+  // after a symbolic bound(): the corner of the box where the back-substituted linear lower
+  // bound of objective `row` is smallest (nin): where the row is most likely small
+  void lower_argmin(int row, double* x) const;
+
   // after bound(): the pre-activation bounds of layer l (sizes[l+1]) and the post-activation
   // bounds of x_l (sizes[l]), l = 0 is the input, for tests
   const Eigen::VectorXd& pre_lower(int l) const { return zlo_[l]; }
@@ -80,6 +105,8 @@ class Bounder {
   // min over the input box of a x_0 + d for the first `rows` rows of a_ (after back_substitute)
   void concretise_lower(int rows, double* out);
   void symbolic_bound(double* lower, double* upper);
+  // clips layer l's pre-activation intervals to the phase constraints; false if one is empty
+  bool clip_phases(int l);
   void smear(const int* rows, int nrows, double* out);
 
   const VerifyNet& net_;
@@ -102,6 +129,11 @@ class Bounder {
   Eigen::VectorXd objective_radius_;        // (nobj) interval objective radii
   Eigen::MatrixXd grad_lo_, grad_hi_, grad_c_, grad_r_;  // (width, nobj) smear scratch
   Eigen::VectorXd sym_lower_;               // (2 * max(nobj, width)) back-substituted bounds
+  const int8_t* phases_ = nullptr;          // ReLU phase constraints (set_phases)
+  bool infeasible_ = false;
+  int nhidden_ = 0;
+  std::vector<int> hidden_offset_;          // (nlayers) start of each layer's hidden neurons
+  Eigen::VectorXd coef_, coef_next_;        // (width) branch_scores' back-substituted row
 };
 
 // naive reference of interval propagation, scalar loops only (the fast Bounder is compared

@@ -10,6 +10,8 @@
 #include "core/error.h"
 #include "core/rng.h"
 #include "core/timer.h"
+#include "verify/bab.h"
+#include "verify/lp.h"
 
 namespace superl {
 
@@ -43,10 +45,14 @@ int widest_input(const double* lo, const double* hi, int n) {
 // what the parallel part computes for one box
 struct Slot {
   BoxStatus status = BoxStatus::kUnknown;
-  int split = -1;          // input to split along (undecided boxes above the depth limit)
+  int split = -1;          // input to split along (undecided or mixed boxes above the depth limit)
   bool centre_violates = false;
   std::vector<double> centre_out;  // (nout) outputs at the centre, when checked
   int centre_greedy = -1;
+  // branch-and-bound: a violation it found (a mixed box), and its work on this box
+  bool found = false;
+  std::vector<double> found_x, found_out, scratch_out;
+  BabCounters bab;
 };
 
 // samples per chunk of the sampled estimate: a chunk's draws come from its own stream, so the
@@ -72,7 +78,57 @@ void wilson(long k, long n, double* low, double* high) {
   *high = std::min(1.0, centre + half);
 }
 
+// the regularised incomplete beta function I_x(a, b), by its continued fraction (evaluated with
+// the modified Lentz method) on the side of x where it converges fast
+double incomplete_beta(double a, double b, double x) {
+  if (x <= 0.0) return 0.0;
+  if (x >= 1.0) return 1.0;
+  if (x > (a + 1.0) / (a + b + 2.0)) return 1.0 - incomplete_beta(b, a, 1.0 - x);
+  const double log_front = std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) +
+                           a * std::log(x) + b * std::log1p(-x);
+  constexpr double kTiny = 1e-300, kEps = 1e-15;
+  double c = 1.0, d = 1.0 - (a + b) * x / (a + 1.0);
+  if (std::abs(d) < kTiny) d = kTiny;
+  d = 1.0 / d;
+  double h = d;
+  for (int m = 1; m <= 100000; ++m) {
+    // the even term m (b - m) x / ((a + 2m - 1)(a + 2m)), then the odd one
+    for (int odd = 0; odd < 2; ++odd) {
+      const double num = odd ? -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1.0))
+                             : m * (b - m) * x / ((a + 2 * m - 1.0) * (a + 2 * m));
+      d = 1.0 + num * d;
+      if (std::abs(d) < kTiny) d = kTiny;
+      c = 1.0 + num / c;
+      if (std::abs(c) < kTiny) c = kTiny;
+      d = 1.0 / d;
+      h *= d * c;
+      if (odd && std::abs(d * c - 1.0) < kEps) return std::exp(log_front) * h / a;
+    }
+  }
+  return std::exp(log_front) * h / a;
+}
+
+// the p-quantile of Beta(a, b), by bisection of the monotone I_x(a, b)
+double beta_quantile(double p, double a, double b) {
+  double lo = 0.0, hi = 1.0;
+  for (int it = 0; it < 200 && hi - lo > 1e-15; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (incomplete_beta(a, b, mid) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 }  // namespace
+
+void clopper_pearson(long k, long n, double confidence, double* low, double* high) {
+  SUPERL_CHECK(n >= 1 && k >= 0 && k <= n && confidence > 0.0 && confidence < 1.0,
+               "Clopper-Pearson takes 0 <= k <= n, n >= 1 and a confidence in (0, 1)");
+  const double alpha = 1.0 - confidence;
+  *low = k == 0 ? 0.0 : beta_quantile(alpha / 2, static_cast<double>(k),
+                                      static_cast<double>(n - k + 1));
+  *high = k == n ? 1.0 : beta_quantile(1.0 - alpha / 2, static_cast<double>(k + 1),
+                                       static_cast<double>(n - k));
+}
 
 const char* split_rule_name(SplitRule s) { return s == SplitRule::kWidest ? "widest" : "smart"; }
 
@@ -221,6 +277,14 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
 
   std::vector<std::unique_ptr<Bounder>> bounders;
   for (int t = 0; t < threads; ++t) bounders.emplace_back(new Bounder(net, cp.objectives));
+  std::vector<std::unique_ptr<BabSolver>> solvers;
+  if (opt.bab) {
+    std::string why;
+    if (!bab_supported(net, &why))
+      throw UsageError("verify: branch-and-bound needs a ReLU network with a linear output, "
+                       "and " + why);
+    for (int t = 0; t < threads; ++t) solvers.emplace_back(new BabSolver(net, cp));
+  }
 
   // the frontier: a stack of boxes, box b is lo[b*nin ..], hi[b*nin ..], depth[b]
   std::vector<double> stack_lo(p.lo), stack_hi(p.hi);
@@ -238,9 +302,12 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
 
   // exact volume counts per depth
   std::vector<uint64_t> n_safe(opt.depth + 1), n_violated(opt.depth + 1),
-      n_undecided(opt.depth + 1);
+      n_undecided(opt.depth + 1), n_mixed(opt.depth + 1);
+  // the boxes left open (mixed and undecided leaves), for the counting bound
+  std::vector<double> open_lo, open_hi;
+  std::vector<int> open_depth;
   VerifyResult res;
-  std::vector<Counterexample> cex_violated, cex_undecided;
+  std::vector<Counterexample> cex_violated, cex_search, cex_undecided;
   const size_t box_bytes = 2 * nin * sizeof(double) + sizeof(int);
   size_t peak_stack = 1;
   double parallel_seconds = 0.0;  // wall time inside the parallel bounding
@@ -258,6 +325,10 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
 
   while (!stack_depth.empty()) {
     long n = std::min<long>(opt.batch, static_cast<long>(stack_depth.size()));
+    if (opt.max_domains > 0 && res.domains >= opt.max_domains) {
+      res.hit_domain_limit = true;
+      break;
+    }
     if (opt.max_boxes > 0) {
       if (res.boxes >= opt.max_boxes) {
         res.hit_box_limit = true;
@@ -288,8 +359,29 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
       s.status = decide(cp, lower, upper);
       s.split = -1;
       s.centre_violates = false;
-      const bool leaf = s.status == BoxStatus::kUnknown && batch_depth[b] >= opt.depth;
-      if (s.status == BoxStatus::kUnknown && !leaf) {
+      s.found = false;
+      s.bab = BabCounters();
+      if (opt.bab && s.status == BoxStatus::kUnknown && batch_depth[b] >= opt.bab_from) {
+        // the complete decision: no violation (safe), no point where it holds (violated), or
+        // both found (mixed); a search out of budget leaves the box undecided
+        BabSolver& solver = *solvers[t];
+        const BabAnswer v =
+            solver.search(false, lo, hi, opt.bab_budget, &s.found_x, &s.found_out, &s.bab);
+        if (v == BabAnswer::kEmpty) {
+          s.status = BoxStatus::kSafe;
+        } else {
+          s.found = v == BabAnswer::kFound;
+          const BabAnswer h = solver.search(true, lo, hi, opt.bab_budget, &centre[t],
+                                            &s.scratch_out, &s.bab);
+          if (h == BabAnswer::kEmpty)
+            s.status = BoxStatus::kViolated;
+          else if (h == BabAnswer::kFound && s.found)
+            s.status = BoxStatus::kMixed;
+        }
+      }
+      const bool open = s.status == BoxStatus::kUnknown || s.status == BoxStatus::kMixed;
+      const bool leaf = open && batch_depth[b] >= opt.depth;
+      if (open && !leaf) {
         if (opt.split == SplitRule::kSmart) {
           const int nr = undecided_rows(cp, lower, upper, rows[t].data());
           bounder.influence(rows[t].data(), nr, influence[t].data());
@@ -302,7 +394,7 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
         }
         if (s.split < 0) s.split = widest_input(lo, hi, nin);
       }
-      const bool unsplittable = s.status == BoxStatus::kUnknown && s.split < 0;
+      const bool unsplittable = open && s.split < 0;
       if (s.status == BoxStatus::kViolated || leaf || unsplittable) {
         // a concrete check of the centre: a counterexample, or evidence in an undecided box
         for (int i = 0; i < nin; ++i) centre[t][i] = 0.5 * (lo[i] + hi[i]);
@@ -322,6 +414,20 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
       const double* hi = batch_hi.data() + b * nin;
       ++res.boxes;
       res.deepest = std::max(res.deepest, d);
+      res.domains += s.bab.domains;
+      res.lps += s.bab.lps;
+      res.lp_unknown += s.bab.lp_unknown;
+      res.bab_exhausted += s.bab.exhausted;
+      if (s.found) {
+        Counterexample c;
+        c.input = s.found_x;
+        c.output = s.found_out;
+        if (cp.discrete) holds_at(cp, c.output.data(), &c.greedy);
+        c.depth = d;
+        c.from_violated_box = false;
+        c.from_search = true;
+        keep_counterexample(cex_search, std::move(c));
+      }
       auto centre_example = [&](bool violated_box) {
         Counterexample c;
         c.input.resize(nin);
@@ -345,10 +451,18 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
         // only matter on the decision boundary, so the check keeps honest examples only
         if (s.centre_violates) keep_counterexample(cex_violated, centre_example(true));
       } else if (s.split < 0) {
-        ++n_undecided[d];
-        ++res.undecided_boxes;
+        if (s.status == BoxStatus::kMixed) {
+          ++n_mixed[d];
+          ++res.mixed_boxes;
+        } else {
+          ++n_undecided[d];
+          ++res.undecided_boxes;
+        }
         record = true;
-        if (s.centre_violates) {
+        open_lo.insert(open_lo.end(), lo, lo + nin);
+        open_hi.insert(open_hi.end(), hi, hi + nin);
+        open_depth.push_back(d);
+        if (s.centre_violates && s.status == BoxStatus::kUnknown) {
           ++res.undecided_violating;
           keep_counterexample(cex_undecided, centre_example(false));
         }
@@ -373,6 +487,9 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
     peak_stack = std::max(peak_stack, stack_depth.size() + static_cast<size_t>(n));
   }
   // a box limit leaves part of the frontier unexplored: undecided
+  open_lo.insert(open_lo.end(), stack_lo.begin(), stack_lo.end());
+  open_hi.insert(open_hi.end(), stack_hi.begin(), stack_hi.end());
+  open_depth.insert(open_depth.end(), stack_depth.begin(), stack_depth.end());
   for (size_t b = 0; b < stack_depth.size(); ++b) {
     ++n_undecided[stack_depth[b]];
     ++res.undecided_boxes;
@@ -385,33 +502,84 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
   }
 
   // volumes: a box at depth d is 2^-d of the input box
-  double safe = 0.0, violated = 0.0, undecided = 0.0;
+  double safe = 0.0, violated = 0.0, undecided = 0.0, mixed = 0.0;
   for (int d = 0; d <= opt.depth; ++d) {
     safe += std::ldexp(static_cast<double>(n_safe[d]), -d);
     violated += std::ldexp(static_cast<double>(n_violated[d]), -d);
     undecided += std::ldexp(static_cast<double>(n_undecided[d]), -d);
+    mixed += std::ldexp(static_cast<double>(n_mixed[d]), -d);
   }
   res.safe_pct = 100.0 * safe;
   res.violated_pct = 100.0 * violated;
   res.undecided_pct = 100.0 * undecided;
-  res.counterexamples = cex_violated.empty() ? cex_undecided : cex_violated;
+  res.mixed_pct = 100.0 * mixed;
+  // counterexamples: the largest violated boxes' centres, else the searches' points, else
+  // undecided boxes' centres
+  res.counterexamples = !cex_violated.empty() ? cex_violated
+                        : !cex_search.empty() ? cex_search
+                                              : cex_undecided;
+  const bool proved_safe = res.violated_boxes == 0 && res.mixed_boxes == 0 &&
+                           res.undecided_boxes == 0;
+  res.verdict = proved_safe ? "safe"
+                : (!cex_violated.empty() || !cex_search.empty() || !cex_undecided.empty())
+                    ? "violated"
+                    : "undecided";
   res.peak_frontier = peak_stack;
-  size_t bytes = peak_stack * box_bytes;
+  size_t bytes = peak_stack * box_bytes + open_depth.size() * box_bytes;
   bytes += slots.size() * (sizeof(Slot) + nout * sizeof(double)) +
            bounds_lo.size() * 2 * sizeof(double);
   for (const auto& b : bounders) bytes += b->scratch_bytes();
+  for (const auto& b : solvers) bytes += b->scratch_bytes();
   res.memory_mb = bytes / 1e6;
   res.rss_delta_mb = max_rss_mb() - rss_before;
   res.seconds = timer.seconds();
   res.cpu_seconds = cpu_seconds() - cpu_before;
   res.parallel_fraction = res.seconds > 0.0 ? parallel_seconds / res.seconds : 0.0;
 
-  // the sampled estimate, outside the verification's time: violations counted per chunk,
-  // summed in chunk order
-  if (opt.samples > 0) {
-    const long nchunks = (opt.samples + kSampleChunk - 1) / kSampleChunk;
+  // the sampled estimates, outside the verification's time: violations counted per chunk,
+  // summed in chunk order (seed 0 keeps the streams of earlier versions)
+  const std::string seed_tag = opt.sample_seed ? "#" + std::to_string(opt.sample_seed) : "";
+  const long nchunks = (opt.samples + kSampleChunk - 1) / kSampleChunk;
+  res.confidence = opt.confidence;
+  if (opt.samples > 0 && open_depth.empty()) {
+    // nothing open: the rate is known exactly
+    res.counting_low_pct = res.counting_high_pct = res.violated_pct;
+  } else if (opt.samples > 0) {
+    // the counting bound: uniform in the union of the open boxes (a box by its volume, then
+    // uniform inside it)
+    std::vector<double> cumulative(open_depth.size());
+    double total = 0.0;
+    for (size_t b = 0; b < open_depth.size(); ++b)
+      cumulative[b] = total += std::ldexp(1.0, -open_depth[b]);
     std::vector<long> violations(nchunks, 0);
-    const uint64_t key = name_hash(p.name);
+    const uint64_t key = name_hash(p.name + "/open" + seed_tag);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+    for (long c = 0; c < nchunks; ++c) {
+      Rng rng(static_cast<uint64_t>(c), Stream::kEvaluation, key);
+      std::vector<double> x(nin), y(nout);
+      const long n_here = std::min(kSampleChunk, opt.samples - c * kSampleChunk);
+      for (long s = 0; s < n_here; ++s) {
+        const double u = rng.uniform(0.0, total);
+        const size_t b = std::min<size_t>(
+            std::upper_bound(cumulative.begin(), cumulative.end(), u) - cumulative.begin(),
+            cumulative.size() - 1);
+        for (int i = 0; i < nin; ++i)
+          x[i] = rng.uniform(open_lo[b * nin + i], open_hi[b * nin + i]);
+        net.forward(x.data(), y.data());
+        violations[c] += !holds_at(cp, y.data());
+      }
+    }
+    long k = 0;
+    for (long v : violations) k += v;
+    double low, high;
+    clopper_pearson(k, opt.samples, opt.confidence, &low, &high);
+    res.open_samples = opt.samples;
+    res.counting_low_pct = 100.0 * (violated + total * low);
+    res.counting_high_pct = 100.0 * (violated + total * high);
+  }
+  if (opt.samples > 0) {
+    std::vector<long> violations(nchunks, 0);
+    const uint64_t key = name_hash(p.name + seed_tag);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
     for (long c = 0; c < nchunks; ++c) {
       Rng rng(static_cast<uint64_t>(c), Stream::kEvaluation, key);

@@ -49,7 +49,9 @@ namespace superl {
 enum class SplitRule { kWidest = 0, kSmart = 1 };
 const char* split_rule_name(SplitRule s);
 
-enum class BoxStatus : uint8_t { kSafe = 0, kViolated = 1, kUnknown = 2 };
+// kMixed (branch-and-bound only): the box holds both a violation and a point where the
+// property holds, each found and checked by a forward pass
+enum class BoxStatus : uint8_t { kSafe = 0, kViolated = 1, kUnknown = 2, kMixed = 3 };
 
 // a property as objectives over the network's outputs
 struct CompiledProperty {
@@ -84,6 +86,18 @@ struct VerifierOptions {
   int max_counterexamples = 5; // counterexamples kept (largest violated boxes first)
   bool record_leaves = false;  // keep every decided box and undecided leaf (tests)
   long samples = 0;            // uniform random inputs for the sampled violation rate; 0: none
+  // complete decision of the boxes the bounds leave undecided (verify/bab.h), from input depth
+  // bab_from on: each box is proved safe, proved violated, or shown to hold both (mixed); only
+  // mixed boxes and those whose search ran out are split further. ReLU networks only.
+  bool bab = false;
+  int bab_from = 6;            // input bisections before the branch-and-bound takes over
+  long bab_budget = 300;       // domains per question (one per action or requirement) per box
+  long max_domains = 0;        // 0: no limit; else stop after the batch that reaches it
+  // the counting bound: `samples` inputs drawn uniformly from the boxes left open (mixed and
+  // undecided, by volume) bound the violation rate there at this confidence (Clopper-Pearson),
+  // and so the whole box's: violated + open * [low, high]
+  double confidence = 0.99;
+  uint64_t sample_seed = 0;    // keys both samplings' streams (with the property's name)
 };
 
 struct Counterexample {
@@ -92,6 +106,7 @@ struct Counterexample {
   int greedy = -1;             // discrete: the greedy action
   int depth = 0;               // depth of the box it is the centre of
   bool from_violated_box = true;  // false: found at the centre of an undecided box
+  bool from_search = false;    // found by the branch-and-bound (inside a mixed box)
 };
 
 struct VerifyLeaf {
@@ -102,8 +117,21 @@ struct VerifyLeaf {
 
 struct VerifyResult {
   double violated_pct = 0.0, safe_pct = 0.0, undecided_pct = 0.0;  // of the input box volume
+  double mixed_pct = 0.0;      // boxes proved to hold both (branch-and-bound)
   long boxes = 0;              // boxes bounded (the root included)
-  long violated_boxes = 0, safe_boxes = 0, undecided_boxes = 0;
+  long violated_boxes = 0, safe_boxes = 0, undecided_boxes = 0, mixed_boxes = 0;
+  // the complete answer: "safe" (every box proved safe), "violated" (a checked
+  // counterexample), or "undecided"
+  std::string verdict;
+  // branch-and-bound work: domains bounded, LP leaves, leaves the LP tolerance left open,
+  // questions stopped by bab_budget, and whether max_domains stopped the search
+  long domains = 0, lps = 0, lp_unknown = 0, bab_exhausted = 0;
+  bool hit_domain_limit = false;
+  // the counting bound on the violation rate of the whole box, in %, at `confidence`
+  // (violated + open * Clopper-Pearson interval of the open boxes' samples); -1 without samples
+  double confidence = 0.0;
+  long open_samples = 0;       // of the samples, drawn in the open boxes
+  double counting_low_pct = -1.0, counting_high_pct = -1.0;
   long undecided_violating = 0;  // undecided leaves whose centre violates concretely
   int deepest = 0;             // deepest box bounded
   bool hit_box_limit = false;  // max_boxes stopped the search
@@ -121,6 +149,10 @@ struct VerifyResult {
   std::vector<Counterexample> counterexamples;
   std::vector<VerifyLeaf> leaves;  // with record_leaves
 };
+
+// the exact (Clopper-Pearson) two-sided interval for a binomial rate, k successes in n trials,
+// at the given confidence, as fractions; n >= 1
+void clopper_pearson(long k, long n, double confidence, double* low, double* high);
 
 // verifies p on net over p's input box; p must have been parsed for net's input size
 VerifyResult verify_property(const VerifyNet& net, const Property& p, const VerifierOptions& opt);
