@@ -18,12 +18,23 @@
 //              proof row's lower bound reaches its margin: a base row (R_r y >= m_r), or the
 //              mean of a set of base rows (then some base row reaches its margin); or when a
 //              constrained neuron cannot take its phase (the domain is empty).
-//   attack     the corner minimising the best proof row's linear lower bound, and the box's
-//              centre at the root, checked with a forward pass: a point of S ends the search.
-//   leaf       when no neuron is unstable (every one constrained, or stable by its bounds), the
-//              network is affine on the domain and S is decided by one LP (verify/lp.h) over
-//              the box and the split constraints, all with a common slack: a point, or a
-//              certified empty domain.
+//   attack     before the search, projected signed-gradient descent (PGD) on the verdict's
+//              margin from the box's centre and a few uniform starts; then at every domain the
+//              corner minimising the best proof row's linear lower bound. Every candidate is
+//              checked with a forward pass: a point with the verdict sought ends the search.
+//              Every candidate (the LP's optimum too) is tried first a millionth of the width
+//              inside the box's faces, so a reported point lies inside the box, not on a face
+//              that two property boxes share (Theta_I0 and Theta_I1 meet on one).
+//   LP         when at most kLpUnstable neurons are unstable (neither constrained nor stable
+//              by their bounds), one LP (verify/lp.h) over the box: every split constraint
+//              exact, each unstable neuron's output a variable in its triangle (a >= 0,
+//              a >= z, a <= u (z - l) / (u - l)), S's inequalities and the split constraints
+//              with a common slack, the triangle's without. Its optimum proves S empty on the
+//              domain (certified by the dual bound), or gives a point, checked concretely.
+//              With no unstable neuron the network is affine on the domain and the LP is exact:
+//              it decides the domain (a leaf). This is the bound beta-CROWN's optimised form
+//              converges to (the relaxation with the splits as exact constraints), at the price
+//              of an LP; the CROWN bound, which ignores the splits' half-spaces, screens first.
 //   branch     otherwise on the unstable neuron of largest BaBSR score (Bounder::
 //              branch_scores) for the best proof row; the two children (active, inactive) take
 //              the parent's bound as their key. Domains are taken smallest key first (the least
@@ -41,6 +52,11 @@
 namespace superl {
 
 struct CompiledProperty;
+
+constexpr double kFaceOffset = 1e-6;  // of a box's width: how far search points keep off faces
+constexpr int kLpUnstable = 16;       // most unstable neurons of a domain the LP takes
+constexpr int kAttackStarts = 16;     // gradient attacks per box and search
+constexpr int kAttackSteps = 30;
 
 struct BabQuestion {
   Eigen::MatrixXd rows;           // (nproof, nout): the base rows first, then their means
@@ -63,8 +79,8 @@ enum class BabAnswer { kEmpty = 0, kFound = 1, kUnknown = 2 };
 
 struct BabCounters {
   long domains = 0;      // domains bounded
-  long lps = 0;          // LP leaves solved
-  long lp_unknown = 0;   // LP leaves the tolerance could not settle
+  long lps = 0;          // LPs solved (relaxed domains and leaves)
+  long lp_unknown = 0;   // leaves (no unstable neuron) the LP tolerance could not settle
   long exhausted = 0;    // questions stopped by their domain budget
 };
 
@@ -87,10 +103,25 @@ class BabSolver {
   BabAnswer search_one(const BabQuestion& q, Bounder& bounder, bool holding, const double* lo,
                        const double* hi, long budget, std::vector<double>* point,
                        std::vector<double>* out, BabCounters* counters);
-  // the LP of a domain whose every neuron is fixed (phases, or stable by the bounder's bounds)
-  BabAnswer leaf(const BabQuestion& q, const Bounder& bounder, const int8_t* phases, bool holding,
-                 const double* lo, const double* hi, std::vector<double>* point,
-                 std::vector<double>* out, BabCounters* counters);
+  // the LP of a domain with `unstable` neurons neither constrained nor stable by the bounder's
+  // bounds: exact when there are none, else over their triangle relaxation
+  BabAnswer lp_domain(const BabQuestion& q, const Bounder& bounder, const int8_t* phases,
+                      int unstable, bool holding, const double* lo, const double* hi,
+                      std::vector<double>* point, std::vector<double>* out,
+                      BabCounters* counters);
+  // a candidate x: checked first pulled kFaceOffset of the width off the box's faces (a point
+  // of the open box, so never on a face two property boxes share), else as it is; true, with
+  // the point and its outputs, when the verdict there is `holding`
+  bool try_point(bool holding, const double* lo, const double* hi, const double* x,
+                 std::vector<double>* point, std::vector<double>* out);
+  // phi(x) and its gradient (nin) into grad: phi < 0 where the verdict is `holding` (discrete:
+  // the best action of the side that must lose minus the best of the side that must win;
+  // continuous: the requirement closest to failing, signed)
+  double margin(bool holding, const double* x, double* grad);
+  // projected signed-gradient descent on phi from the centre and kAttackStarts - 1 uniform
+  // starts (keyed by the box's coordinates), kAttackSteps steps each; true with a checked point
+  bool attack(bool holding, const double* lo, const double* hi, std::vector<double>* point,
+              std::vector<double>* out);
   // a forward pass at x: true when the property's verdict there is `holding`
   bool verdict_is(bool holding, const double* x, std::vector<double>* out);
 
@@ -98,7 +129,8 @@ class BabSolver {
   const CompiledProperty& prop_;
   BabQuestions questions_;
   std::vector<std::unique_ptr<Bounder>> violation_bounders_, holding_bounders_;
-  std::vector<double> lower_, upper_, scores_, x_;
+  std::vector<double> lower_, upper_, scores_, x_, attack_x_, attack_g_;
+  std::vector<std::vector<double>> acts_, pre_, delta_;  // margin()'s forward and backward
   size_t peak_domains_ = 0;
 };
 

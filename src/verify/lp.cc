@@ -17,13 +17,15 @@ int silent(void*, const char*) { return 1; }
 }  // namespace
 
 SlackLpResult solve_slack_lp(const Eigen::MatrixXd& g, const Eigen::VectorXd& h, const double* lo,
-                             const double* hi) {
+                             const double* hi, const double* slack) {
   const int m = static_cast<int>(g.rows()), n = static_cast<int>(g.cols());
   SUPERL_CHECK(m >= 1 && h.size() == m, "slack LP has rows and one right-hand side each");
   glp_term_hook(silent, nullptr);
   // t_floor: every x of the box satisfies g_r x + t <= h_r once t <= h_r - max_box g_r x
+  auto s = [slack](int r) { return slack ? slack[r] : 1.0; };
   double floor = -1.0;
   for (int r = 0; r < m; ++r) {
+    if (s(r) == 0.0) continue;
     double top = 0.0;
     for (int i = 0; i < n; ++i) top += std::max(g(r, i) * lo[i], g(r, i) * hi[i]);
     floor = std::min(floor, h(r) - top - 1.0);
@@ -51,9 +53,11 @@ SlackLpResult solve_slack_lp(const Eigen::MatrixXd& g, const Eigen::VectorXd& h,
         ja.push_back(i + 1);
         ar.push_back(g(r, i));
       }
-    ia.push_back(r + 1);
-    ja.push_back(n + 1);
-    ar.push_back(1.0);
+    if (s(r) != 0.0) {
+      ia.push_back(r + 1);
+      ja.push_back(n + 1);
+      ar.push_back(s(r));
+    }
   }
   glp_load_matrix(lp, static_cast<int>(ia.size()) - 1, ia.data(), ja.data(), ar.data());
   glp_smcp parm;
@@ -76,7 +80,8 @@ SlackLpResult solve_slack_lp(const Eigen::MatrixXd& g, const Eigen::VectorXd& h,
   for (int r = 0; r < m; ++r) lambda(r) = std::max(0.0, glp_get_row_dual(lp, r + 1));
   glp_delete_prob(lp);
   const Eigen::VectorXd coef = -(g.transpose() * lambda);  // of x in the Lagrangian
-  const double tcoef = 1.0 - lambda.sum();
+  double tcoef = 1.0;
+  for (int r = 0; r < m; ++r) tcoef -= lambda(r) * s(r);
   double bound = lambda.dot(h) + std::max(tcoef * floor, tcoef * 1.0);
   for (int i = 0; i < n; ++i) bound += std::max(coef(i) * lo[i], coef(i) * hi[i]);
   res.dual_bound = bound;
