@@ -175,7 +175,6 @@ TEST_CASE("branch-and-bound answers as exhaustive enumeration of the ReLU phases
       INFO("trial " << trial << (holding ? " holding" : " violation"));
       REQUIRE(a != BabAnswer::kUnknown);
       lps += counters.lps;
-
       CHECK((a == BabAnswer::kFound) == expect);
       if (a == BabAnswer::kFound) {
         ++found;
