@@ -40,6 +40,11 @@ The report, OUT/report/:
                gppo (aquatic) on the same 100 greedy episodes (`superl eval --csv`); the
                report compares the runs winning half of them or more on the episodes all of
                them win: steps, seconds, dense reward
+  table2/      Table 2: `superl verify --all` of each final policy of rainbow and sgrainbow
+               (indoor, on each indoor setting with its property files), ppo, erl-ppo and gppo
+               (aquatic), one verify JSON per run; the report gives the verdicts, the counting
+               bound's midpoint (the claims' violation metric), the proved, mixed and undecided
+               shares, time and memory, beside the paper's Table 2 (data/paper/table2.toml)
   figure3.csv  Figure 3: per run, cumulative genetic evaluations (Supe-RL) or injections of the
                learner's actor (ERL, PDERL) against the successful ones
   curves-TASK.png  success and reward against episodes and wall time (scripts/plot_curves.py)
@@ -80,6 +85,14 @@ LOWER_IS_BETTER = {"episodes_to_threshold", "wall_to_threshold"}
 TABLE1 = {"indoor": ["rainbow", "sgrainbow"], "aquatic": ["ppo", "erl-ppo", "gppo"]}
 TABLE1_EPISODES = 100
 TABLE1_MIN_SUCCESS = 0.5
+# Table 2's models (the paper's, with ERL as erl-ppo) and the verifier's samples per property
+# for the counting bound
+TABLE2 = {"indoor": ["rainbow", "sgrainbow"], "aquatic": ["ppo", "erl-ppo", "gppo"]}
+TABLE2_SAMPLES = 100000
+
+
+def is_violation(metric):
+    return metric.startswith("violation:")
 
 
 def numeric(xml, name):
@@ -270,8 +283,81 @@ def table1(rdir, groups, jobs):
     return lines
 
 
+def table2(out, rdir, groups, jobs):
+    """The paper's Table 2: `superl verify` (its default method: bab for the Rainbow family,
+    symbolic for PPO's tanh networks) of every final policy of TABLE2's algorithms, on every
+    setting of their task (the paper's indoor setting with its rescaled property files). Each
+    run's counting-bound midpoint per property becomes its metric violation:NAME for the
+    claims. Markdown lines."""
+    bin_path = sweep.binary()
+    vdir = os.path.join(rdir, "table2")
+    os.makedirs(vdir, exist_ok=True)
+    todo, runs = [], []
+    for group in sorted(groups):
+        task = group.split("-")[0]
+        for algo in TABLE2.get(task, []):
+            for r in groups[group].get(algo, []):
+                path = os.path.join(vdir, r["id"].replace("/", "_") + ".json")
+                runs.append((group, algo, r, path))
+                summary = os.path.join(r["folder"], "summary.json")
+                if not os.path.exists(path) or (os.path.exists(summary) and
+                                                os.path.getmtime(path) < os.path.getmtime(summary)):
+                    extra = (["--properties-dir", os.path.join(out, "paper", "properties")]
+                             if group == "indoor-paper" else [])
+                    todo.append((r["folder"], path, extra))
+
+    def one(job):
+        folder, path, extra = job
+        res = subprocess.run([bin_path, "verify", "--run", folder, "--all", "--samples",
+                              str(TABLE2_SAMPLES), "--threads", "1", "--json", path] + extra,
+                             capture_output=True, text=True)
+        if res.returncode != 0:
+            sys.exit(f"reproduce: superl verify --run {folder} failed: {res.stderr.strip()}")
+
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        list(pool.map(one, todo))
+    with open(os.path.join(ROOT, "data", "paper", "table2.toml"), "rb") as f:
+        paper = {(row["task"], row["algo"]): row for row in tomllib.load(f)["row"]}
+    cells = {}
+    for group, algo, r, path in runs:
+        with open(path) as f:
+            j = json.load(f)
+        for p in j["properties"]:
+            bound = p.get("counting_bound_pct")
+            rate = 0.5 * (bound[0] + bound[1]) if bound else p["violated_pct"]
+            r["violation:" + p["name"]] = rate
+            cells.setdefault((group, algo, p["name"]), []).append((p, rate, j.get("method")))
+    lines = ["## Table 2: verification of every final policy", "",
+             "Per run `superl verify --all` (method as shown); violation is the counting "
+             "bound's midpoint, the violation rate at 99% confidence from the proved volumes "
+             "and the sampled share of the open boxes (IQM over runs [95% bootstrap interval]); "
+             "s/v/u: runs proved safe / with a checked counterexample / undecided; the "
+             "violated volume lies in [violated, violated + mixed + undecided].", "",
+             "| setting | algo | property | method | runs | s/v/u | violation % | violated % | "
+             "mixed % | undecided % | time (s) | memory (MB) | paper violation % / s / MB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (group, algo, name), items in sorted(cells.items()):
+        ps = [p for p, _, _ in items]
+        verdicts = [p.get("verdict", "undecided") for p in ps]
+        svu = "/".join(str(verdicts.count(v)) for v in ("safe", "violated", "undecided"))
+        mean = lambda key: sum(p.get(key, 0.0) for p in ps) / len(ps)
+        row = paper.get((group.split("-")[0], algo))
+        ptext = (f"{row['violation'][name]:g} / {row['seconds'][name]:g} / "
+                 f"{row['memory_mb'][name]:g}" if row and name in row["violation"] else "-")
+        lines.append(f"| {group} | {algo} | {name} | {items[0][2]} | {len(ps)} | {svu} | "
+                     f"{fmt_ci(*rlstats.bootstrap_ci([v for _, v, _ in items]))} | "
+                     f"{mean('violated_pct'):.2f} | {mean('mixed_pct'):.2f} | "
+                     f"{mean('undecided_pct'):.2f} | {mean('seconds'):.2f} | "
+                     f"{mean('memory_mb'):.2f} | {ptext} |")
+    lines.append("")
+    return lines
+
+
 def scores(values, metric):
     """Values to rank with, higher better: a time never reached counts as worst."""
+    if is_violation(metric):
+        return [-float(v) for v in values]
     if metric not in LOWER_IS_BETTER:
         return [float(v) for v in values]
     finite = [v for v in values if v is not None]
@@ -287,6 +373,9 @@ def judge(claim, by_algo):
     """(ours text, P text, verdict) of one claim from the runs' metrics per algorithm."""
     m = claim["metric"]
     a, b = by_algo.get(claim["better"]), by_algo.get(claim["worse"])
+    if is_violation(m):
+        a = [r for r in a or [] if m in r]
+        b = [r for r in b or [] if m in r]
     if not a or not b:
         return "-", "-", "not run"
     va, vb = [r[m] for r in a], [r[m] for r in b]
@@ -403,6 +492,7 @@ def report(out, runs, seeds_asked, jobs=2):
     lines.append("")
 
     lines += table1(rdir, groups, jobs)
+    lines += table2(out, rdir, groups, jobs)
 
     with open(os.path.join(ROOT, "data", "paper", "claims.toml"), "rb") as f:
         claims = tomllib.load(f)["claim"]

@@ -86,6 +86,13 @@ done
 grep -q "GRainbow" repro/report/claims.csv || fail "claims.csv lacks the claims"
 grep -q "not run" repro/report/claims.csv || fail "the locomotion claims are not 'not run'"
 grep -q "^indoor,sgrainbow,1,1," repro/report/figure3.csv || fail "figure3.csv lacks sgrainbow"
+[ "$(ls repro/report/table2/*.json | wc -l)" = 5 ] || fail "table2/ lacks a verification"
+grep -q "^| indoor | sgrainbow | Theta_I1 | bab | 1 |" repro/report/report.md \
+  || fail "report.md lacks Table 2's bab rows"
+grep -q "^| aquatic | gppo | Theta_A0 | symbolic | 1 |" repro/report/report.md \
+  || fail "report.md lacks Table 2's symbolic rows"
+grep -q "^indoor-sgrainbow-safer-theta-i0,.*,\(holds\|does not hold\|not shown\)" \
+  repro/report/claims.csv || fail "claims.csv lacks a judged Table 2 claim"
 
 # the statistics against hand-computed cases
 cd "$here"
