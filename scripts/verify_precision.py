@@ -12,7 +12,8 @@ property holds) but its volume is still unknown; its undecided column is what it
 decide.
 
   scripts/verify_precision.py --run RUN --property Theta_A1 [--threads 1] [--max-depth 26]
-                              [--budget 120] [--levels 20,10,5,2,1] [--methods interval,symbolic,bab]
+                              [--budget 120] [--levels 20,10,5,2,1]
+                              [--methods interval,symbolic,bab]
 
 A method stops going deeper once one run takes longer than --budget seconds. Every figure comes
 from the verify.json that superl writes; nothing is timed here.
@@ -80,7 +81,8 @@ def main():
     try:
         levels = [float(x) for x in args.levels.split(",") if x.strip()]
     except ValueError:
-        sys.exit("verify_precision: --levels: not a comma-separated list of numbers: " + args.levels)
+        sys.exit("verify_precision: --levels: not a comma-separated list of numbers: " +
+                 args.levels)
     if args.max_depth < 0 or args.threads < 1 or args.budget <= 0:
         sys.exit("verify_precision: --max-depth >= 0, --threads >= 1 and --budget > 0")
 
@@ -97,7 +99,8 @@ def main():
           f"{'safe %':>8} {'boxes':>10} {'domains':>10} {'time (s)':>9}")
     for m, rows in sweeps.items():
         for r in rows:
-            print(f"{m:9} {r['depth']:5d} {r['undecided']:12.3f} {r['undecided'] + r['mixed']:8.3f} "
+            open_pct = r["undecided"] + r["mixed"]
+            print(f"{m:9} {r['depth']:5d} {r['undecided']:12.3f} {open_pct:8.3f} "
                   f"{r['violated']:11.3f} {r['safe']:8.3f} {r['boxes']:10d} {r['domains']:10d} "
                   f"{r['seconds']:9.3f}")
 
@@ -118,7 +121,8 @@ def main():
         firsts = {m: first_at(rows, level) for m, rows in sweeps.items()}
         line = f"{level:11.1f}%"
         for m, r in firsts.items():
-            line += f" {r['boxes']:15d} {r['seconds']:8.3f}" if r else f" {'not reached':>15} {'-':>8}"
+            line += (f" {r['boxes']:15d} {r['seconds']:8.3f}" if r
+                     else f" {'not reached':>15} {'-':>8}")
         a = firsts.get("interval")
         for m, r in firsts.items():
             if m == "interval" or "interval" not in sweeps:

@@ -19,12 +19,12 @@ using namespace superl;
 
 namespace {
 
-TaskInfo box_info(int nobs, int nact, double lo, double hi) {
+TaskInfo box_info(int nobs, int nact, double lo, double hi, bool discrete = true) {
   TaskInfo info;
   info.name = "box";
   info.nobs = nobs;
   info.nact = nact;
-  info.discrete = true;
+  info.discrete = discrete;
   info.obs_low.assign(nobs, static_cast<float>(lo));
   info.obs_high.assign(nobs, static_cast<float>(hi));
   for (int i = 0; i < nobs; ++i) info.obs_names.push_back("x" + std::to_string(i));
@@ -154,8 +154,17 @@ TEST_CASE("branch-and-bound answers as exhaustive enumeration of the ReLU phases
   for (int trial = 0; trial < 40; ++trial) {
     const int nin = 2 + trial % 2;
     const VerifyNet net = random_relu_net(rng, {nin, 5, 4, 3});
-    const TaskInfo info = box_info(nin, 3, -1.0, 1.0);
-    const Property p = allowed_property(info, trial % 3 == 0 ? "[0, 2]" : "[1]");
+    // discrete properties, and every fourth trial a continuous one with two requirements
+    const bool continuous = trial % 4 == 3;
+    const TaskInfo info = box_info(nin, 3, -1.0, 1.0, !continuous);
+    const Property p =
+        continuous
+            ? parse_property("name = 'c'\ntask = 'box'\n[[output.require]]\n"
+                             "coeffs = { a0 = 1.0, a1 = -1.0 }\ngreater_than = 0.1\n"
+                             "[[output.require]]\ncoeffs = { a2 = 1.0 }\n"
+                             "greater_than = -0.3\n",
+                             "c", info)
+            : allowed_property(info, trial % 3 == 0 ? "[0, 2]" : "[1]");
     const CompiledProperty cp = compile_property(p, 3);
     BabSolver solver(net, cp);
     const BabQuestions qs = bab_questions(cp);

@@ -257,7 +257,8 @@ int main(int argc, char** argv) {
                          "bab, symbolic or interval (default: bab for ReLU networks with a "
                          "linear output, else symbolic)");
   verify_cmd->add_option("--bab-from", verify_opt.bab_from,
-                         "input depth where the branch-and-bound on ReLU phases starts (default 6)");
+                         "input depth where the branch-and-bound on ReLU phases starts "
+                         "(default 6)");
   verify_cmd->add_option("--bab-budget", verify_opt.bab_budget,
                          "branch-and-bound domains per question and box (default 300)");
   verify_cmd->add_option("--max-domains", verify_opt.max_domains,

@@ -145,8 +145,8 @@ bool BabSolver::try_point(bool holding, const double* lo, const double* hi, cons
   p.resize(n);
   for (int i = 0; i < n; ++i) {
     const double w = hi[i] - lo[i];
-    const double f = w > 0.0 ? std::min(1.0 - kFaceOffset, std::max(kFaceOffset, (x[i] - lo[i]) / w))
-                             : 0.0;
+    const double f =
+        w > 0.0 ? std::min(1.0 - kFaceOffset, std::max(kFaceOffset, (x[i] - lo[i]) / w)) : 0.0;
     p[i] = w > 0.0 ? lo[i] + f * w : lo[i];
   }
   if (verdict_is(holding, p.data(), out)) return true;
@@ -183,23 +183,28 @@ double BabSolver::margin(bool holding, const double* x, double* grad) {
     const std::vector<int>& lose = holding ? prop_.forbidden : prop_.allowed;
     const std::vector<int>& win = holding ? prop_.allowed : prop_.forbidden;
     int bl = lose[0], bw = win[0];
-    for (int a : lose) if (y[a] > y[bl]) bl = a;
-    for (int a : win) if (y[a] > y[bw]) bw = a;
+    for (int a : lose)
+      if (y[a] > y[bl]) bl = a;
+    for (int a : win)
+      if (y[a] > y[bw]) bw = a;
     phi = y[bl] - y[bw];
     c[bl] += 1.0;
     c[bw] -= 1.0;
   } else {
     // the requirement closest to failing, s_k = c_k y - m_k: a violation wants min s_k <= 0,
     // holding wants it > 0
+    const Eigen::Map<const Eigen::VectorXd> yv(y.data(), static_cast<int>(y.size()));
     int worst = 0;
-    std::vector<double> sk(prop_.margins.size());
-    for (size_t k = 0; k < sk.size(); ++k) {
-      sk[k] = prop_.objectives.row(k).dot(Eigen::Map<const Eigen::VectorXd>(y.data(), y.size())) -
-              prop_.margins[k];
-      if (sk[k] < sk[worst]) worst = static_cast<int>(k);
+    double least = 0.0;
+    for (size_t k = 0; k < prop_.margins.size(); ++k) {
+      const double sk = prop_.objectives.row(k).dot(yv) - prop_.margins[k];
+      if (k == 0 || sk < least) {
+        least = sk;
+        worst = static_cast<int>(k);
+      }
     }
     const double sign = holding ? -1.0 : 1.0;
-    phi = sign * sk[worst];
+    phi = sign * least;
     for (int o = 0; o < net_.nout(); ++o) c[o] = sign * prop_.objectives(worst, o);
   }
   // back through the layers
