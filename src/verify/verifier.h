@@ -1,4 +1,5 @@
-// verification of one property by bisection of its input box (ProVe-style, Corsi et al. 2020).
+// verification of one property by bisection of its input box (ProVe-style, Corsi et al. 2020),
+// completed by branch-and-bound on ReLU phases where the network allows it.
 //
 // the story of verify_property():
 //   compile    the property becomes objectives over the outputs (rows of C, bounded together):
@@ -19,18 +20,26 @@
 //              some row "Q_a - mean of forbidden" has upper bound < 0 (a is never greedy).
 //              continuous: safe when every requirement's lower bound exceeds its margin;
 //              violated when some requirement's upper bound is at most its margin.
+//   complete   with opt.bab, a box the bounds leave open at depth >= bab_from is decided by
+//              branch-and-bound on ReLU phases (verify/bab.h), still inside the parallel step
+//              (one BabSolver per thread): safe (no violation), violated (no point where the
+//              property holds), mixed (both found) or, out of budget, undecided. Mixed and
+//              undecided boxes are split on like undecided ones.
 //   split      widest: the widest input (ties: the lowest index). smart: the input of largest
 //              smear on the undecided objectives (verify/bounds.h), widest if all are 0.
 //   report     a box at depth d holds 2^-d of the input volume (each split halves it); volumes
 //              are sums of exact counts per depth, so the percentages are exact and
-//              deterministic. violated + safe + undecided = 100%.
+//              deterministic. violated + mixed + safe + undecided = 100%. The verdict: safe
+//              when every box is, violated when a counterexample was checked, else undecided.
 // counterexamples: the centre of each of the largest violated boxes (it violates: the whole box
-// does), checked concretely; and, when no box is proved violated, the centres of undecided boxes
-// at the depth limit where the property fails concretely.
+// does), checked concretely; else the branch-and-bound's points in mixed boxes; else, the
+// centres of undecided boxes at the depth limit where the property fails concretely.
 // sampling: with opt.samples > 0, that many inputs drawn uniformly from the box (chunks of a
 // fixed size, chunk c from Rng(c, Stream::kEvaluation, hash of the property name)) are checked
-// concretely. Not a proof: a rate with a confidence interval, for boxes the bisection cannot
-// decide at any affordable depth (the 21-input indoor properties).
+// concretely. Not a proof: a plain rate with its 95% Wilson interval. The counting bound draws
+// as many from the union of the open (mixed and undecided) boxes instead, a box by its volume
+// (its own stream), and states the whole box's rate at opt.confidence: the proved violated
+// volume plus the open volume times the Clopper-Pearson interval of the open boxes' rate.
 // memory: our own accounting of the peak bytes the verifier holds: the frontier's boxes at its
 // largest, the batch slots and every thread's Bounder scratch (getrusage's ru_maxrss is a
 // process-wide high-water mark, reported beside it as a delta).
