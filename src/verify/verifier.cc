@@ -540,6 +540,24 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
   // summed in chunk order (seed 0 keeps the streams of earlier versions)
   const std::string seed_tag = opt.sample_seed ? "#" + std::to_string(opt.sample_seed) : "";
   const long nchunks = (opt.samples + kSampleChunk - 1) / kSampleChunk;
+  // opt.samples inputs from draw(rng, x), chunk c from Rng(c, kEvaluation, key): violations
+  auto count_violations = [&](uint64_t key, const auto& draw) {
+    std::vector<long> violations(nchunks, 0);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+    for (long c = 0; c < nchunks; ++c) {
+      Rng rng(static_cast<uint64_t>(c), Stream::kEvaluation, key);
+      std::vector<double> x(nin), y(nout);
+      const long n_here = std::min(kSampleChunk, opt.samples - c * kSampleChunk);
+      for (long s = 0; s < n_here; ++s) {
+        draw(rng, x.data());
+        net.forward(x.data(), y.data());
+        violations[c] += !holds_at(cp, y.data());
+      }
+    }
+    long k = 0;
+    for (long v : violations) k += v;
+    return k;
+  };
   res.confidence = opt.confidence;
   if (opt.samples > 0 && open_depth.empty()) {
     // nothing open: the rate is known exactly
@@ -551,26 +569,14 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
     double total = 0.0;
     for (size_t b = 0; b < open_depth.size(); ++b)
       cumulative[b] = total += std::ldexp(1.0, -open_depth[b]);
-    std::vector<long> violations(nchunks, 0);
-    const uint64_t key = name_hash(p.name + "/open" + seed_tag);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-    for (long c = 0; c < nchunks; ++c) {
-      Rng rng(static_cast<uint64_t>(c), Stream::kEvaluation, key);
-      std::vector<double> x(nin), y(nout);
-      const long n_here = std::min(kSampleChunk, opt.samples - c * kSampleChunk);
-      for (long s = 0; s < n_here; ++s) {
-        const double u = rng.uniform(0.0, total);
-        const size_t b = std::min<size_t>(
-            std::upper_bound(cumulative.begin(), cumulative.end(), u) - cumulative.begin(),
-            cumulative.size() - 1);
-        for (int i = 0; i < nin; ++i)
-          x[i] = rng.uniform(open_lo[b * nin + i], open_hi[b * nin + i]);
-        net.forward(x.data(), y.data());
-        violations[c] += !holds_at(cp, y.data());
-      }
-    }
-    long k = 0;
-    for (long v : violations) k += v;
+    const long k = count_violations(name_hash(p.name + "/open" + seed_tag),
+                                    [&](Rng& rng, double* x) {
+      const double u = rng.uniform(0.0, total);
+      const size_t b = std::min<size_t>(
+          std::upper_bound(cumulative.begin(), cumulative.end(), u) - cumulative.begin(),
+          cumulative.size() - 1);
+      for (int i = 0; i < nin; ++i) x[i] = rng.uniform(open_lo[b * nin + i], open_hi[b * nin + i]);
+    });
     double low, high;
     clopper_pearson(k, opt.samples, opt.confidence, &low, &high);
     res.open_samples = opt.samples;
@@ -578,21 +584,9 @@ VerifyResult verify_property(const VerifyNet& net, const Property& p, const Veri
     res.counting_high_pct = 100.0 * (violated + total * high);
   }
   if (opt.samples > 0) {
-    std::vector<long> violations(nchunks, 0);
-    const uint64_t key = name_hash(p.name + seed_tag);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-    for (long c = 0; c < nchunks; ++c) {
-      Rng rng(static_cast<uint64_t>(c), Stream::kEvaluation, key);
-      std::vector<double> x(nin), y(nout);
-      const long n_here = std::min(kSampleChunk, opt.samples - c * kSampleChunk);
-      for (long s = 0; s < n_here; ++s) {
-        for (int i = 0; i < nin; ++i) x[i] = rng.uniform(p.lo[i], p.hi[i]);
-        net.forward(x.data(), y.data());
-        violations[c] += !holds_at(cp, y.data());
-      }
-    }
-    long total = 0;
-    for (long v : violations) total += v;
+    const long total = count_violations(name_hash(p.name + seed_tag), [&](Rng& rng, double* x) {
+      for (int i = 0; i < nin; ++i) x[i] = rng.uniform(p.lo[i], p.hi[i]);
+    });
     double low, high;
     wilson(total, opt.samples, &low, &high);
     res.samples = opt.samples;
