@@ -35,20 +35,23 @@ def load(folder):
         sys.exit(f"compare_runs: {folder}: episodes.csv has no rows")
     t = s.get("time", {})
     wall = s["wall_seconds"]
-    reached = s["episode_at_threshold"] > 0
+    # a run that reports a champion (ERL, PDERL, CEM-TD3) is judged by it, as summary.json's
+    # "champion" has it; its wall time at the threshold is the run's
+    c = s.get("champion") or s
+    reached = c["episode_at_threshold"] > 0
     return {
         "folder": folder,
         "task": s["task"],
         "algo": s["algo"],
         "seed": s["seed"],
         "episodes": s["episodes"],
-        "final": s["final_success_rate"],
+        "final": c["final_success_rate"],
         "mean_success": sum(int(r["success"]) for r in rows) / len(rows),
-        "episode_at": s["episode_at_threshold"] if reached else None,
-        "wall_at": s["wall_seconds_at_threshold"] if reached else None,
+        "episode_at": c["episode_at_threshold"] if reached else None,
+        "wall_at": c["wall_seconds_at_threshold"] if reached else None,
         # CPU seconds at the threshold: the run's CPU share of its wall time at that point is
         # not recorded, so the whole run's CPU/wall ratio scales the wall clock there
-        "cpu_at": (s["wall_seconds_at_threshold"] * t["cpu_seconds"] / t["wall_seconds"]
+        "cpu_at": (c["wall_seconds_at_threshold"] * t["cpu_seconds"] / t["wall_seconds"]
                    if reached and t.get("wall_seconds") else None),
         "wall": wall,
         "cpu": t.get("cpu_seconds"),

@@ -13,7 +13,8 @@ whose folder already holds summary.json is kept, so a killed sweep goes on where
 --form v4 (the default) trains on the v4 forms the published scores were measured on:
 model/hopper_v4.xml, model/walker2d_v4.xml, and half_cheetah.xml (v4 and v5 are the same
 HalfCheetah). The table gives, per task and algo, each seed's mean return over its last 100
-training episodes (CleanRL reports training episodes' returns), their median, the final
+training episodes (CleanRL reports training episodes' returns; erl, pderl and cem-td3: over
+their champion's last 100 test episodes, as ERL and CEM-RL report), their median, the final
 policies' greedy return (`superl eval`, the metric of the TD3 paper's and Tianshou's curves), the
 training steps, the genetic evaluation's steps and wall seconds, and the published figure of
 the algorithm (a Supe-RL variant: of its base learner) at 1M steps.
@@ -93,8 +94,11 @@ def summarise(folder, args):
     with open(os.path.join(folder, "episodes.csv")) as f:
         rows = list(csv.DictReader(f))
     last = [float(r["reward"]) for r in rows[-100:]]
+    # a run that reports a champion (erl, cem-td3): its last 100 test episodes, as ERL and
+    # CEM-RL report; the learner's own episodes for the others
+    champion = s.get("champion")
     return {
-        "return": statistics.mean(last),
+        "return": champion["final_return"] if champion else statistics.mean(last),
         "steps": s["env_steps"],
         "eval_steps": s.get("eval_env_steps", 0),  # absent before it was counted
         "wall": s["wall_seconds"],

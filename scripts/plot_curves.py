@@ -18,6 +18,9 @@ Outputs:
                         versus wall time, each seed is sampled on a common time grid (the value
                         of the last episode finished by then) up to the longest seed's duration,
                         a seed that finished earlier holding its final value.
+                        A run that reports a champion (ERL, PDERL, CEM-TD3) is drawn, tabled
+                        and judged by its champion's window over the last 100 test episodes
+                        (genetic.csv's champion_* columns, summary.json's "champion").
   FILE_genetic.png      (next to --out, only if some run has a genetic.csv with rows)
                         Figure 3: cumulative successful genetic updates versus cumulative
                         genetic evaluations, mean +- std over seeds.
@@ -71,6 +74,8 @@ RATE_WINDOW = 100  # the success_rate column and the paper's thresholds use 100 
 
 EPISODE_COLUMNS = ["episode", "reward", "success", "wall_s"]
 GENETIC_COLUMNS = ["episode", "generation", "cumulative_updates"]
+# the run's window over a reported champion's test episodes (ERL, PDERL, CEM-TD3)
+CHAMPION_COLUMNS = ["champion_tests", "champion_success_rate", "champion_return"]
 
 
 class InputError(Exception):
@@ -159,21 +164,47 @@ def load_run(folder):
     if ep["_rows"] == 0:
         raise InputError(f"{episodes_path}: empty CSV (header only, no episodes)")
 
-    genetic = None
+    genetic = champion = rows = None
     genetic_path = os.path.join(folder, "genetic.csv")
     if os.path.isfile(genetic_path):
         try:
-            g = read_csv(genetic_path, GENETIC_COLUMNS, "genetic.csv")
-            if g["_rows"] > 0:
-                genetic = g
-            else:
+            g = read_csv(genetic_path, ["episode"], "genetic.csv")
+            rows = g if g["_rows"] > 0 else None
+            if g["_rows"] == 0:
                 print(f"warning: {genetic_path}: empty CSV (no genetic evaluations yet)",
                       file=sys.stderr)
+            elif all(c in g for c in GENETIC_COLUMNS):
+                genetic = g
+            if g["_rows"] > 0 and all(c in g for c in CHAMPION_COLUMNS):
+                champion = g
         except InputError as e:
             print(f"warning: {e}; no genetic curve for this run", file=sys.stderr)
 
     return {"folder": folder, "task": task or "?", "algo": str(algo), "seed": seed,
-            "ep": ep, "genetic": genetic}
+            "ep": ep, "genetic": genetic, "champion": champion,
+            "genetic_rows": rows}
+
+
+def run_curves(run, window):
+    """(success, reward, full) per training episode: what the run reports. For most runs the
+    running means of the training episodes over `window` and whether `window` episodes are in
+    it; for a run that reports a champion (ERL, PDERL, CEM-TD3: genetic.csv's champion_*
+    columns) the champion's window over its last 100 test episodes as of the last generation
+    by each episode (0 before the first), full once 100 tests are in it."""
+    ep = run["ep"]
+    c = run["champion"]
+    if c is None:
+        full = np.arange(1, len(ep["episode"]) + 1) >= RATE_WINDOW
+        return running_mean(ep["success"], window), running_mean(ep["reward"], window), full
+    i = np.searchsorted(c["episode"], ep["episode"], side="right") - 1
+    seen = i >= 0
+    j = np.clip(i, 0, None)
+    success = np.where(seen, c["champion_success_rate"][j], 0.0)
+    reward = np.where(seen, c["champion_return"][j], np.nan)
+    if seen.any():  # before the first generation: its first value
+        reward = np.where(seen, reward, reward[np.argmax(seen)])
+    full = seen & (c["champion_tests"][j] >= RATE_WINDOW)
+    return success, reward, full
 
 
 def running_mean(x, window):
@@ -195,8 +226,7 @@ def at_times(grid, wall, curve):
 def threshold_crossing(run, threshold):
     """(episode, wall_s) of the first full 100-episode window at or above threshold."""
     ep = run["ep"]
-    rate = running_mean(ep["success"], RATE_WINDOW)
-    full = np.arange(1, len(rate) + 1) >= RATE_WINDOW
+    rate, _, full = run_curves(run, RATE_WINDOW)
     hit = np.nonzero(full & (rate >= threshold - 1e-12))[0]
     if len(hit) == 0:
         return None, None
@@ -263,8 +293,9 @@ def plot_curves(runs, args):
         for key, name, style, members in groups:
             colour = algo_colour(key[1])
             label = seeds_label(name, len(members))
-            sr = [running_mean(r["ep"]["success"], args.window) for r in members]
-            rw = [running_mean(r["ep"]["reward"], args.window) for r in members]
+            both = [run_curves(r, args.window) for r in members]
+            sr = [b[0] for b in both]
+            rw = [b[1] for b in both]
             if xkind == "episode":
                 n = min(len(c) for c in sr)
                 if n < max(len(c) for c in sr):
@@ -388,7 +419,7 @@ def print_table(runs, args):
     table = []
     for key, name, style, members in groups:
         thr = args.threshold if args.threshold is not None else TASK_THRESHOLDS.get(key[0])
-        finals = [float(np.mean(r["ep"]["success"][-RATE_WINDOW:])) for r in members]
+        finals = [float(run_curves(r, RATE_WINDOW)[0][-1]) for r in members]
         m, s = float(np.mean(finals)), float(np.std(finals))
         lengths = [r["ep"]["_rows"] for r in members]
         length = str(lengths[0]) if min(lengths) == max(lengths) else \
@@ -403,9 +434,10 @@ def print_table(runs, args):
             thr_col = f"{thr:.2f}"
         walls = [float(r["ep"]["wall_s"][-1]) for r in members]
         # the genetic evaluations' share of each run's wall time (genetic.csv's eval_wall_s)
-        shares = [float(np.sum(r["genetic"]["eval_wall_s"])) / w
+        shares = [float(np.sum(r["genetic_rows"]["eval_wall_s"])) / w
                   for r, w in zip(members, walls)
-                  if r["genetic"] is not None and "eval_wall_s" in r["genetic"] and w > 0]
+                  if r["genetic_rows"] is not None and "eval_wall_s" in r["genetic_rows"]
+                  and w > 0]
         share_col = f"{100 * float(np.median(shares)):.0f}% (median)" if shares else "-"
         table.append([name, str(len(members)), length, f"{m:.3f} ± {s:.3f}", thr_col, ep_col,
                       wall_col, f"{float(np.median(walls)):.0f} (median)", share_col])

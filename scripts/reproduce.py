@@ -174,13 +174,18 @@ def build_plan(parts, seeds, quick, episodes=None, steps=None, paper_scene=None)
 
 
 def metrics(folder):
+    """A run's figures as it reports them: its training episodes' windows, or for a run whose
+    strategy reports a champion (ERL, PDERL, CEM-TD3: summary.json's "champion") the champion's
+    window over its last 100 test episodes, as their papers report them."""
     with open(os.path.join(folder, "summary.json")) as f:
         s = json.load(f)
-    ep = s.get("episode_at_threshold", -1)
-    wall = s.get("wall_seconds_at_threshold", -1)
+    c = s.get("champion") or s
+    ep = c.get("episode_at_threshold", -1)
+    wall = c.get("wall_seconds_at_threshold", -1)
     return {
-        "final_success": s["final_success_rate"],
-        "final_return": s["final_return"],
+        "final_success": c["final_success_rate"],
+        "final_return": c["final_return"],
+        "learner_final_success": s["final_success_rate"],
         "episodes_to_threshold": ep if ep >= 0 else None,
         "wall_to_threshold": wall if wall >= 0 else None,
         "episodes": s["episodes"],

@@ -74,9 +74,17 @@ TEST_CASE("TD3's gradient phase for a CEM sample raises the critic's value of it
   Td3Learner& td3 = cem.td3();
   // a replay of some steps: one generation's evaluation
   GenerationContext ctx;
-  cem.generation(nullptr, ctx);
+  const GenerationReport g0 = cem.generation(nullptr, ctx);
   REQUIRE(td3.replay().size() > 100);
   std::vector<float> genome = cem.mu();
+  // what the run reports: mu after the update, on its own test episodes, none in replay
+  REQUIRE(g0.champion);
+  CHECK(std::vector<float>(g0.champion->genome(),
+                           g0.champion->genome() + g0.champion->genome_size()) == genome);
+  CHECK(g0.champion_episodes.size() == static_cast<size_t>(cfg.test_episodes));
+  long steps = 0;
+  for (const MemberResult& m : g0.members) steps += m.steps;
+  CHECK(td3.replay().size() == steps);
   // the critic's mean value of the sample's actions on the first 64 stored states
   auto value = [&](const std::vector<float>& g) {
     Mlp actor = td3.actor().net;

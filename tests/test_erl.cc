@@ -186,7 +186,30 @@ TEST_CASE("an ERL generation: the population's steps in replay, the learner's ac
   CHECK(g0.row[4].value == 0.0);  // generation 0 of period 2: not yet
   // generation 1 syncs: the learner's actor is in the slot that scored worst
   ctx.generation = 1;
+  const std::vector<std::vector<float>> before = erl.population();
   GenerationReport g1 = erl.generation(&learner, ctx);
+  // the champion: the member that scored best, as it was before the epoch, played on its own
+  // test episodes (keyed apart from the evaluation's), and test_fitness their mean
+  int champion = 0;
+  for (int m = 1; m < 4; ++m)
+    if (g1.members[m].fitness > g1.members[champion].fitness) champion = m;
+  REQUIRE(g1.champion);
+  CHECK(std::vector<float>(g1.champion->genome(),
+                           g1.champion->genome() + g1.champion->genome_size()) ==
+        before[champion]);
+  REQUIRE(g1.champion_episodes.size() == static_cast<size_t>(cfg.test_episodes));
+  {
+    PopulationEvaluator check(task_spec("aquatic"), lt.scene, 1);
+    const Evaluation t = check.evaluate(*g1.champion, {}, {Member::explicit_genome(before[champion])},
+                                        {5, kChampionTestKey + 1, cfg.test_episodes}, false);
+    for (int e = 0; e < cfg.test_episodes; ++e) {
+      CHECK(t.items[e].reward == g1.champion_episodes[e].reward);
+      CHECK(t.items[e].steps == g1.champion_episodes[e].steps);
+    }
+    const double fitness = t.members[0].fitness / cfg.test_episodes;
+    CHECK(g1.row[8].name == "test_fitness");
+    CHECK(g1.row[8].value == fitness);
+  }
   CHECK(g1.row[4].value == 1.0);
   int worst = 0;
   for (int m = 1; m < 4; ++m)

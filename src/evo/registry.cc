@@ -52,6 +52,21 @@ std::unique_ptr<Policy> StrategySettings::make_policy(const TaskInfo&, uint64_t)
   return nullptr;
 }
 
+double test_champion(PopulationEvaluator& evaluator, const Policy& prototype, const float* genome,
+                     uint64_t seed, uint64_t generation, int episodes, GenerationReport& r) {
+  std::shared_ptr<Policy> champion = prototype.clone();
+  std::copy(genome, genome + champion->genome_size(), champion->genome());
+  r.champion = champion;
+  r.champion_episodes.clear();
+  if (episodes <= 0) return 0.0;
+  const std::vector<Member> one = {Member::explicit_genome(
+      std::vector<float>(genome, genome + champion->genome_size()))};
+  const Evaluation test = evaluator.evaluate(
+      *champion, {}, one, {seed, kChampionTestKey + generation, episodes}, false);
+  r.champion_episodes = test.items;
+  return test.members[0].fitness / episodes;
+}
+
 std::vector<int> rank_best_first(const std::vector<double>& fitness) {
   std::vector<int> ranked(fitness.size());
   std::iota(ranked.begin(), ranked.end(), 0);

@@ -52,6 +52,13 @@ struct GenerationReport {
   // reports them; they are the run's episodes (episodes.csv, the success window, the budget)
   std::vector<EpisodeStats> episodes;
   double exploration = 0.0;           // ... and their exploration column (the GA's sigma)
+  // a strategy that reports a champion (PopulationStrategy::reports_champion): the policy the
+  // run reports from now on (checkpoints, videos, eval, verify), and its test episodes this
+  // generation, played on keys no training or evaluation episode uses, in no replay; the run
+  // keeps their success and return windows beside its training episodes' (summary.json's
+  // "champion")
+  std::shared_ptr<const Policy> champion;
+  std::vector<EpisodeStats> champion_episodes;
 };
 
 class PopulationStrategy {
@@ -69,6 +76,11 @@ class PopulationStrategy {
   // a standalone strategy: the run's policy now (its best member), for checkpoints, videos and
   // eval; null for a strategy over a learner (the learner's policy is the run's)
   virtual std::unique_ptr<Policy> policy() const { return nullptr; }
+  // whether the run reports the population's champion rather than the learner's or the
+  // members' own episodes: ERL and PDERL (the best member of each generation, as their code
+  // tests it) and CEM-RL (the distribution's mean). Each generation's report then carries the
+  // champion and its test episodes
+  virtual bool reports_champion() const { return false; }
   // what carries over from one generation to the next (the trainer keeps the counters),
   // for checkpoints; load_state() throws superl::Error naming the field that does not fit
   virtual void save_state(Writer& w) const = 0;
@@ -120,6 +132,17 @@ struct StrategySpec {
 // members ranked by fitness, best first; ties to the higher index (ERL's and CEM-RL's code sort
 // ascending, stably, and reverse)
 std::vector<int> rank_best_first(const std::vector<double>& fitness);
+
+// the key offset of champion tests: generation g's test episodes are keyed kChampionTestKey + g,
+// apart from every generation's evaluation (keyed g) and from `superl eval`'s set (2^40)
+constexpr uint64_t kChampionTestKey = 1ull << 41;
+
+// the champion's test in generation g: `genome` in `prototype`'s shape (and with its input
+// normaliser) on `episodes` test episodes, unrecorded; fills r.champion and
+// r.champion_episodes and returns the fitness per episode (ERL's test_score: a success rate,
+// or a mean return), 0 without episodes
+double test_champion(PopulationEvaluator& evaluator, const Policy& prototype, const float* genome,
+                     uint64_t seed, uint64_t generation, int episodes, GenerationReport& r);
 
 const std::vector<StrategySpec>& strategy_specs();
 // the spec by name; throws UsageError listing the valid names

@@ -3,9 +3,9 @@
 // bounded by the header's sizes and every field is checked before anything is used: a
 // truncated, corrupt, foreign or mismatched file is a clear error naming the file.
 //
-// format version 6 (all numbers in the machine's byte order, little-endian on x86 and arm):
+// format version 7 (all numbers in the machine's byte order, little-endian on x86 and arm):
 //   char[8]  magic "SUPERLCK"
-//   u32      version (5)
+//   u32      version (7)
 //   u32+str  task, algo                              (each at most 256 bytes)
 //   u32      nsizes; u32 sizes[nsizes]               acting network widths, input first
 //   u32      acts[nsizes - 1]                        Activation after each layer
@@ -33,7 +33,9 @@
 //                                                                    (always, third; format 5)
 //     "TRAN" the training state (run/run_state.h)                    (training checkpoints)
 // eval, render and verify read the policy, head and normaliser sections; `train --resume` needs
-// all. Version 5 is the same file with a training state of one environment between episodes (no
+// all. Version 6 is the same file without the champion's test windows in TRAN (run/run_state.h):
+// a run of a strategy that reports a champion resumes with them empty, and ERL's family with the
+// learner's policy as the run's until its next generation. Version 5 is the same file with a training state of one environment between episodes (no
 // "ENVS" in TRAN, run/run_state.h): read as it is, and resumed. Version 4 is the same file without
 // "NORM" (no policy of it normalises its input). Version 3 is the same file without "HEAD": the
 // head is the run's config's (config.toml), or the algorithm's defaults for a bare checkpoint, as
@@ -55,7 +57,7 @@
 namespace superl {
 
 constexpr char kCheckpointMagic[8] = {'S', 'U', 'P', 'E', 'R', 'L', 'C', 'K'};
-constexpr uint32_t kCheckpointVersion = 6;
+constexpr uint32_t kCheckpointVersion = 7;
 
 struct PolicyCheckpoint {
   std::string task;                 // registry name

@@ -135,6 +135,14 @@ std::string summary_json(const TrainResult& r, const RunSettings& s) {
      << "  \"diverged_episodes\": " << r.diverged << ",\n"
      << "  \"episode_at_threshold\": " << r.episode_at_threshold << ",\n"
      << "  \"wall_seconds_at_threshold\": " << r.wall_at_threshold << ",\n";
+  if (r.champion)
+    os << "  \"champion\": {\"test_episodes\": " << r.champion_episodes
+       << ", \"final_success_rate\": " << r.champion_success_rate
+       << ", \"best_success_rate\": " << r.champion_best_success_rate
+       << ", \"final_return\": " << r.champion_return
+       << ", \"best_return\": " << r.champion_best_return
+       << ", \"episode_at_threshold\": " << r.champion_episode_at_threshold
+       << ", \"wall_seconds_at_threshold\": " << r.champion_wall_at_threshold << "},\n";
   // where this process's time went (a resumed run: since the resume)
   const TimeAccount& t = r.time;
   os << "  \"time\": {\"since_episode\": " << r.start_episode << ", \"wall_seconds\": " << t.wall

@@ -75,6 +75,14 @@ std::string encode_state(const RunSettings& rs, const std::string& values, const
   w.f64(st.best_full_return);
   w.i64(st.eval_steps);
   w.i64(st.begun);  // format 6 on
+  // format 7 on: the champion's tests
+  const ChampionTests& c = st.champion;
+  w.i64(c.episodes);
+  c.window.save(w);
+  c.returns.save(w);
+  w.f64(c.best_full_window);
+  w.f64(c.best_full_return);
+  w.i32(c.episode_at_threshold);
   w.end();
   w.begin("GENE");
   w.i32(st.generation);
@@ -152,6 +160,18 @@ void decode_state(const std::string& bytes, const std::string& path, const RunSe
   }
   // format 5 and before: one environment, checkpointed between episodes
   st.begun = check.format >= 6 ? r.i64("episodes begun") : st.episode;
+  if (check.format >= 7) {
+    ChampionTests& c = st.champion;
+    c.episodes = static_cast<long>(r.i64("champion test episodes"));
+    c.window.load(r);
+    c.returns.load(r);
+    c.best_full_window = r.f64("champion best success rate");
+    c.best_full_return = r.f64("champion best mean return");
+    c.episode_at_threshold = r.i32("champion episode at threshold");
+    if (c.episodes < 0 || c.window.size() > c.episodes ||
+        c.episode_at_threshold > st.episode)
+      r.fail("inconsistent champion counters");
+  }
   // format 4 and before: no return window (a resumed run starts it afresh), evaluation steps
   // from 0
   r.finish();

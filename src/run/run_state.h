@@ -101,6 +101,18 @@ struct EnvProgress {
   std::vector<float> obs;   // (nobs) the observation the next act() reads
 };
 
+// the test episodes of a strategy's champion (PopulationStrategy::reports_champion), counted
+// apart from the training episodes: what summary.json's "champion" reports
+struct ChampionTests {
+  long episodes = 0;
+  SuccessWindow window{kSuccessWindow};
+  ReturnWindow returns{kSuccessWindow};
+  double best_full_window = 0.0;       // best success rate over full windows
+  double best_full_return = -1e300;    // best mean return over full windows
+  int episode_at_threshold = -1;       // the training episode whose generation's tests first
+                                       // filled a window that reached the task's threshold
+};
+
 // everything of the training loop that decides what comes next; with the task's and the
 // learner's state it is the "TRAN" section of a checkpoint
 struct RunState {
@@ -114,6 +126,7 @@ struct RunState {
   double best_full_return = -1e300;      // best mean return over full windows
   long eval_steps = 0;                   // environment steps of the genetic evaluations of a
                                          // learner (a standalone strategy's are env_steps)
+                                         // and of every champion's tests
   Rng action_rng;                // one exploration stream for the whole run
   int64_t begun = 0;             // training episodes begun (each one's key: its seed)
   std::vector<EnvProgress> envs; // the learner's environments (one for a standalone strategy)
@@ -122,6 +135,7 @@ struct RunState {
   int generation = 0, evaluations = 0, genetic_updates = 0;
   // rows of episodes.csv and genetic.csv written (one per episode, one per evaluation)
   long episode_rows = 0, genetic_rows = 0;
+  ChampionTests champion;  // format 7 on
 };
 
 // what a run's numbers depend on in its config: every key it reads but the episode target, as
@@ -138,7 +152,7 @@ struct ResumeCheck {
 // the trainer section, format 3: task, algo, seed, the numerics version and the config values
 // (run_config_values) the run depends on, then the counters; from format 5 on the return
 // window, the best full window's mean return and the evaluation steps follow, from format 6
-// on the episodes begun. Format 2 had a u64 hash of the config.toml text where the numerics
+// on the episodes begun, from format 7 on the champion's tests. Format 2 had a u64 hash of the config.toml text where the numerics
 // version and the values now are; its numbers are version 1, which this superl does not
 // resume. `tasks` are the environments' (st.envs), the first in section TASK; from format 6
 // on section ENVS holds every environment's progress and the other tasks' states (before it,

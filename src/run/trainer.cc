@@ -111,6 +111,17 @@ class Trainer {
   void report(EpisodeRecord& rec);
   GenerationReport generation();
   void record(GenerationReport report);
+  void champion_tests(GenerationReport& report);
+  // genetic.csv's columns after "episode": the strategy's, then for one that reports a
+  // champion the run's window of its tests: champion_tests (test episodes so far),
+  // champion_success_rate and champion_return (over the last 100 of them)
+  std::vector<std::string> genetic_columns() const {
+    std::vector<std::string> c = strategy_->columns();
+    if (strategy_->reports_champion())
+      for (const char* name : {"champion_tests", "champion_success_rate", "champion_return"})
+        c.push_back(name);
+    return c;
+  }
   void after(int before, const EpisodeRecord& last);
   std::unique_ptr<Policy> run_policy() const;
   // the phases so far with this process's wall and CPU seconds
@@ -132,6 +143,8 @@ class Trainer {
   LoadedTask loaded_;
   std::unique_ptr<Learner> learner_;  // null for a standalone strategy
   std::unique_ptr<PopulationStrategy> strategy_;  // null for an algorithm without one
+  // the run's policy when its strategy reports a champion (from its first generation on)
+  std::shared_ptr<const Policy> champion_;
   uint64_t seed_;
   std::string config_values_;  // run_config_values(cfg_), kept in every checkpoint
   RunState st_;
@@ -140,6 +153,7 @@ class Trainer {
   long steps_ = 0;             // the training step target; 0: none
   long start_steps_ = 0;       // training steps done before this session (resume)
   double wall_offset_ = 0.0;   // wall seconds of the sessions before this one (resume)
+  double last_row_wall_ = 0.0; // the wall seconds of the last episodes.csv row
   std::unique_ptr<CsvSink> csv_;
   std::vector<MetricsSink*> sinks_;
   // the learner's environments, st_.envs[e] their progress: the first is loaded_.task
@@ -269,7 +283,7 @@ void Trainer::resume() {
   CsvPrefix genetic_csv;
   if (strategy_)
     genetic_csv = read_csv_prefix(folder + "/genetic.csv",
-                                  CsvSink::genetic_header(strategy_->columns()), st_.genetic_rows);
+                                  CsvSink::genetic_header(genetic_columns()), st_.genetic_rows);
 
   truncate_file(folder + "/episodes.csv", episodes_csv.bytes);
   if (strategy_) truncate_file(folder + "/genetic.csv", genetic_csv.bytes);
@@ -278,6 +292,27 @@ void Trainer::resume() {
   if (!episodes_csv.rows.empty()) wall_offset_ = last_column(episodes_csv.rows.back());
   if (st_.episode_at_threshold > 0)
     result_.wall_at_threshold = last_column(episodes_csv.rows[st_.episode_at_threshold - 1]);
+  if (st_.champion.episode_at_threshold > 0)
+    result_.champion_wall_at_threshold =
+        last_column(episodes_csv.rows[st_.champion.episode_at_threshold - 1]);
+  // the champion a format-7 checkpoint of a learner's run holds as its policy (before format 7
+  // that was the learner's: the champion is then the next generation's); a standalone
+  // strategy's champion is its own policy()
+  if (strategy_ && strategy_->reports_champion() && learner_ && check.format >= 7 &&
+      st_.generation > 0) {
+    std::shared_ptr<Policy> p = learner_->make_policy();
+    if (static_cast<int>(ck.policy.genome.size()) != p->genome_size())
+      throw Error("checkpoint " + path + ": its champion has " +
+                  std::to_string(ck.policy.genome.size()) + " parameters, the learner's policy " +
+                  std::to_string(p->genome_size()));
+    std::copy(ck.policy.genome.begin(), ck.policy.genome.end(), p->genome());
+    if (ObsNormalizer* norm = p->input_normalizer()) {
+      if (!ck.policy.normalizer)
+        throw Error("checkpoint " + path + ": its champion has no observation normaliser");
+      *norm = *ck.policy.normalizer;
+    }
+    champion_ = p;
+  }
   result_.folder = folder;
   result_.checkpoint = rel;
   result_.start_episode = st_.episode;
@@ -305,7 +340,7 @@ void Trainer::open() {
   if (learner_) learner_->set_budget(steps_, episodes_);
   const std::string& folder = result_.folder;
   csv_ = std::make_unique<CsvSink>(
-      folder, strategy_ ? strategy_->columns() : std::vector<std::string>{}, resuming);
+      folder, strategy_ ? genetic_columns() : std::vector<std::string>{}, resuming);
   sinks_ = {csv_.get()};
   for (MetricsSink* s : opt_.sinks) sinks_.push_back(s);
   RunInfo run_info;
@@ -425,6 +460,7 @@ void Trainer::report(EpisodeRecord& rec) {
   rec.env_steps = st_.env_steps;
   rec.success_rate = st_.window.rate();
   rec.wall_s = wall_offset_ + wall_.seconds();
+  last_row_wall_ = rec.wall_s;
   rec.steps_per_s = rec.wall_s > 0 ? st_.env_steps / rec.wall_s : 0.0;
   for (MetricsSink* s : sinks_) s->episode(rec);
   ++st_.episode_rows;
@@ -461,6 +497,36 @@ GenerationReport Trainer::generation() {
   return r;
 }
 
+// a generation's champion and its test episodes: the run's policy from now on, and the
+// champion's windows (the threshold as the training episodes' is judged, at the wall time of
+// the episode the generation followed), which end the report's row
+void Trainer::champion_tests(GenerationReport& report) {
+  if (!strategy_->reports_champion()) return;
+  SUPERL_CHECK(report.champion != nullptr, "a generation without the champion it reports");
+  champion_ = report.champion;
+  ChampionTests& c = st_.champion;
+  const bool has_success = loaded_.task->info().has_success;
+  for (const EpisodeStats& e : report.champion_episodes) {
+    c.episodes += 1;
+    c.window.push(e.success());
+    c.returns.push(e.reward);
+    st_.eval_steps += e.steps;
+    if (c.window.size() < kSuccessWindow) continue;
+    c.best_full_window = std::max(c.best_full_window, c.window.rate());
+    c.best_full_return = std::max(c.best_full_return, c.returns.mean());
+    const bool reached = has_success ? c.window.rate() >= spec_.success_threshold
+                                     : c.returns.mean() >= spec_.return_threshold;
+    if (c.episode_at_threshold < 0 && reached) {
+      c.episode_at_threshold = st_.episode;
+      result_.champion_wall_at_threshold = last_row_wall_;
+    }
+  }
+  using F = MetricValue::Format;
+  report.row.push_back({"champion_tests", static_cast<double>(c.episodes), F::kInteger});
+  report.row.push_back({"champion_success_rate", c.window.rate(), F::kFixed3});
+  report.row.push_back({"champion_return", c.returns.mean(), F::kFixed3});
+}
+
 // the generation's row to every sink, after the episode it followed
 void Trainer::record(GenerationReport report) {
   GeneticRecord g;
@@ -472,13 +538,16 @@ void Trainer::record(GenerationReport report) {
   g.episode = st_.episode;
   g.evaluations = st_.evaluations;
   g.cumulative_updates = st_.genetic_updates;
+  champion_tests(report);
   g.report = std::move(report);
   for (MetricsSink* s : sinks_) s->genetic(g);
   ++st_.genetic_rows;
 }
 
-// the policy of the run now: the learner's, or a standalone strategy's best member
+// the policy of the run now: the champion of a strategy that reports one, else the learner's,
+// or a standalone strategy's best member
 std::unique_ptr<Policy> Trainer::run_policy() const {
+  if (champion_) return champion_->clone();
   return learner_ ? learner_->make_policy() : strategy_->policy();
 }
 
@@ -638,6 +707,17 @@ TrainResult Trainer::finish() {
   r.eval_env_steps = st_.eval_steps;
   r.episode_at_threshold = st_.episode_at_threshold;
   if (r.episode_at_threshold < 0) r.wall_at_threshold = -1.0;
+  if (strategy_ && strategy_->reports_champion()) {
+    const ChampionTests& c = st_.champion;
+    r.champion = true;
+    r.champion_episodes = c.episodes;
+    r.champion_success_rate = c.window.rate();
+    r.champion_best_success_rate = std::max(c.best_full_window, c.window.rate());
+    r.champion_return = c.returns.mean();
+    r.champion_best_return = std::max(c.best_full_return, c.returns.mean());
+    r.champion_episode_at_threshold = c.episode_at_threshold;
+    if (c.episode_at_threshold < 0) r.champion_wall_at_threshold = -1.0;
+  }
   if (r.interrupted) {
     // a stopped run is not a finished one: no final.ckpt, no summary.json (resume finishes it)
     r.time = time_account();
@@ -649,14 +729,24 @@ TrainResult Trainer::finish() {
   r.time = time_account();
   write_file_atomic(r.folder + "/summary.json", summary_json(r, cfg_.run));
   for (MetricsSink* s : sinks_) s->end();
+  const bool has_success = loaded_.task->info().has_success;
+  // the champion's figure, for a strategy that reports one
+  const std::string champion =
+      !r.champion || r.champion_episodes == 0
+          ? ""
+          : ", champion " +
+                (has_success ? std::to_string(100.0 * r.champion_success_rate).substr(0, 5) + "%"
+                             : "return " + short_number(r.champion_return)) +
+                " (last " + std::to_string(std::min<long>(r.champion_episodes, kSuccessWindow)) +
+                " test episodes)";
   if (!opt_.quiet)
     log_line("done: " + std::to_string(r.episodes) + " episodes, " +
-             (loaded_.task->info().has_success
+             (has_success
                   ? "success rate " +
                         std::to_string(100.0 * r.final_success_rate).substr(0, 5) + "%"
                   : std::to_string(r.env_steps) + " steps, return " +
                         short_number(r.final_return) + " (last 100 episodes)") +
-             ", " +
+             champion + ", " +
              format_duration(r.wall_seconds) +
              (!learner_   ? ", generations " + std::to_string(r.evaluations)
               : strategy_ ? ", genetic updates " + std::to_string(r.genetic_updates) + "/" +

@@ -87,6 +87,14 @@ struct TrainResult {
   // a task without success the mean return's (TaskSpec::return_threshold)
   int episode_at_threshold = -1;
   double wall_at_threshold = -1.0;
+  // a strategy that reports a champion (ERL, PDERL, CEM-TD3): its test episodes' figures over
+  // the last 100 of them, and the first training episode after which they reached the threshold
+  bool champion = false;
+  long champion_episodes = 0;
+  double champion_success_rate = 0.0, champion_best_success_rate = 0.0;
+  double champion_return = 0.0, champion_best_return = 0.0;
+  int champion_episode_at_threshold = -1;
+  double champion_wall_at_threshold = -1.0;
   int start_episode = 0;           // episodes done before this call (resume), else 0
   int interrupted = 0;             // the stop value that ended the run early, else 0
   TimeAccount time;                // this process's part of the run

@@ -23,6 +23,8 @@ void CemConfig::bind(Config& c) {
         1.0);
   c.add("cem.antithetic", &antithetic, "mirrored samples when the population is even");
   c.add("cem.eval_episodes", &eval_episodes, "episodes per sample and generation", 1, 10000);
+  c.add("cem.test_episodes", &test_episodes,
+        "mu's test episodes per generation, in no replay (0: none)", 0, 10000);
   c.add("cem.start_steps", &start_steps, "no gradient steps before this many environment steps",
         0, 2000000000);
   c.add("cem.hidden", &hidden, "width of the actor's and critics' two ReLU layers", 1,
@@ -77,7 +79,7 @@ Cem::Cem(const TaskSpec& spec, std::shared_ptr<const Scene> scene, const CemConf
 
 std::vector<std::string> Cem::columns() const {
   return {"generation", "best_fitness", "mean_fitness", "grad_fitness",
-          "damp",       "mean_sigma",   "critic_updates", "eval_wall_s"};
+          "damp",       "mean_sigma",   "critic_updates", "test_fitness", "eval_wall_s"};
 }
 
 std::vector<std::vector<float>> Cem::ask(uint64_t generation) const {
@@ -148,6 +150,8 @@ GenerationReport Cem::generation(Learner*, const GenerationContext& context) {
   total_steps_ += steps;
 
   GenerationReport r;
+  const double test =
+      test_champion(evaluator_, *prototype, mu_.data(), seed_, g, cfg_.test_episodes, r);
   r.members = ev.members;
   for (int m = 0; m < cfg_.population; ++m)
     for (int e = 0; e < ev.episodes; ++e)
@@ -168,6 +172,7 @@ GenerationReport Cem::generation(Learner*, const GenerationContext& context) {
            {"damp", damp_, F::kFixed3},
            {"mean_sigma", sigma, F::kFixed3},
            {"critic_updates", static_cast<double>(td3_->updates() - updates_before), F::kInteger},
+           {"test_fitness", test, F::kFixed3},
            {"eval_wall_s", r.wall_seconds, F::kFixed3}};
   return r;
 }

@@ -13,7 +13,8 @@
 //   4. tell: the top K = population / 2 by return, weights w_i = log((K+1)/i) / sum_j
 //      log((K+1)/j); damp = damp_tau damp + (1 - damp_tau) damp_limit (before it is used);
 //      mu = sum w_i x_i; cov = (1/K) sum w_i (x_i - mu_old)^2 + damp (the code's extra 1/K)
-// the run's policy is mu.
+// the run's policy is mu, and what the run reports (summary.json's "champion", genetic.csv's
+// test_fitness): mu's test episodes after each tell, in no replay, as CEM-RL tests mu.
 //
 // differences from the published code, by design: the networks are this project's TD3 shapes
 // (nobs-H-H-nact ReLU with a tanh output, critics over [s, a], 256-256 by default; CEM-RL has
@@ -43,6 +44,8 @@ struct CemConfig {
   bool antithetic = true;      // mirrored samples when the population is even
   int eval_episodes = 1;       // episodes per sample and generation
   int start_steps = 10000;     // no gradient steps before the run has taken this many steps
+  int test_episodes = 5;       // mu's test episodes per generation, in no replay (CEM-RL: 10
+                               // every 10000 steps)
   // TD3 (CEM-RL's settings where they differ from CleanRL's: lr 1e-3, batch 100)
   int hidden = 256;            // width of the actor's and critics' two ReLU layers
   double learning_rate = 1e-3; // Adam step size of the actor and the critics
@@ -65,9 +68,10 @@ class Cem : public PopulationStrategy {
   Cem(const TaskSpec& spec, std::shared_ptr<const Scene> scene, const CemConfig& cfg,
       uint64_t seed, int threads);
   // genetic.csv: generation, best_fitness, mean_fitness, grad_fitness, damp, mean_sigma,
-  // critic_updates, eval_wall_s
+  // critic_updates, test_fitness (mu's test fitness per episode), eval_wall_s
   std::vector<std::string> columns() const override;
   bool due(int, long, long) const override { return true; }
+  bool reports_champion() const override { return true; }
   GenerationReport generation(Learner* learner, const GenerationContext& context) override;
   std::unique_ptr<Policy> policy() const override;  // mu
   // mu, cov, damp, the step counts and TD3's whole state (its replay buffer)

@@ -36,6 +36,8 @@ void ErlConfig::bind(Config& c, const std::string& as) {
         1e30);
   c.add(p + "train_ratio", &train_ratio,
         "learner training steps per population step (off-policy learners)", 0.0, 100.0);
+  c.add(p + "test_episodes", &test_episodes,
+        "the champion's test episodes per generation, in no replay (ERL: 5; 0: none)", 0, 1000);
 }
 
 void ErlConfig::validate() const {
@@ -190,7 +192,7 @@ Erl::Erl(const TaskSpec& spec, std::shared_ptr<const Scene> scene, const ErlConf
 std::vector<std::string> Erl::columns() const {
   std::vector<std::string> c = {"generation",    "best_fitness",       "mean_fitness",
                                  "champion",      "synced",             "injection_best",
-                                 "transitions_shared", "extra_updates"};
+                                 "transitions_shared", "extra_updates", "test_fitness"};
   for (const std::string& e : extra_columns()) c.push_back(e);
   c.push_back("eval_wall_s");
   return c;
@@ -259,6 +261,10 @@ GenerationReport Erl::generation(Learner* learner, const GenerationContext& cont
   const double injection_best =
       injected_ < 0 ? -1.0 : fitness[injected_] >= fitness[champion] ? 1.0 : 0.0;
   injected_ = -1;
+  // the champion's test, before the epoch changes its slot
+  GenerationReport r;
+  const double test = test_champion(evaluator_, *prototype, population_[champion].data(), seed_,
+                                    g, cfg_.test_episodes, r);
   Rng rng(seed_, Stream::kSelection, g);
   const int elite = epoch(*learner, *prototype, fitness, rng);
   // 4. the learner's actor into the slot that scored worst
@@ -270,7 +276,6 @@ GenerationReport Erl::generation(Learner* learner, const GenerationContext& cont
     injected_ = slot;
   }
 
-  GenerationReport r;
   r.members = ev.members;
   r.updated = false;  // ERL never moves the learner
   r.wall_seconds = timer.seconds();
@@ -285,7 +290,8 @@ GenerationReport Erl::generation(Learner* learner, const GenerationContext& cont
            {"synced", injected_ >= 0 ? 1.0 : 0.0, F::kInteger},
            {"injection_best", injection_best, F::kInteger},
            {"transitions_shared", static_cast<double>(shared), F::kInteger},
-           {"extra_updates", static_cast<double>(extra), F::kInteger}};
+           {"extra_updates", static_cast<double>(extra), F::kInteger},
+           {"test_fitness", test, F::kFixed3}};
   extra_row(r.row);
   r.row.push_back({"eval_wall_s", eval_wall, F::kFixed3});
   return r;

@@ -15,6 +15,11 @@
 //      with probability mutation_prob
 //   4. every sync_period generations the learner's actor replaces the member that scored worst
 //      in step 1 (ERL copies the RL actor into pop[worst], computed before the epoch)
+// and before the epoch, the champion (the member that scored best in step 1) plays
+// erl.test_episodes test episodes of its own, in no replay: what ERL reports ("test_score",
+// the champion's mean over 5 episodes). The run reports it too: its policy in checkpoints,
+// videos, eval and verify is the champion, and summary.json's "champion" holds the success
+// and return over its last 100 test episodes; episodes.csv stays the learner's own episodes
 // the learner is never moved by the population: ERL's information flows through replay only.
 //
 // differences from the published code, by design:
@@ -62,6 +67,7 @@ struct ErlConfig {
   double reset_prob = 0.05;      // ... or a reset to N(0, 1)
   double weight_clamp = 1e6;     // every mutated weight is clamped to +-weight_clamp
   double train_ratio = 1.0;      // learner steps per population step (ERL frac_frames_train)
+  int test_episodes = 5;         // the champion's test episodes per generation (ERL: 5)
   std::string section = "erl";   // the keys' section (PDERL binds the same keys as [pderl])
   void bind(Config& c, const std::string& as = "erl");
   void validate() const;  // UsageError naming the keys
@@ -112,10 +118,12 @@ class Erl : public PopulationStrategy {
       uint64_t seed, int threads, bool share);
   // genetic.csv: generation, best_fitness, mean_fitness, champion, synced, injection_best (the
   // actor synced in last generation scored best in this one: 1, 0; -1 without one),
-  // transitions_shared, extra_updates, a variant's own (extra_columns()), eval_wall_s (of the
+  // transitions_shared, extra_updates, test_fitness (the champion's test fitness per episode:
+  // a success rate, or a mean return), a variant's own (extra_columns()), eval_wall_s (of the
   // evaluation alone)
   std::vector<std::string> columns() const override;
   bool due(int episode, long, long) const override { return episode % cfg_.every == 0; }
+  bool reports_champion() const override { return true; }
   GenerationReport generation(Learner* learner, const GenerationContext& context) override;
   // the population's genomes (none before generation 0), the slot injected last
   void save_state(Writer& w) const override;
