@@ -1,6 +1,7 @@
 // ERL's operators against their definitions (tournament selection's distribution, the
 // mutation's shares and scale, row-wise crossover, the epoch's elitism) and one generation over
-// a real learner and task: the population's steps in replay, the learner's actor synced in
+// a real learner and task: the population's steps in replay, the learner's actor synced in, the
+// champion tested; a whole run's champion figures and its budget over every step
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -15,6 +16,7 @@
 #include "sim/registry.h"
 
 using namespace superl;
+using namespace superl::test;
 using Catch::Detail::Approx;
 
 TEST_CASE("ERL's tournament: rank r of n wins with ((n-r)^3 - (n-r-1)^3) / n^3", "[erl]") {
@@ -240,4 +242,42 @@ TEST_CASE("an ERL generation: the population's steps in replay, the learner's ac
   for (const MemberResult& m : g2.members) best = std::max(best, m.fitness);
   CHECK(g2.row[5].value == (g2.members[worst].fitness >= best ? 1.0 : 0.0));
   CHECK(g2.row[4].value == 0.0);  // period 2: generation 2 does not sync
+}
+
+TEST_CASE("an ERL run reports its champion; run.budget = all counts the population's steps",
+          "[erl][train]") {
+  TempRoot tmp;
+  TrainOptions opt = tiny_run("hopper", "erl", 0, tmp.path + "/training");
+  set_keys(opt, "run.episodes=0,run.steps=400");
+  const TrainResult training = train(opt);
+  // the learner's own steps end it: the population's are beside them
+  CHECK(training.env_steps >= 400);
+  CHECK(training.eval_env_steps > 0);
+  // the champion: its tests (5 per generation), in summary.json and genetic.csv
+  REQUIRE(training.champion);
+  CHECK(training.champion_episodes == 5L * training.evaluations);
+  const std::string summary = read_file(training.folder + "/summary.json");
+  CHECK_THAT(summary, Catch::Contains("\"champion\": {\"test_episodes\": " +
+                                      std::to_string(training.champion_episodes)));
+  const auto rows = lines_of(training.folder + "/genetic.csv");
+  REQUIRE(rows.size() == static_cast<size_t>(training.evaluations) + 1);
+  CHECK_THAT(rows[0], Catch::EndsWith(
+                          "test_fitness,eval_wall_s,champion_tests,champion_success_rate,"
+                          "champion_return"));
+  // the last row's window is the summary's
+  char ret[32];
+  std::snprintf(ret, sizeof ret, "%.3f", training.champion_return);
+  CHECK_THAT(rows.back(), Catch::EndsWith("," + std::string(ret)));
+
+  TrainOptions all = tiny_run("hopper", "erl", 0, tmp.path + "/all");
+  set_keys(all, "run.episodes=0,run.steps=400,run.budget=all");
+  const TrainResult counted = train(all);
+  CHECK(counted.env_steps + counted.eval_env_steps >= 400);
+  CHECK(counted.env_steps < training.env_steps);
+  // the same run up to there: the same episodes, fewer of them
+  const auto a = csv_rows(counted.folder + "/episodes.csv");
+  const auto b = csv_rows(training.folder + "/episodes.csv");
+  REQUIRE(a.size() < b.size());
+  for (size_t i = 1; i < a.size(); ++i) CHECK(a[i].substr(0, a[i].rfind(',')) ==
+                                              b[i].substr(0, b[i].rfind(',')));
 }

@@ -188,6 +188,9 @@ void RunConfig::bind_run(Config& c) {
   c.add("run.steps", &run.steps,
         "training environment steps; the run ends with the episode that reaches them (0: none)",
         0, 2000000000);
+  c.add("run.budget", &run.budget,
+        "what run.steps counts: training (the learner's steps) or all (with the population's)",
+        {"training", "all"});
   c.ignore_tables(all_sections(), "run.algo decides which sections are read");
 }
 

@@ -42,6 +42,11 @@ struct RunSettings {
   // training environment steps: the run ends with the episode that reaches them; 0: none.
   // With steps and no episodes the steps alone end the run
   int steps = 0;
+  // what `steps` counts: "training" (the learner's own steps, or a standalone strategy's
+  // members'), or "all" (with the genetic evaluations' and champion tests' steps: the sample
+  // budget ERL's and CEM-RL's papers count). A learner's own schedules (PPO's annealing) count
+  // its steps either way
+  std::string budget = "training";
   int progress_every = 0;        // 0: progress by time; else every K episodes
 };
 

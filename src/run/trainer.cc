@@ -96,8 +96,10 @@ class Trainer {
  private:
   // the run's target reached: its episodes, or its training steps (whichever it has, first)
   bool budget_spent() const {
-    return (episodes_ > 0 && st_.episode >= episodes_) || (steps_ > 0 && st_.env_steps >= steps_);
+    return (episodes_ > 0 && st_.episode >= episodes_) || (steps_ > 0 && counted() >= steps_);
   }
+  // the steps the budget counts (run.budget)
+  long counted() const { return st_.env_steps + (count_all_ ? st_.eval_steps : 0); }
   // what schedules keyed on the success rate read: the rate over the last 100 episodes, or on
   // a task without success its substitute, the progress of their mean return to the task's
   // threshold (TaskSpec::progress)
@@ -151,7 +153,8 @@ class Trainer {
   TrainResult result_;
   int episodes_ = 0;           // the episode target; 0: none (a step budget)
   long steps_ = 0;             // the training step target; 0: none
-  long start_steps_ = 0;       // training steps done before this session (resume)
+  long start_steps_ = 0;       // counted() steps done before this session (resume)
+  bool count_all_ = false;     // run.budget = "all"
   double wall_offset_ = 0.0;   // wall seconds of the sessions before this one (resume)
   double last_row_wall_ = 0.0; // the wall seconds of the last episodes.csv row
   std::unique_ptr<CsvSink> csv_;
@@ -203,6 +206,7 @@ Trainer::Trainer(const TrainOptions& opt)
     opt.videos->check(*loaded_.scene);
   }
   cfg_.resolve_defaults();
+  count_all_ = cfg_.run.budget == "all";
   const TaskInfo& info = loaded_.task->info();
   if (cfg_.has_learner()) learner_ = make_learner(algo_, info, cfg_);
   threads_ = opt.threads > 0 ? opt.threads : omp_get_num_procs();
@@ -265,17 +269,17 @@ void Trainer::resume() {
   if (opt_.episodes > 0 && target < st_.episode)
     throw UsageError("--episodes " + std::to_string(target) + " is fewer than the " +
                      std::to_string(st_.episode) + " episodes " + folder + " has trained");
-  if (opt_.steps > 0 && steps_target <= st_.env_steps)
+  if (opt_.steps > 0 && steps_target <= counted())
     throw UsageError("--steps " + std::to_string(steps_target) + " is not more than the " +
-                     std::to_string(st_.env_steps) + " steps " + folder + " has trained");
+                     std::to_string(counted()) + " steps " + folder + " has trained");
   if (target > 0 && target <= st_.episode)
     throw UsageError("--resume " + folder + ": the run has finished its " +
                      std::to_string(st_.episode) + " episodes; give --episodes N with N > " +
                      std::to_string(st_.episode) + " to train it further");
-  if (steps_target > 0 && steps_target <= st_.env_steps)
+  if (steps_target > 0 && steps_target <= counted())
     throw UsageError("--resume " + folder + ": the run has finished its " +
                      std::to_string(steps_target) + " training steps; give --steps N with N > " +
-                     std::to_string(st_.env_steps) + " to train it further");
+                     std::to_string(counted()) + " to train it further");
   rs.episodes = target;
   rs.steps = static_cast<int>(steps_target);
   const CsvPrefix episodes_csv =
@@ -336,7 +340,7 @@ void Trainer::open() {
   std::fflush(stdout);
   episodes_ = cfg_.run.episodes;
   steps_ = cfg_.run.steps;
-  start_steps_ = st_.env_steps;
+  start_steps_ = counted();
   if (learner_) learner_->set_budget(steps_, episodes_);
   const std::string& folder = result_.folder;
   csv_ = std::make_unique<CsvSink>(
@@ -599,9 +603,9 @@ void Trainer::progress(const EpisodeRecord& rec, int episode) {
   double left = 1e300;
   if (episodes_ > 0)
     left = std::min(left, (episodes_ - episode) * now / (episode - result_.start_episode));
-  if (steps_ > 0 && st_.env_steps > start_steps_)
-    left = std::min(left, static_cast<double>(steps_ - st_.env_steps) * now /
-                              static_cast<double>(st_.env_steps - start_steps_));
+  if (steps_ > 0 && counted() > start_steps_)
+    left = std::min(left, static_cast<double>(steps_ - counted()) * now /
+                              static_cast<double>(counted() - start_steps_));
   const double eta = std::max(0.0, left);
   const std::string updates =
       !learner_   ? "generation " + std::to_string(st_.generation)
@@ -623,10 +627,10 @@ void Trainer::progress(const EpisodeRecord& rec, int episode) {
   char budget[96];
   if (steps_ > 0 && episodes_ > 0)
     std::snprintf(budget, sizeof budget, "episode %d/%d  steps %ldk/%ldk", episode, episodes_,
-                  st_.env_steps / 1000, steps_ / 1000);
+                  counted() / 1000, steps_ / 1000);
   else if (steps_ > 0)
     std::snprintf(budget, sizeof budget, "episode %d  steps %ldk/%ldk", episode,
-                  st_.env_steps / 1000, steps_ / 1000);
+                  counted() / 1000, steps_ / 1000);
   else
     std::snprintf(budget, sizeof budget, "episode %d/%d", episode, episodes_);
   // a task without success reports its return only
