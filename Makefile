@@ -19,6 +19,14 @@ INCS     := -Isrc -isystem /usr/include/eigen3
 CXXFLAGS ?= $(OPT) $(ARCH) -g1 -fno-math-errno
 ALLFLAGS  = $(CXXSTD) $(WARN) $(DEFS) $(INCS) -fopenmp $(CXXFLAGS) $(EXTRA)
 LDLIBS   := -lmujoco -lOSMesa -lglpk -lpthread
+# MPI (Debian's OpenMPI) when its compiler wrapper is there, for `mpirun -np K ./superl train`
+# (src/core/cluster.h); MPI=0 builds without it, and superl is then one process
+MPI      ?= $(if $(shell command -v mpicxx 2>/dev/null),1,0)
+ifeq ($(MPI),1)
+DEFS     += -DSUPERL_MPI
+INCS     += $(patsubst -I%,-isystem %,$(shell mpicxx --showme:compile))
+LDLIBS   += $(filter-out -lmpi_cxx,$(shell mpicxx --showme:link))
+endif
 BUILD    ?= build
 
 SRCS     := $(shell find src -name '*.cc' ! -path src/cli/main.cc | sort)

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/cluster.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/flags.h"
@@ -29,8 +30,17 @@ namespace {
 
 const char* kSubcommands[] = {"train", "eval", "render", "list", "bench", "verify"};
 
+// an `mpirun` train whose ranks began sharing evaluations: an error on any rank then ends all
+bool cluster_working = false;
+
 int cmd_train(const TrainFlags& f) {
   TrainOptions opt = train_options(f);
+  // across ranks: rank 0 trains and shares its evaluations, the others serve them
+  if (cluster::size() > 1) {
+    cluster_working = true;
+    if (cluster::rank() > 0) return serve_train_evaluations(opt);
+    distribute_evaluations(train_policy_codec(opt));
+  }
   // before train(): a malformed --lcm is a usage error before any run folder exists
   std::unique_ptr<MetricsSink> lcm_sink;
   if (!f.no_lcm) {
@@ -46,6 +56,7 @@ int cmd_train(const TrainFlags& f) {
   opt.videos = videos.get();
   opt.stop = stop_on_signals();
   const TrainResult r = train(opt);
+  stop_evaluation_ranks();
   if (r.interrupted) {
     std::fprintf(stderr,
                  "interrupted at episode %d: checkpoint %s; resume with superl train --resume %s\n",
@@ -176,9 +187,40 @@ int cmd_render(const RenderFlags& f) {
   return 0;
 }
 
+int run_main(int argc, char** argv);
+
+// a failed command: its message (once: ranks other than 0 leave usage errors to rank 0, which
+// parsed the same command line), and across ranks that had begun working together the end of
+// every rank, since the others would wait for this one
+int failed(const char* text, const char* hint, int code, bool usage) {
+  const int rank = cluster::rank();
+  if (rank == 0 || !usage) {
+    if (rank == 0) std::fprintf(stderr, "superl: %s\n%s", text, hint);
+    else std::fprintf(stderr, "superl (rank %d): %s\n", rank, text);
+  }
+  if (cluster_working) {
+    std::fflush(stderr);
+    cluster::abort(code);
+  }
+  return code;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  const std::string why = cluster::init(&argc, &argv);
+  if (!why.empty()) {
+    std::fprintf(stderr, "superl: %s\n", why.c_str());
+    return kExitUsage;
+  }
+  const int code = run_main(argc, argv);
+  cluster::finalize();
+  return code;
+}
+
+namespace {
+
+int run_main(int argc, char** argv) {
   // `superl --task T ...` means `superl train --task T ...`
   std::vector<std::string> args(argv + 1, argv + argc);
   bool has_sub = false;
@@ -300,6 +342,9 @@ int main(int argc, char** argv) {
     if (train_cmd->parsed()) train_options(train_flags);
     return 0;
 #endif
+    if (cluster::size() > 1 && !train_cmd->parsed())
+      throw UsageError("only `superl train` runs across MPI ranks; run `superl " +
+                       app.get_subcommands()[0]->get_name() + "` without mpirun");
     if (train_cmd->parsed()) return cmd_train(train_flags);
     if (eval_cmd->parsed()) return cmd_eval(eval_flags);
     if (render_cmd->parsed()) return cmd_render(render_flags);
@@ -311,14 +356,13 @@ int main(int argc, char** argv) {
       return 0;
     }
   } catch (const UsageError& e) {
-    std::fprintf(stderr, "superl: %s\nsee 'superl --help'\n", e.what());
-    return e.exit_code();
+    return failed(e.what(), "see 'superl --help'\n", e.exit_code(), true);
   } catch (const Error& e) {
-    std::fprintf(stderr, "superl: %s\n", e.what());
-    return e.exit_code();
+    return failed(e.what(), "", e.exit_code(), false);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "superl: error: %s\n", e.what());
-    return kExitFailure;
+    return failed((std::string("error: ") + e.what()).c_str(), "", kExitFailure, false);
   }
   return 0;
 }
+
+}  // namespace

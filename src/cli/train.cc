@@ -3,11 +3,15 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <omp.h>
+
 #include <CLI/CLI.hpp>
 
+#include "cli/policy.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "run/algorithms.h"
+#include "run/checkpoint.h"
 #include "sim/registry.h"
 
 namespace superl {
@@ -166,6 +170,43 @@ const std::atomic<int>* stop_on_signals() {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
   return &g_stop;
+}
+
+namespace {
+// the run's resolved config, as the trainer reads it
+RunConfig run_config_of(const TrainOptions& opt) {
+  RunConfig cfg = opt.resume.empty() ? opt.config : read_run_config(opt.resume);
+  cfg.resolve_defaults();
+  return cfg;
+}
+}  // namespace
+
+PolicyCodec train_policy_codec(const TrainOptions& opt) {
+  const RunConfig cfg = run_config_of(opt);
+  const LoadedTask lt = opt.scene && opt.resume.empty()
+                            ? LoadedTask{opt.scene, task_spec(cfg.run.task).make(opt.scene)}
+                            : load_task(cfg.run.task, cfg.run.scene);
+  const TaskInfo info = lt.task->info();
+  PolicyCodec c;
+  c.encode = [task = cfg.run.task, algo = cfg.run.algo](const Policy& p) {
+    return encode_checkpoint(policy_checkpoint(task, algo, p));
+  };
+  c.decode = [cfg, info](const std::string& bytes) {
+    return checkpoint_policy(decode_checkpoint(bytes, "of rank 0"), &cfg, info, "of rank 0");
+  };
+  return c;
+}
+
+int serve_train_evaluations(const TrainOptions& opt) {
+  const RunConfig cfg = run_config_of(opt);
+  const TaskSpec& spec = task_spec(cfg.run.task);
+  const LoadedTask lt = opt.scene && opt.resume.empty()
+                            ? LoadedTask{opt.scene, spec.make(opt.scene)}
+                            : load_task(cfg.run.task, cfg.run.scene);
+  PopulationEvaluator evaluator(spec, lt.scene, opt.threads > 0 ? opt.threads
+                                                                 : omp_get_num_procs());
+  evaluator.serve(train_policy_codec(opt));
+  return 0;
 }
 
 }  // namespace superl

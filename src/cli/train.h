@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "evo/evaluator.h"
 #include "run/trainer.h"
 
 namespace CLI {
@@ -46,5 +47,12 @@ TrainOptions train_options(const TrainFlags& f);
 // episode, writes a checkpoint and returns); a second one of the same kind ends the process
 // at once. Idempotent.
 const std::atomic<int>* stop_on_signals();
+
+// across the ranks of an `mpirun` train (core/cluster.h): how the run's policies travel (a
+// checkpoint's policy section, rebuilt on the receiving rank with the run's settings), and a
+// rank > 0's whole part: the run's task and scene loaded as rank 0 loads them, its evaluations
+// served on --threads threads until rank 0 ends them; returns the exit status
+PolicyCodec train_policy_codec(const TrainOptions& opt);
+int serve_train_evaluations(const TrainOptions& opt);
 
 }  // namespace superl

@@ -6,9 +6,57 @@
 #include <cmath>
 #include <numeric>
 
+#include "core/cluster.h"
 #include "core/error.h"
+#include "core/serial.h"
 
 namespace superl {
+
+namespace {
+
+// rank 0 of a cluster shares its evaluations from distribute_evaluations() on
+struct Distribution {
+  bool on = false;
+  bool stopped = false;
+  PolicyCodec codec;
+  DistributionCounters counters;
+};
+Distribution& distribution() {
+  static Distribution d;
+  return d;
+}
+bool distributing() { return distribution().on && !distribution().stopped; }
+
+// the messages after an evaluation's request: rank 0 deals work, the ranks send results
+constexpr int kTagWork = 11, kTagResult = 12;
+enum UnitKind : int32_t { kDone = 0, kItems = 1, kMembers = 2 };
+
+int reference_successes(const Evaluation& out, int reference) {
+  int n = 0;
+  for (int e = 0; e < out.episodes; ++e)
+    n += out.items[static_cast<size_t>(reference) * out.episodes + e].success();
+  return n;
+}
+
+}  // namespace
+
+void distribute_evaluations(PolicyCodec codec) {
+  Distribution& d = distribution();
+  d.codec = std::move(codec);
+  d.on = cluster::rank() == 0 && cluster::size() > 1;
+}
+
+void stop_evaluation_ranks() {
+  Distribution& d = distribution();
+  if (!d.on || d.stopped) return;
+  d.stopped = true;
+  Writer w;
+  w.u8(0);
+  std::string bytes = w.take();
+  cluster::broadcast(bytes);
+}
+
+DistributionCounters distribution_counters() { return distribution().counters; }
 
 void mutate(const float* parent, float* child, int n, double mut_p, double mut_v, Rng& rng) {
   std::copy(parent, parent + n, child);
@@ -99,18 +147,10 @@ void PopulationEvaluator::run_item(const EpisodeSet& set, int member, int episod
   out.ran[item] = 1;
 }
 
-Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
-                                         const std::vector<const float*>& parents,
-                                         const std::vector<Member>& members,
-                                         const EpisodeSet& set, bool record,
-                                         const EarlyExit& exit) {
+void PopulationEvaluator::build_genomes(const std::vector<const float*>& parents,
+                                        const std::vector<Member>& members, int gsize) {
   const int nmembers = static_cast<int>(members.size());
-  const int gsize = prototype.genome_size();
-  const int nepisodes = set.episodes;
-  const int nitems = nmembers * nepisodes;
-  // the members' genomes, made in member order before the parallel part
   genome_size_ = gsize;
-  episodes_ = nepisodes;
   genomes_.resize(static_cast<size_t>(nmembers) * gsize);
   for (int m = 0; m < nmembers; ++m) {
     float* out = genomes_.data() + static_cast<size_t>(m) * gsize;
@@ -125,6 +165,41 @@ Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
       mutate(parents[member.parent], out, gsize, mu.mut_p, mu.mut_v, rng);
     }
   }
+}
+
+void PopulationEvaluator::run_items(const std::vector<int>& items, const EpisodeSet& set,
+                                    bool record, Evaluation& out) {
+  const int n = static_cast<int>(items.size());
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
+  for (int i = 0; i < n; ++i) run_item(set, items[i] / episodes_, items[i] % episodes_, record, out);
+}
+
+void PopulationEvaluator::run_members(const std::vector<int>& members, const EpisodeSet& set,
+                                      bool record, int reference_successes, Evaluation& out) {
+  const int n = static_cast<int>(members.size()), nepisodes = episodes_;
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
+  for (int i = 0; i < n; ++i) {
+    const int m = members[i];
+    int successes = 0;
+    for (int e = 0; e < nepisodes; ++e) {
+      if (successes + (nepisodes - e) <= reference_successes) break;
+      run_item(set, m, e, record, out);
+      successes += out.items[static_cast<size_t>(m) * nepisodes + e].success();
+    }
+  }
+}
+
+Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
+                                         const std::vector<const float*>& parents,
+                                         const std::vector<Member>& members,
+                                         const EpisodeSet& set, bool record,
+                                         const EarlyExit& exit) {
+  const int nmembers = static_cast<int>(members.size());
+  const int nepisodes = set.episodes;
+  const int nitems = nmembers * nepisodes;
+  // the members' genomes, made in member order before the parallel part
+  episodes_ = nepisodes;
+  build_genomes(parents, members, prototype.genome_size());
   // every worker's policy is the prototype's, all but the genome: what a policy holds beside
   // it (an observation normaliser's statistics) changes between evaluations
   for (auto& w : workers_) w->policy = prototype.clone();
@@ -138,29 +213,22 @@ Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
   out.items.assign(nitems, EpisodeStats{});
   out.ran.assign(nitems, 0);
   const bool early = exit.on && info().fitness == Fitness::kSuccesses && nmembers > 1;
-  if (!early) {
-#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
-    for (int item = 0; item < nitems; ++item)
-      run_item(set, item / nepisodes, item % nepisodes, record, out);
+  if (early) SUPERL_CHECK(exit.reference >= 0 && exit.reference < nmembers, "early-exit reference");
+  if (cluster::size() > 1 && distributing()) {
+    share(prototype, parents, members, set, record, early, exit, out);
+  } else if (!early) {
+    std::vector<int> all(static_cast<size_t>(nitems));
+    std::iota(all.begin(), all.end(), 0);
+    run_items(all, set, record, out);
   } else {
-    SUPERL_CHECK(exit.reference >= 0 && exit.reference < nmembers, "early-exit reference");
     // the reference's episodes first, in parallel; then the others, one member per thread at a
     // time, each in episode order until it can no longer beat the reference
-#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
-    for (int e = 0; e < nepisodes; ++e) run_item(set, exit.reference, e, record, out);
-    int reference_successes = 0;
-    for (int e = 0; e < nepisodes; ++e)
-      reference_successes += out.items[static_cast<size_t>(exit.reference) * nepisodes + e].success();
-#pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
-    for (int m = 0; m < nmembers; ++m) {
-      if (m == exit.reference) continue;
-      int successes = 0;
-      for (int e = 0; e < nepisodes; ++e) {
-        if (successes + (nepisodes - e) <= reference_successes) break;
-        run_item(set, m, e, record, out);
-        successes += out.items[static_cast<size_t>(m) * nepisodes + e].success();
-      }
-    }
+    std::vector<int> first, others;
+    for (int e = 0; e < nepisodes; ++e) first.push_back(exit.reference * nepisodes + e);
+    run_items(first, set, record, out);
+    for (int m = 0; m < nmembers; ++m)
+      if (m != exit.reference) others.push_back(m);
+    run_members(others, set, record, reference_successes(out, exit.reference), out);
   }
   // combine in a fixed order
   out.members.assign(nmembers, MemberResult{});
@@ -209,6 +277,297 @@ std::vector<Transition> PopulationEvaluator::transitions(int member, int episode
     tr.truncated = rec.truncated[t] != 0;
   }
   return out;
+}
+
+
+// ---------------------------------------------------------------------------------------------
+// across ranks
+
+namespace {
+
+void write_units(Writer& w, int32_t kind, int32_t reference_successes,
+                 const std::vector<int>& units) {
+  w.i32(kind);
+  w.i32(reference_successes);
+  w.u64(units.size());
+  w.ints(units.data(), units.size());
+}
+
+std::vector<int> read_units(Reader& r, int32_t* kind, int32_t* reference_successes, int limit) {
+  *kind = r.i32("work kind");
+  *reference_successes = r.i32("reference successes");
+  const uint64_t n = r.u64("work units");
+  if (n > static_cast<uint64_t>(limit)) r.fail("more work units than the evaluation has");
+  std::vector<int> units(n);
+  r.ints(units.data(), n, "work units");
+  for (int u : units)
+    if (u < 0 || u >= limit) r.fail("a work unit outside the evaluation");
+  return units;
+}
+
+}  // namespace
+
+void PopulationEvaluator::share(const Policy& prototype, const std::vector<const float*>& parents,
+                                const std::vector<Member>& members, const EpisodeSet& set,
+                                bool record, bool early, const EarlyExit& exit,
+                                Evaluation& out) {
+  Distribution& d = distribution();
+  const int ranks = cluster::size(), gsize = genome_size_;
+  const int nmembers = static_cast<int>(members.size()), nepisodes = set.episodes;
+  const int nitems = nmembers * nepisodes;
+  // the request: the prototype, the episode set, the members as rank 0 holds them, the parents
+  {
+    Writer w;
+    w.u8(1);
+    const std::string policy = d.codec.encode(prototype);
+    w.u64(policy.size());
+    w.bytes(reinterpret_cast<const uint8_t*>(policy.data()), policy.size());
+    w.u64(set.seed);
+    w.u64(set.key);
+    w.i32(set.episodes);
+    w.flag(record);
+    w.i32(nmembers);
+    w.i32(gsize);
+    for (const Member& m : members) {
+      w.i32(m.parent);
+      if (m.parent < 0) {
+        w.floats(m.genome);
+      } else {
+        w.u64(m.mutation.seed);
+        w.u64(m.mutation.generation);
+        w.u64(m.mutation.child);
+        w.f64(m.mutation.mut_p);
+        w.f64(m.mutation.mut_v);
+      }
+    }
+    w.i32(static_cast<int32_t>(parents.size()));
+    for (const float* p : parents) w.floats(p, static_cast<size_t>(gsize));
+    std::string bytes = w.take();
+    const int64_t before = cluster::bytes_sent();
+    cluster::broadcast(bytes);
+    d.counters.request_bytes += cluster::bytes_sent() - before;
+    d.counters.evaluations += 1;
+  }
+  // each rank: how many units it takes at a time (its threads, from its first message), and
+  // whether it waits for work (its last message answered with none)
+  enum class State { kUnknown, kBusy, kIdle };
+  std::vector<State> state(static_cast<size_t>(ranks), State::kUnknown);
+  std::vector<int> batch(static_cast<size_t>(ranks), 1);
+  const size_t nobs = static_cast<size_t>(info().nobs), nact = static_cast<size_t>(info().nact);
+  // a rank's message: its results into their slots
+  auto take = [&](int from, const std::string& bytes) {
+    d.counters.result_bytes += static_cast<int64_t>(bytes.size());
+    Reader r(bytes, "results from rank " + std::to_string(from));
+    batch[from] = std::max(1, r.i32("threads"));
+    const uint64_t n = r.u64("items");
+    for (uint64_t i = 0; i < n; ++i) {
+      const int item = r.i32("item");
+      if (item < 0 || item >= nitems) r.fail("an item outside the evaluation");
+      EpisodeStats& e = out.items[item];
+      e.terminal = static_cast<Terminal>(r.u8("terminal"));
+      e.steps = r.i32("steps");
+      e.reward = r.f64("reward");
+      e.dense_reward = r.f64("dense reward");
+      out.ran[item] = 1;
+      if (!record) continue;
+      Recorded& rec = recorded_[item];
+      const uint64_t steps = r.u64("recorded steps");
+      if (steps > (1u << 26)) r.fail("an episode of more than 2^26 steps");
+      const bool values = r.flag("continuous actions");
+      rec.obs.resize(steps * nobs);
+      rec.next_obs.resize(steps * nobs);
+      rec.values.resize(values ? steps * nact : 0);
+      rec.actions.resize(steps);
+      rec.rewards.resize(steps);
+      rec.terminal.resize(steps);
+      rec.truncated.resize(steps);
+      r.floats(rec.obs, "observations");
+      r.floats(rec.next_obs, "next observations");
+      r.floats(rec.values, "actions");
+      r.ints(rec.actions.data(), steps, "action indices");
+      r.floats(rec.rewards, "rewards");
+      r.bytes(rec.terminal.data(), steps, "terminal flags");
+      r.bytes(rec.truncated.data(), steps, "truncated flags");
+    }
+    r.finish();
+  };
+  auto deal = [&](int to, int32_t kind, int32_t ref, std::vector<int> units) {
+    Writer w;
+    write_units(w, kind, ref, units);
+    const int64_t before = cluster::bytes_sent();
+    cluster::send(to, kTagWork, w.data());
+    d.counters.work_bytes += cluster::bytes_sent() - before;
+  };
+  // one phase: its units dealt in order, a rank's batch at a time, rank 0 taking its own
+  // batches while no message waits
+  auto phase = [&](int32_t kind, int32_t ref, const std::vector<int>& units) {
+    size_t next = 0;
+    int busy = 0;
+    auto next_batch = [&](int size) {
+      const size_t end = std::min(units.size(), next + static_cast<size_t>(size));
+      std::vector<int> b(units.begin() + static_cast<long>(next), units.begin() + static_cast<long>(end));
+      next = end;
+      return b;
+    };
+    for (int r = 1; r < ranks; ++r)
+      if (state[r] == State::kIdle && next < units.size()) {
+        deal(r, kind, ref, next_batch(batch[r]));
+        state[r] = State::kBusy;
+        ++busy;
+      }
+    while (next < units.size() || busy > 0) {
+      int from = 0;
+      if (!cluster::waiting(kTagResult, &from) && next < units.size()) {
+        const std::vector<int> mine = next_batch(threads_);
+        if (kind == kItems) run_items(mine, set, record, out);
+        else run_members(mine, set, record, ref, out);
+        continue;
+      }
+      const std::string bytes = cluster::receive(kTagResult, &from);
+      if (state[from] == State::kBusy) --busy;
+      take(from, bytes);
+      if (next < units.size()) {
+        deal(from, kind, ref, next_batch(batch[from]));
+        state[from] = State::kBusy;
+        ++busy;
+      } else {
+        state[from] = State::kIdle;
+      }
+    }
+  };
+  if (!early) {
+    std::vector<int> all(static_cast<size_t>(nitems));
+    std::iota(all.begin(), all.end(), 0);
+    phase(kItems, 0, all);
+  } else {
+    std::vector<int> first, others;
+    for (int e = 0; e < nepisodes; ++e) first.push_back(exit.reference * nepisodes + e);
+    phase(kItems, 0, first);
+    for (int m = 0; m < nmembers; ++m)
+      if (m != exit.reference) others.push_back(m);
+    phase(kMembers, reference_successes(out, exit.reference), others);
+  }
+  // every rank's first message in, then the end of the evaluation to each
+  for (int r = 1; r < ranks; ++r) {
+    while (state[r] == State::kUnknown) {
+      int from = 0;
+      const std::string bytes = cluster::receive(kTagResult, &from);
+      take(from, bytes);
+      state[from] = State::kIdle;
+    }
+    deal(r, kDone, 0, {});
+  }
+}
+
+void PopulationEvaluator::serve(const PolicyCodec& codec) {
+  for (;;) {
+    std::string request;
+    cluster::broadcast(request);
+    Reader r(request, "an evaluation request from rank 0");
+    if (r.u8("request kind") == 0) return;
+    const uint64_t plen = r.u64("policy size");
+    if (plen > r.left()) r.fail("a policy longer than the request");
+    std::string policy_bytes(plen, '\0');
+    r.bytes(reinterpret_cast<uint8_t*>(policy_bytes.data()), plen, "policy");
+    const std::unique_ptr<Policy> prototype = codec.decode(policy_bytes);
+    EpisodeSet set;
+    set.seed = r.u64("episode seed");
+    set.key = r.u64("episode key");
+    set.episodes = r.i32("episodes");
+    const bool record = r.flag("record");
+    const int nmembers = r.i32("members"), gsize = r.i32("genome size");
+    if (nmembers < 0 || set.episodes < 0 || gsize != prototype->genome_size())
+      r.fail("members, episodes or genome size do not fit the policy");
+    std::vector<Member> members(static_cast<size_t>(nmembers));
+    for (Member& m : members) {
+      m.parent = r.i32("parent");
+      if (m.parent < 0) {
+        m.genome.resize(static_cast<size_t>(gsize));
+        r.floats(m.genome, "member genome");
+      } else {
+        m.mutation.seed = r.u64("mutation seed");
+        m.mutation.generation = r.u64("mutation generation");
+        m.mutation.child = r.u64("mutation child");
+        m.mutation.mut_p = r.f64("mutation share");
+        m.mutation.mut_v = r.f64("mutation spread");
+      }
+    }
+    const int nparents = r.i32("parents");
+    if (nparents < 0 || nparents > nmembers + 1) r.fail("a parent count that does not fit");
+    std::vector<std::vector<float>> parent_genomes(static_cast<size_t>(nparents),
+                                                   std::vector<float>(gsize));
+    std::vector<const float*> parents;
+    for (auto& g : parent_genomes) {
+      r.floats(g, "parent genome");
+      parents.push_back(g.data());
+    }
+    r.finish();
+    for (const Member& m : members)
+      if (m.parent >= nparents) throw Error("an evaluation request names a missing parent");
+
+    const int nitems = nmembers * set.episodes;
+    episodes_ = set.episodes;
+    build_genomes(parents, members, gsize);
+    for (auto& w : workers_) w->policy = prototype->clone();
+    if (record) {
+      recorded_.resize(nitems);
+      for (Recorded& rec : recorded_) rec.clear();
+    }
+    Evaluation out;
+    out.episodes = set.episodes;
+    out.items.assign(nitems, EpisodeStats{});
+    out.ran.assign(nitems, 0);
+    // the first message says how many units to send; each later one carries the results
+    std::vector<int> done;
+    for (;;) {
+      Writer w;
+      w.i32(threads_);
+      w.u64(done.size());
+      for (int item : done) {
+        const EpisodeStats& e = out.items[item];
+        w.i32(item);
+        w.u8(static_cast<uint8_t>(e.terminal));
+        w.i32(e.steps);
+        w.f64(e.reward);
+        w.f64(e.dense_reward);
+        if (!record) continue;
+        Recorded& rec = recorded_[item];
+        w.u64(rec.actions.size());
+        w.flag(!rec.values.empty());
+        w.floats(rec.obs);
+        w.floats(rec.next_obs);
+        w.floats(rec.values);
+        w.ints(rec.actions.data(), rec.actions.size());
+        w.floats(rec.rewards);
+        w.bytes(rec.terminal.data(), rec.terminal.size());
+        w.bytes(rec.truncated.data(), rec.truncated.size());
+        rec.clear();
+      }
+      cluster::send(0, kTagResult, w.data());
+      int from = 0;
+      const std::string work = cluster::receive(kTagWork, &from);
+      Reader wr(work, "work from rank 0");
+      int32_t kind = 0, ref = 0;
+      const std::vector<int> units =
+          read_units(wr, &kind, &ref, std::max(nitems, nmembers));
+      if (kind == kDone) break;
+      done.clear();
+      if (kind == kItems) {
+        run_items(units, set, record, out);
+      } else {
+        run_members(units, set, record, ref, out);
+      }
+      for (int u : units) {
+        if (kind == kItems) {
+          done.push_back(u);
+          continue;
+        }
+        for (int e = 0; e < set.episodes; ++e)
+          if (out.ran[static_cast<size_t>(u) * set.episodes + e])
+            done.push_back(u * set.episodes + e);
+      }
+    }
+  }
 }
 
 }  // namespace superl

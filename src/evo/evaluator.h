@@ -9,7 +9,9 @@
 // weights): the child is mutate(parent, Rng(seed, kMutation, generation, child), mut_p, mut_v).
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/rng.h"
@@ -85,6 +87,35 @@ struct Evaluation {
   long skipped = 0;                   // items an early exit skipped
 };
 
+// how a policy travels between the ranks of an `mpirun` train (cli/train.cc: a checkpoint's
+// policy section, rebuilt through the learner registry)
+struct PolicyCodec {
+  std::function<std::string(const Policy&)> encode;
+  std::function<std::unique_ptr<Policy>(const std::string&)> decode;
+};
+
+// Across ranks (`mpirun -np K ./superl train`, core/cluster.h): rank 0 trains, and from
+// distribute_evaluations() on each of its evaluate() calls broadcasts one request (the
+// prototype policy, the parents' genomes, each member as its parent and keyed mutation, or its
+// genome when it has no parent; the episode set) and deals the (member, episode) items out on
+// demand, a batch of each rank's thread count at a time, working on them itself between
+// messages; the other ranks serve() them and send back each item's result (and, when
+// recording, its transitions). With the early exit, the reference's items go first, then
+// whole members (each in episode order, as on one process). Every item lands in its own slot
+// and rank 0 combines them in the fixed order, so the evaluation is byte-identical for any
+// number of ranks and threads.
+void distribute_evaluations(PolicyCodec codec);
+// rank 0: ends the other ranks' serve() (idempotent; a no-op on one process)
+void stop_evaluation_ranks();
+// what rank 0 sent for evaluations so far, and the evaluations it shared
+struct DistributionCounters {
+  int64_t evaluations = 0;
+  int64_t request_bytes = 0;   // broadcasts, counted once per receiving rank
+  int64_t work_bytes = 0;      // item batches
+  int64_t result_bytes = 0;    // results (and recorded transitions) received
+};
+DistributionCounters distribution_counters();
+
 class PopulationEvaluator {
  public:
   // per-thread tasks are made here, once, and reused by every evaluation
@@ -108,11 +139,29 @@ class PopulationEvaluator {
   int threads() const { return threads_; }
   const TaskInfo& info() const;
 
+  // a rank > 0 of an `mpirun` train: runs rank 0's evaluations' items on this evaluator's
+  // threads until stop_evaluation_ranks(); throws superl::Error on a malformed request
+  void serve(const PolicyCodec& codec);
+
  private:
   struct Worker;
   struct Recorded;
   // runs item (member, episode) of the current evaluation on the calling thread's worker
   void run_item(const EpisodeSet& set, int member, int episode, bool record, Evaluation& out);
+  // the members' genomes into genomes_, in member order
+  void build_genomes(const std::vector<const float*>& parents, const std::vector<Member>& members,
+                     int gsize);
+  // units of work, in parallel on this evaluator's threads: items (member * episodes +
+  // episode), or whole members in episode order that stop once they cannot beat
+  // `reference_successes` (the early exit)
+  void run_items(const std::vector<int>& items, const EpisodeSet& set, bool record,
+                 Evaluation& out);
+  void run_members(const std::vector<int>& members, const EpisodeSet& set, bool record,
+                   int reference_successes, Evaluation& out);
+  // rank 0's side of a shared evaluation: every unit of each phase run here or on a rank
+  void share(const Policy& prototype, const std::vector<const float*>& parents,
+             const std::vector<Member>& members, const EpisodeSet& set, bool record,
+             bool early, const EarlyExit& exit, Evaluation& out);
   const TaskSpec& spec_;
   std::shared_ptr<const Scene> scene_;
   int threads_;

@@ -355,6 +355,21 @@ void save_checkpoint(const std::string& path, const TrainingCheckpoint& c) {
   write_file_atomic(path, encode_checkpoint(c));
 }
 
+PolicyCheckpoint policy_checkpoint(const std::string& task, const std::string& algo,
+                                   const Policy& policy) {
+  PolicyCheckpoint c;
+  c.task = task;
+  c.algo = algo;
+  const Mlp* net = policy.network();
+  SUPERL_CHECK(net != nullptr, "policy exposes its network");
+  c.sizes = net->sizes();
+  c.acts = net->activations();
+  c.head = policy.output_head();
+  if (const ObsNormalizer* norm = policy.input_normalizer()) c.normalizer = *norm;
+  c.genome.assign(policy.genome(), policy.genome() + policy.genome_size());
+  return c;
+}
+
 PolicyCheckpoint load_checkpoint(const std::string& path) {
   return decode_checkpoint(read_checkpoint_file(path), path);
 }

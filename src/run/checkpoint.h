@@ -105,6 +105,10 @@ void save_checkpoint(const std::string& path, const PolicyCheckpoint& c);    // 
 void save_checkpoint(const std::string& path, const TrainingCheckpoint& c);  // crash-safe
 // read at most what the header announces; the file must be exactly that long
 PolicyCheckpoint load_checkpoint(const std::string& path);
+// the policy section of `policy`, a run's of task and algo: its acting network, head,
+// normaliser and genome
+PolicyCheckpoint policy_checkpoint(const std::string& task, const std::string& algo,
+                                   const Policy& policy);
 TrainingCheckpoint load_training_checkpoint(const std::string& path);
 CheckpointHeader load_checkpoint_header(const std::string& path);
 

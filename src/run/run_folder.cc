@@ -7,9 +7,11 @@
 #include <sstream>
 
 #include "core/build_info.h"
+#include "core/cluster.h"
 #include "core/error.h"
 #include "core/json.h"
 #include "core/fs.h"
+#include "evo/evaluator.h"
 #include "run/checkpoint.h"
 #include "run/trainer.h"
 
@@ -153,13 +155,22 @@ std::string summary_json(const TrainResult& r, const RunSettings& s) {
      << ", \"checkpoints\": " << t.checkpoints << ", \"videos\": " << t.videos
      << ", \"other\": " << t.other() << "},\n"
      << "  \"eval_episodes_skipped\": " << r.eval_episodes_skipped << ",\n";
+  // across ranks (`mpirun`): what rank 0's evaluations sent and received
+  if (cluster::size() > 1) {
+    const DistributionCounters c = distribution_counters();
+    os << "  \"cluster\": {\"ranks\": " << cluster::size()
+       << ", \"shared_evaluations\": " << c.evaluations
+       << ", \"request_bytes\": " << c.request_bytes << ", \"work_bytes\": " << c.work_bytes
+       << ", \"result_bytes\": " << c.result_bytes << "},\n";
+  }
   // what the numbers depend on besides the config: the build and the machine
   const BuildInfo& b = build_info();
   const MachineInfo m = machine_info();
   os << "  \"build\": {\"version\": " << json_string(b.version)
      << ", \"compiler\": " << json_string(b.compiler) << ", \"flags\": " << json_string(b.flags)
      << ", \"isa\": " << json_string(b.isa) << ", \"eigen\": " << json_string(b.eigen)
-     << ", \"mujoco\": " << json_string(b.mujoco) << "},\n"
+     << ", \"mujoco\": " << json_string(b.mujoco)
+     << ", \"mpi\": " << (cluster::built_with_mpi() ? "true" : "false") << "},\n"
      << "  \"machine\": {\"cpu\": " << json_string(m.cpu)
      << ", \"extensions\": " << json_string(m.extensions) << ", \"cores\": " << m.cores
      << "}\n"

@@ -66,21 +66,6 @@ std::string format_duration(double s) {
   return buf;
 }
 
-// the policy section of a checkpoint: the acting network of `policy`
-PolicyCheckpoint policy_checkpoint(const RunSettings& s, const Policy& policy) {
-  PolicyCheckpoint c;
-  c.task = s.task;
-  c.algo = s.algo;
-  const Mlp* net = policy.network();
-  SUPERL_CHECK(net != nullptr, "policy exposes its network");
-  c.sizes = net->sizes();
-  c.acts = net->activations();
-  c.head = policy.output_head();
-  if (const ObsNormalizer* norm = policy.input_normalizer()) c.normalizer = *norm;
-  c.genome.assign(policy.genome(), policy.genome() + policy.genome_size());
-  return c;
-}
-
 // one run: the constructor checks and builds everything (nothing is written), open() makes or
 // resumes the run folder, episode() trains one episode and what follows it, finish() closes
 class Trainer {
@@ -578,7 +563,7 @@ void Trainer::write_checkpoint(const std::string& rel) {
   const AddTime timed(time_.checkpoints);
   csv_->sync();
   TrainingCheckpoint ck;
-  ck.policy = policy_checkpoint(cfg_.run, *run_policy());
+  ck.policy = policy_checkpoint(cfg_.run.task, cfg_.run.algo, *run_policy());
   ck.episode = st_.episode;
   ck.state = encode_state(cfg_.run, config_values_, st_, strategy_.get(), tasks_,
                           learner_.get());
