@@ -101,10 +101,13 @@ reproduce: deps
 SAN_FLAGS := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 SAN_ENV    = SUPERL_MODEL_DIR=$(CURDIR)/model ASAN_OPTIONS=detect_leaks=1 \
              LSAN_OPTIONS=suppressions=$(CURDIR)/tools/lsan.supp:print_suppressions=0
+# everything but the mpirun checks: `make test` runs those, and OpenMPI's own allocations and
+# shared-memory transport are not ours to sanitise
+ASAN_TESTS ?= "~[mpi]"
 asan:
 	@$(MAKE) --no-print-directory BUILD=build-asan OPT=-O1 EXTRA="$(SAN_FLAGS)" \
 	  build-asan/superl build-asan/superl_tests
-	$(SAN_ENV) SUPERL_BIN=build-asan/superl ./build-asan/superl_tests $(TEST_ARGS)
+	$(SAN_ENV) SUPERL_BIN=build-asan/superl ./build-asan/superl_tests $(or $(TEST_ARGS),$(ASAN_TESTS))
 
 clean:
 	rm -rf build build-asan build-fuzz superl

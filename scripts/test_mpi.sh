@@ -3,8 +3,10 @@
 # same run on 1, 2 and 3 ranks (oversubscribed) writes the same episodes.csv and genetic.csv
 # (wall-time columns aside) and a byte-identical final checkpoint as one process, for gppo,
 # sgrainbow (recorded transitions, the early exit) and erl-ppo (explicit genomes, champion
-# tests); a rank killed mid-run ends the whole job with mpirun's message, and the run resumes
-# on one process to the checkpoint a straight run writes.
+# tests); `superl sweep` of 6 runs over 3 ranks equals scripts/sweep.py's runs one by one on
+# the same plan, and keeps them when started again; a rank killed mid-run ends the whole job
+# with mpirun's message, and the run resumes on one process to the checkpoint a straight run
+# writes.
 # Prints "test_mpi: skipped: REASON" and exits 0 without mpirun or without an MPI build.
 # Usage: scripts/test_mpi.sh   (KEEP=1 keeps the temporary folder)
 set -eu
@@ -26,7 +28,7 @@ if ! mpi 2 "$bin" list > "$tmp/probe.out" 2> "$tmp/probe.err"; then
     echo "test_mpi: skipped: $bin was built without MPI"; exit 0
   fi
 fi
-grep -q "only \`superl train\` runs across MPI ranks" "$tmp/probe.err" ||
+grep -q "only \`superl train\` and \`superl sweep\` run across MPI ranks" "$tmp/probe.err" ||
   fail "superl list on 2 ranks: $(cat "$tmp/probe.err")"
 
 # the rows of a CSV without its wall-time columns
@@ -66,6 +68,32 @@ for spec in "aquatic gppo 24 genetic.every=6" "indoor sgrainbow 40 genetic.every
   done
   echo "ok: $algo on 1, 2 and 3 ranks equals one process"
 done
+
+# a sweep of 6 short runs over 3 ranks equals the same runs made one by one (scripts/sweep.py
+# on the same plan file), and started again it keeps them all
+cat > "$tmp/plan.toml" <<PLAN
+out = "$tmp/sweep_mpi"
+PLAN
+for spec in "indoor rainbow 1 8" "indoor sgrainbow 2 12 genetic.every=4" "aquatic gppo 3 10" \
+            "aquatic ppo 4 6" "aquatic erl-ppo 5 4" "indoor ga 6 3"; do
+  set -- $spec
+  printf '[[run]]\nid = "%s/%s/seed%s"\ntask = "%s"\nalgo = "%s"\nseed = %s\nepisodes = %s\n' \
+    "$1" "$2" "$3" "$1" "$2" "$3" "$4" >> "$tmp/plan.toml"
+  [ $# -lt 5 ] || printf 'set = ["%s"]\n' "$5" >> "$tmp/plan.toml"
+done
+mpi 3 "$bin" sweep "$tmp/plan.toml" > "$tmp/sweep.out" 2> "$tmp/sweep.err" ||
+  fail "superl sweep on 3 ranks: $(cat "$tmp/sweep.err")"
+grep -q "sweep: 6/6 done, 0 running, 0 failed" "$tmp/sweep.err" || fail "no final sweep line"
+SUPERL_BIN="$bin" /usr/bin/python3 "$here/sweep.py" "$tmp/plan.toml" --jobs 1 \
+  --out "$tmp/sweep_one" 2> "$tmp/sweep1.err" || fail "sweep.py: $(cat "$tmp/sweep1.err")"
+for id in indoor/rainbow/seed1 indoor/sgrainbow/seed2 aquatic/gppo/seed3 aquatic/ppo/seed4 \
+          aquatic/erl-ppo/seed5 indoor/ga/seed6; do
+  same_run "$(folder "$tmp/sweep_one/$id")" "$(folder "$tmp/sweep_mpi/$id")" "sweep run $id"
+done
+mpi 3 "$bin" sweep "$tmp/plan.toml" 2> "$tmp/sweep2.err" > /dev/null || fail "the sweep again"
+[ "$(grep -c "sweep:" "$tmp/sweep2.err")" = 1 ] && grep -q "sweep: 6/6 done" "$tmp/sweep2.err" ||
+  fail "the sweep again ran something: $(cat "$tmp/sweep2.err")"
+echo "ok: a sweep over 3 ranks equals its runs one by one, and keeps them when run again"
 
 # a rank killed mid-run: the job ends, and the run resumes on one process, exactly
 common="train --task aquatic --algo gppo --seed 6 --episodes 400 --checkpoint-every 20 --quiet --no-lcm"

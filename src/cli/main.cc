@@ -19,6 +19,7 @@
 #include "run/bench.h"
 #include "run/checkpoint.h"
 #include "cli/policy.h"
+#include "cli/sweep.h"
 #include "cli/train.h"
 #include "run/trainer.h"
 #include "sim/registry.h"
@@ -28,7 +29,7 @@ using namespace superl;
 
 namespace {
 
-const char* kSubcommands[] = {"train", "eval", "render", "list", "bench", "verify"};
+const char* kSubcommands[] = {"train", "eval", "render", "list", "bench", "verify", "sweep"};
 
 // an `mpirun` train whose ranks began sharing evaluations: an error on any rank then ends all
 bool cluster_working = false;
@@ -270,6 +271,12 @@ int run_main(int argc, char** argv) {
                        "the scene's multisampling, shadows and reflections (about 3x slower)");
 
   CLI::App* list_cmd = app.add_subcommand("list", "tasks and algorithms");
+  std::string sweep_plan, sweep_out;
+  CLI::App* sweep_cmd = app.add_subcommand(
+      "sweep", "training runs from a plan file, resumable (across MPI ranks under mpirun)");
+  sweep_cmd->add_option("plan", sweep_plan, "plan file (TOML, scripts/sweep.py's format)")
+      ->required();
+  sweep_cmd->add_option("--out", sweep_out, "parent of the runs' folders (default: the plan's out)");
   BenchOptions bench;
   CLI::App* bench_cmd = app.add_subcommand("bench", "physics, task and network throughput");
   bench_cmd->add_option("--seconds", bench.seconds, "seconds per measurement (default 1)");
@@ -342,8 +349,12 @@ int run_main(int argc, char** argv) {
     if (train_cmd->parsed()) train_options(train_flags);
     return 0;
 #endif
+    if (sweep_cmd->parsed()) {
+      cluster_working = cluster::size() > 1;
+      return run_sweep(sweep_plan, sweep_out);
+    }
     if (cluster::size() > 1 && !train_cmd->parsed())
-      throw UsageError("only `superl train` runs across MPI ranks; run `superl " +
+      throw UsageError("only `superl train` and `superl sweep` run across MPI ranks; run `superl " +
                        app.get_subcommands()[0]->get_name() + "` without mpirun");
     if (train_cmd->parsed()) return cmd_train(train_flags);
     if (eval_cmd->parsed()) return cmd_eval(eval_flags);

@@ -94,6 +94,24 @@ void send(int to, int tag, const std::string& bytes) {
   sent += static_cast<int64_t>(bytes.size());
 }
 
+namespace {
+MPI_Request pending = MPI_REQUEST_NULL;
+}
+
+void start_send(int to, int tag, const std::string& bytes) {
+  SUPERL_CHECK(pending == MPI_REQUEST_NULL, "a second pending MPI send");
+  SUPERL_CHECK(bytes.size() < (1ull << 31), "an MPI message of 2 GB or more");
+  check(MPI_Isend(bytes.data(), static_cast<int>(bytes.size()), MPI_BYTE, to, tag,
+                  MPI_COMM_WORLD, &pending),
+        "send");
+  sent += static_cast<int64_t>(bytes.size());
+}
+
+void finish_send() {
+  if (pending == MPI_REQUEST_NULL) return;
+  check(MPI_Wait(&pending, MPI_STATUS_IGNORE), "send");
+}
+
 std::string receive(int tag, int* from) {
   MPI_Status status;
   check(MPI_Probe(MPI_ANY_SOURCE, tag, MPI_COMM_WORLD, &status), "probe");
@@ -131,6 +149,8 @@ void finalize() {}
 void abort(int code) { std::_Exit(code); }
 void broadcast(std::string&) {}
 void send(int, int, const std::string&) { SUPERL_CHECK(false, "send without MPI"); }
+void start_send(int, int, const std::string&) { SUPERL_CHECK(false, "send without MPI"); }
+void finish_send() {}
 std::string receive(int, int*) {
   SUPERL_CHECK(false, "receive without MPI");
   return {};

@@ -27,6 +27,10 @@ int size();  // 1 without MPI
 // rank 0's bytes to every rank: rank 0 passes its message, the others receive it into `bytes`
 void broadcast(std::string& bytes);
 void send(int to, int tag, const std::string& bytes);
+// a send that returns at once: `bytes` must stay alive and unchanged until finish_send(),
+// which waits for it (a no-op without one pending); one pending send at a time
+void start_send(int to, int tag, const std::string& bytes);
+void finish_send();
 // the next message with `tag` from any rank (blocking); *from its sender
 std::string receive(int tag, int* from);
 // whether a message with `tag` is waiting (never blocks); *from its sender

@@ -348,11 +348,12 @@ void PopulationEvaluator::share(const Policy& prototype, const std::vector<const
     d.counters.request_bytes += cluster::bytes_sent() - before;
     d.counters.evaluations += 1;
   }
-  // each rank: how many units it takes at a time (its threads, from its first message), and
-  // whether it waits for work (its last message answered with none)
-  enum class State { kUnknown, kBusy, kIdle };
-  std::vector<State> state(static_cast<size_t>(ranks), State::kUnknown);
-  std::vector<int> batch(static_cast<size_t>(ranks), 1);
+  // each rank: whether its first message (it is ready) came, how many units it takes at a
+  // time (its threads, from that message), and its batches dealt but not answered. Up to
+  // kDepth are in flight, so that a rank has its next batch at hand while rank 0 is busy
+  constexpr int kDepth = 3;
+  std::vector<char> known(static_cast<size_t>(ranks), 0);
+  std::vector<int> batch(static_cast<size_t>(ranks), 1), inflight(static_cast<size_t>(ranks), 0);
   const size_t nobs = static_cast<size_t>(info().nobs), nact = static_cast<size_t>(info().nact);
   // a rank's message: its results into their slots
   auto take = [&](int from, const std::string& bytes) {
@@ -402,37 +403,38 @@ void PopulationEvaluator::share(const Policy& prototype, const std::vector<const
   // batches while no message waits
   auto phase = [&](int32_t kind, int32_t ref, const std::vector<int>& units) {
     size_t next = 0;
-    int busy = 0;
-    auto next_batch = [&](int size) {
-      const size_t end = std::min(units.size(), next + static_cast<size_t>(size));
-      std::vector<int> b(units.begin() + static_cast<long>(next), units.begin() + static_cast<long>(end));
-      next = end;
-      return b;
-    };
-    for (int r = 1; r < ranks; ++r)
-      if (state[r] == State::kIdle && next < units.size()) {
-        deal(r, kind, ref, next_batch(batch[r]));
-        state[r] = State::kBusy;
+    int busy = 0;  // batches in flight
+    // rank r's batches up to kDepth, while units are left
+    auto top_up = [&](int r) {
+      while (known[r] && inflight[r] < kDepth && next < units.size()) {
+        const size_t end = std::min(units.size(), next + static_cast<size_t>(batch[r]));
+        deal(r, kind, ref, std::vector<int>(units.begin() + static_cast<long>(next),
+                                            units.begin() + static_cast<long>(end)));
+        next = end;
+        ++inflight[r];
         ++busy;
       }
+    };
+    for (int r = 1; r < ranks; ++r) top_up(r);
     while (next < units.size() || busy > 0) {
       int from = 0;
       if (!cluster::waiting(kTagResult, &from) && next < units.size()) {
-        const std::vector<int> mine = next_batch(threads_);
+        const size_t end = std::min(units.size(), next + static_cast<size_t>(threads_));
+        const std::vector<int> mine(units.begin() + static_cast<long>(next),
+                                    units.begin() + static_cast<long>(end));
+        next = end;
         if (kind == kItems) run_items(mine, set, record, out);
         else run_members(mine, set, record, ref, out);
         continue;
       }
       const std::string bytes = cluster::receive(kTagResult, &from);
-      if (state[from] == State::kBusy) --busy;
-      take(from, bytes);
-      if (next < units.size()) {
-        deal(from, kind, ref, next_batch(batch[from]));
-        state[from] = State::kBusy;
-        ++busy;
-      } else {
-        state[from] = State::kIdle;
+      if (known[from]) {
+        --inflight[from];
+        --busy;
       }
+      known[from] = 1;
+      take(from, bytes);
+      top_up(from);
     }
   };
   if (!early) {
@@ -447,13 +449,14 @@ void PopulationEvaluator::share(const Policy& prototype, const std::vector<const
       if (m != exit.reference) others.push_back(m);
     phase(kMembers, reference_successes(out, exit.reference), others);
   }
-  // every rank's first message in, then the end of the evaluation to each
+  // every rank's first message in (none has a batch in flight now), then the end of the
+  // evaluation to each
   for (int r = 1; r < ranks; ++r) {
-    while (state[r] == State::kUnknown) {
+    while (!known[r]) {
       int from = 0;
       const std::string bytes = cluster::receive(kTagResult, &from);
       take(from, bytes);
-      state[from] = State::kIdle;
+      known[from] = 1;
     }
     deal(r, kDone, 0, {});
   }
@@ -517,8 +520,11 @@ void PopulationEvaluator::serve(const PolicyCodec& codec) {
     out.episodes = set.episodes;
     out.items.assign(nitems, EpisodeStats{});
     out.ran.assign(nitems, 0);
-    // the first message says how many units to send; each later one carries the results
+    // the first message says how many units to send; each later one carries the results. It
+    // goes out while the next batch runs (a large one, recorded transitions, would otherwise
+    // wait for rank 0 to take it)
     std::vector<int> done;
+    std::string sending;
     for (;;) {
       Writer w;
       w.i32(threads_);
@@ -543,14 +549,19 @@ void PopulationEvaluator::serve(const PolicyCodec& codec) {
         w.bytes(rec.truncated.data(), rec.truncated.size());
         rec.clear();
       }
-      cluster::send(0, kTagResult, w.data());
+      cluster::finish_send();
+      sending = w.take();
+      cluster::start_send(0, kTagResult, sending);
       int from = 0;
       const std::string work = cluster::receive(kTagWork, &from);
       Reader wr(work, "work from rank 0");
       int32_t kind = 0, ref = 0;
       const std::vector<int> units =
           read_units(wr, &kind, &ref, std::max(nitems, nmembers));
-      if (kind == kDone) break;
+      if (kind == kDone) {
+        cluster::finish_send();
+        break;
+      }
       done.clear();
       if (kind == kItems) {
         run_items(units, set, record, out);
