@@ -10,7 +10,7 @@ Usage: scripts/reproduce.py [--seeds 10] [--quick] [--jobs 2] [--parts fig2,fig4
 
 The runs (task, algo, seed; each task's default budget, the paper's: indoor 2000 episodes,
 aquatic 1500, locomotion 1M steps):
-  fig2  indoor: rainbow, ga, erl-rainbow, grainbow, sgrainbow; aquatic: ppo, erl-ppo, gppo
+  fig2  indoor: rainbow, ga, erl-rainbow, grainbow, sgrainbow; aquatic: ga, ppo, erl-ppo, gppo
   fig4  reacher, half_cheetah, hopper, ant: gppo, ppo, erl-ppo
   fig5  aquatic: cem-td3, gppo, pderl-ppo; indoor: pderl-rainbow (against fig2's runs)
   paper indoor on the paper's own setting (OUT/paper/indoor_paper.xml: model/indoor.xml with
@@ -66,7 +66,7 @@ import sweep
 ROOT = sweep.ROOT
 PARTS = {
     "fig2": [("indoor", ["rainbow", "ga", "erl-rainbow", "grainbow", "sgrainbow"]),
-             ("aquatic", ["ppo", "erl-ppo", "gppo"])],
+             ("aquatic", ["ga", "ppo", "erl-ppo", "gppo"])],
     "fig4": [(t, ["gppo", "ppo", "erl-ppo"]) for t in ("reacher", "half_cheetah", "hopper", "ant")],
     "fig5": [("aquatic", ["cem-td3", "gppo", "pderl-ppo"]), ("indoor", ["pderl-rainbow"])],
     # the paper's own indoor setting beside our tuned one (paper_setting())

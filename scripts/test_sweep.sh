@@ -68,7 +68,7 @@ grep -q "lacks 'seed'" bad2.err || fail "missing key: $(cat bad2.err)"
 
 # the reproduction: the plan of Figure 2 on 2 seeds, then a report over 1 seed of 12 episodes
 $py "$here/reproduce.py" --parts fig2 --seeds 2 --plan-only --out repro 2> /dev/null
-[ "$(grep -c '^\[\[run\]\]' repro/plan.toml)" = 16 ] || fail "fig2 x 2 seeds is not 16 runs"
+[ "$(grep -c '^\[\[run\]\]' repro/plan.toml)" = 18 ] || fail "fig2 x 2 seeds is not 18 runs"
 # the paper's setting: its scene with the paper's laser range and rate, the properties rescaled
 $py "$here/reproduce.py" --parts paper --seeds 1 --plan-only --out paper 2> /dev/null
 grep -q 'name="indoor_laser_range" data="3.5"' paper/paper/indoor_paper.xml || fail "paper scene"
@@ -82,7 +82,7 @@ grep -q "^report: " repro.out || fail "no report line"
 for f in report.md runs.csv survival.csv claims.csv figure3.csv; do
   [ -s "repro/report/$f" ] || fail "no $f"
 done
-[ "$(tail -n +2 repro/report/runs.csv | wc -l)" = 8 ] || fail "runs.csv lacks runs"
+[ "$(tail -n +2 repro/report/runs.csv | wc -l)" = 9 ] || fail "runs.csv lacks runs"
 grep -q "GRainbow" repro/report/claims.csv || fail "claims.csv lacks the claims"
 grep -q "not run" repro/report/claims.csv || fail "the locomotion claims are not 'not run'"
 grep -q "^indoor,sgrainbow,1,1," repro/report/figure3.csv || fail "figure3.csv lacks sgrainbow"
