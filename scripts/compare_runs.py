@@ -35,7 +35,7 @@ def load(folder):
         sys.exit(f"compare_runs: {folder}: episodes.csv has no rows")
     t = s.get("time", {})
     wall = s["wall_seconds"]
-    # a run that reports a champion (ERL, PDERL, CEM-TD3) is judged by it, as summary.json's
+    # a run that reports a champion (ERL, PDERL, CEM-TD3, the GA) is judged by it, as summary.json's
     # "champion" has it; its wall time at the threshold is the run's
     c = s.get("champion") or s
     reached = c["episode_at_threshold"] > 0

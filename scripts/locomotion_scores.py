@@ -13,7 +13,7 @@ whose folder already holds summary.json is kept, so a killed sweep goes on where
 --form v4 (the default) trains on the v4 forms the published scores were measured on:
 model/hopper_v4.xml, model/walker2d_v4.xml, and half_cheetah.xml (v4 and v5 are the same
 HalfCheetah). The table gives, per task and algo, each seed's mean return over its last 100
-training episodes (CleanRL reports training episodes' returns; erl, pderl and cem-td3: over
+training episodes (CleanRL reports training episodes' returns; erl, pderl, cem-td3 and ga: over
 their champion's last 100 test episodes, as ERL and CEM-RL report), their median, the final
 policies' greedy return (`superl eval`, the metric of the TD3 paper's and Tianshou's curves), the
 training steps, the genetic evaluation's steps and wall seconds, and the published figure of

@@ -18,7 +18,7 @@ Outputs:
                         versus wall time, each seed is sampled on a common time grid (the value
                         of the last episode finished by then) up to the longest seed's duration,
                         a seed that finished earlier holding its final value.
-                        A run that reports a champion (ERL, PDERL, CEM-TD3) is drawn, tabled
+                        A run that reports a champion (ERL, PDERL, CEM-TD3, the GA) is drawn, tabled
                         and judged by its champion's window over the last 100 test episodes
                         (genetic.csv's champion_* columns, summary.json's "champion").
   FILE_genetic.png      (next to --out, only if some run has a genetic.csv with rows)
@@ -74,7 +74,7 @@ RATE_WINDOW = 100  # the success_rate column and the paper's thresholds use 100 
 
 EPISODE_COLUMNS = ["episode", "reward", "success", "wall_s"]
 GENETIC_COLUMNS = ["episode", "generation", "cumulative_updates"]
-# the run's window over a reported champion's test episodes (ERL, PDERL, CEM-TD3)
+# the run's window over a reported champion's test episodes (ERL, PDERL, CEM-TD3, the GA)
 CHAMPION_COLUMNS = ["champion_tests", "champion_success_rate", "champion_return"]
 
 
@@ -188,7 +188,7 @@ def load_run(folder):
 def run_curves(run, window):
     """(success, reward, full) per training episode: what the run reports. For most runs the
     running means of the training episodes over `window` and whether `window` episodes are in
-    it; for a run that reports a champion (ERL, PDERL, CEM-TD3: genetic.csv's champion_*
+    it; for a run that reports a champion (ERL, PDERL, CEM-TD3, the GA: genetic.csv's champion_*
     columns) the champion's window over its last 100 test episodes as of the last generation
     by each episode (0 before the first), full once 100 tests are in it."""
     ep = run["ep"]

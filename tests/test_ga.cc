@@ -112,6 +112,11 @@ TEST_CASE("ga generation: the elite unmodified, children a top-T parent plus sig
   // the elite is one of the two candidates (the top 2)
   const std::vector<float> elite = ga.elite();
   CHECK((elite == ga.members()[order[0]] || elite == ga.members()[order[1]]));
+  // what the run reports: the elite, on its test episodes
+  REQUIRE(g0.champion);
+  CHECK(std::vector<float>(g0.champion->genome(),
+                           g0.champion->genome() + g0.champion->genome_size()) == elite);
+  CHECK(g0.champion_episodes.size() == static_cast<size_t>(cfg.test_episodes));
   // generation 0: independently initialised networks, all different
   std::set<std::vector<float>> distinct(ga.members().begin(), ga.members().end());
   CHECK(distinct.size() == 12u);
@@ -206,7 +211,10 @@ TEST_CASE("a ga run: 1 and 2 threads agree, every episode is a row, eval reads i
   const auto genetic = test::lines_of(one.folder + "/genetic.csv");
   REQUIRE(genetic.size() == 4u);
   CHECK(genetic[0] == "episode,generation,sigma,best_fitness,mean_fitness,elite,elite_fitness,"
-                      "eval_wall_s");
+                      "test_fitness,eval_wall_s,champion_tests,champion_success_rate,"
+                      "champion_return");
+  // the elite's tests are apart from the run's episodes: 5 a generation
+  CHECK(one.champion_episodes == 15);
   CHECK(genetic[1].rfind("8,0,0.020,", 0) == 0);
   CHECK(genetic[3].rfind("24,2,0.020,", 0) == 0);
   // the checkpoint's policy is the GA's network, read back bare (no config.toml)

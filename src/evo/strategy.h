@@ -78,8 +78,8 @@ class PopulationStrategy {
   virtual std::unique_ptr<Policy> policy() const { return nullptr; }
   // whether the run reports the population's champion rather than the learner's or the
   // members' own episodes: ERL and PDERL (the best member of each generation, as their code
-  // tests it) and CEM-RL (the distribution's mean). Each generation's report then carries the
-  // champion and its test episodes
+  // tests it), CEM-RL (the distribution's mean) and the GA (its elite). Each generation's report
+  // then carries the champion and its test episodes
   virtual bool reports_champion() const { return false; }
   // what carries over from one generation to the next (the trainer keeps the counters),
   // for checkpoints; load_state() throws superl::Error naming the field that does not fit

@@ -87,7 +87,7 @@ struct TrainResult {
   // a task without success the mean return's (TaskSpec::return_threshold)
   int episode_at_threshold = -1;
   double wall_at_threshold = -1.0;
-  // a strategy that reports a champion (ERL, PDERL, CEM-TD3): its test episodes' figures over
+  // a strategy that reports a champion (ERL, PDERL, CEM-TD3, the GA): its test episodes' figures over
   // the last 100 of them, and the first training episode after which they reached the threshold
   bool champion = false;
   long champion_episodes = 0;

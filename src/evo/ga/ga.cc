@@ -23,6 +23,8 @@ void GaConfig::bind(Config& c) {
         "C: the top C members are run again to choose the elite", 1, 100000);
   c.add("ga.elite_episodes", &elite_episodes, "episodes of the elite candidates' second run", 1,
         10000);
+  c.add("ga.test_episodes", &test_episodes,
+        "the elite's test episodes per generation, apart from the run's (0: none)", 0, 10000);
   c.add("ga.continuous_hidden", &continuous_hidden,
         "hidden width of the members' network on a continuous-action task", 1, kMaxLayerWidth);
   c.add("ga.discrete_hidden", &discrete_hidden,
@@ -128,7 +130,7 @@ Ga::Ga(const TaskSpec& spec, std::shared_ptr<const Scene> scene, const GaConfig&
 
 std::vector<std::string> Ga::columns() const {
   return {"generation", "sigma", "best_fitness", "mean_fitness", "elite", "elite_fitness",
-          "eval_wall_s"};
+          "test_fitness", "eval_wall_s"};
 }
 
 std::vector<int> ga_ranking(const std::vector<MemberResult>& members) {
@@ -212,6 +214,9 @@ GenerationReport Ga::generation(Learner*, const GenerationContext& context) {
   const int elite = candidates[elite_rank];
   elite_ = again[elite_rank].genome;
   parents_ = std::move(next);
+  // what the run reports: the elite on test episodes of its own, apart from the run's
+  const double test =
+      test_champion(evaluator_, *prototype_, elite_.data(), seed_, g, cfg_.test_episodes, r);
 
   double mean = 0.0;
   for (const MemberResult& m : ev.members) mean += m.fitness;
@@ -226,6 +231,7 @@ GenerationReport Ga::generation(Learner*, const GenerationContext& context) {
            {"mean_fitness", mean, F::kFixed3},
            {"elite", static_cast<double>(elite), F::kInteger},
            {"elite_fitness", second.members[elite_rank].fitness, F::kFitness},
+           {"test_fitness", test, F::kFixed3},
            {"eval_wall_s", r.wall_seconds, F::kFixed3}};
   return r;
 }

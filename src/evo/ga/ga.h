@@ -33,6 +33,7 @@ struct GaConfig {
   int eval_episodes = 1;       // episodes per member and generation (Such et al.: 1)
   int elite_candidates = 3;    // C: the top C of a generation are run again (Such et al.: 10)
   int elite_episodes = 10;     // on this many more episodes (Such et al.: 30)
+  int test_episodes = 5;       // the elite's test episodes, apart from the run's (what it reports)
   // the members' network: the paper's shapes, as PPO's actor (continuous: nobs-32-32-nact,
   // tanh) and the discrete nets (nobs-64-64-nact, ReLU, linear outputs)
   int continuous_hidden = 32;
@@ -73,9 +74,10 @@ class Ga : public PopulationStrategy {
   Ga(const TaskSpec& spec, std::shared_ptr<const Scene> scene, const GaConfig& cfg,
      uint64_t seed, int threads);
   // genetic.csv: generation, sigma, best_fitness, mean_fitness, elite, elite_fitness,
-  // eval_wall_s
+  // test_fitness (the elite's test episodes: Such et al. report the elite), eval_wall_s
   std::vector<std::string> columns() const override;
   bool due(int, long, long) const override { return true; }
+  bool reports_champion() const override { return true; }
   // learner: unused (null); the report's episodes are every episode the generation played
   GenerationReport generation(Learner* learner, const GenerationContext& context) override;
   std::unique_ptr<Policy> policy() const override;
