@@ -3,7 +3,7 @@
 each of its claims. A benchmark, not a test: the full run is days of CPU on 2 cores.
 
 Usage: scripts/reproduce.py [--seeds 10] [--quick] [--jobs 2] [--parts fig2,fig4,fig5,paper]
-                            [--out runs/reproduce] [--plan-only] [--report-only]
+                            [--out runs/reproduce] [--plan-only] [--report-only] [--mpi K]
                             [--episodes N] [--steps N]   (every run's budget: smoke tests)
        make reproduce                  (the same, with its defaults)
        SUPERL_BIN=path                 runs that binary instead of the repository's
@@ -21,8 +21,10 @@ aquatic 1500, locomotion 1M steps):
 judged on every setting of its task that ran.
 
 The plan goes to OUT/plan.toml in scripts/sweep.py's format (`scripts/sweep.py OUT/plan.toml`
-runs the same runs), and the runs into OUT/runs/ID. Runs already finished are kept and a
-stopped one resumes from its checkpoint, so a killed reproduction goes on where it stopped.
+runs the same runs, and so does `mpirun -np K ./superl sweep OUT/plan.toml`, which --mpi K
+starts: rank 0 keeps the queue, K - 1 ranks train), and the runs into OUT/runs/ID. Runs
+already finished are kept and a stopped one resumes from its checkpoint, so a killed
+reproduction goes on where it stopped.
 
 The report, OUT/report/:
   report.md    per task and algorithm: seeds, the interquartile mean (IQM) of the final success
@@ -531,6 +533,8 @@ def main():
     p.add_argument("--steps", type=int, help="every run's step budget (a smoke test)")
     p.add_argument("--plan-only", action="store_true", help="write the plan and stop")
     p.add_argument("--report-only", action="store_true", help="report on the runs there")
+    p.add_argument("--mpi", type=int, metavar="K",
+                   help="run the plan with mpirun -np K superl sweep (K - 1 ranks train)")
     args = p.parse_args()
     if args.seeds is None:
         args.seeds = 3 if args.quick else 10
@@ -555,7 +559,17 @@ def main():
     if args.plan_only:
         return
     failed = {}
-    if not args.report_only:
+    if args.mpi is not None and args.mpi < 2:
+        p.error("--mpi K needs K >= 2: rank 0 keeps the queue")
+    if not args.report_only and args.mpi:
+        # rank 0 only waits: K ranks may outnumber the cores (--oversubscribe); mpirun refuses
+        # root unless told
+        cmd = ["mpirun", "--oversubscribe", "-np", str(args.mpi), sweep.binary(), "sweep", plan]
+        if os.geteuid() == 0:
+            cmd.insert(1, "--allow-run-as-root")
+        if subprocess.run(cmd).returncode != 0:
+            failed = {"mpirun": "superl sweep failed"}
+    elif not args.report_only:
         _, failed = sweep.sweep(runs, os.path.join(out, "runs"), args.jobs)
     print(f"report: {report(out, runs, args.seeds, args.jobs)}")
     if failed:
