@@ -20,6 +20,8 @@ struct Distribution {
   bool stopped = false;
   PolicyCodec codec;
   DistributionCounters counters;
+  // the evaluator whose shared evaluation is still open (its transitions on the ranks)
+  std::function<void()> close;
 };
 Distribution& distribution() {
   static Distribution d;
@@ -29,7 +31,27 @@ bool distributing() { return distribution().on && !distribution().stopped; }
 
 // the messages after an evaluation's request: rank 0 deals work, the ranks send results
 constexpr int kTagWork = 11, kTagResult = 12;
-enum UnitKind : int32_t { kDone = 0, kItems = 1, kMembers = 2 };
+enum UnitKind : int32_t { kDone = 0, kItems = 1, kMembers = 2, kFetch = 3 };
+
+void write_units(Writer& w, int32_t kind, int32_t reference_successes,
+                 const std::vector<int>& units) {
+  w.i32(kind);
+  w.i32(reference_successes);
+  w.u64(units.size());
+  w.ints(units.data(), units.size());
+}
+
+std::vector<int> read_units(Reader& r, int32_t* kind, int32_t* reference_successes, int limit) {
+  *kind = r.i32("work kind");
+  *reference_successes = r.i32("reference successes");
+  const uint64_t n = r.u64("work units");
+  if (n > static_cast<uint64_t>(limit)) r.fail("more work units than the evaluation has");
+  std::vector<int> units(n);
+  r.ints(units.data(), n, "work units");
+  for (int u : units)
+    if (u < 0 || u >= limit) r.fail("a work unit outside the evaluation");
+  return units;
+}
 
 int reference_successes(const Evaluation& out, int reference) {
   int n = 0;
@@ -49,6 +71,7 @@ void distribute_evaluations(PolicyCodec codec) {
 void stop_evaluation_ranks() {
   Distribution& d = distribution();
   if (!d.on || d.stopped) return;
+  if (d.close) d.close();
   d.stopped = true;
   Writer w;
   w.u8(0);
@@ -103,6 +126,38 @@ struct PopulationEvaluator::Recorded {
     obs.clear(), next_obs.clear(), values.clear(), actions.clear(), rewards.clear();
     terminal.clear(), truncated.clear();
   }
+  // across ranks (a fetch's answer)
+  void save(Writer& w) const {
+    w.u64(actions.size());
+    w.flag(!values.empty());
+    w.floats(obs);
+    w.floats(next_obs);
+    w.floats(values);
+    w.ints(actions.data(), actions.size());
+    w.floats(rewards);
+    w.bytes(terminal.data(), terminal.size());
+    w.bytes(truncated.data(), truncated.size());
+  }
+  void load(Reader& r, const TaskInfo& info) {
+    const uint64_t steps = r.u64("recorded steps");
+    if (steps > (1u << 26)) r.fail("an episode of more than 2^26 steps");
+    const bool continuous = r.flag("continuous actions");
+    const size_t nobs = static_cast<size_t>(info.nobs), nact = static_cast<size_t>(info.nact);
+    obs.resize(steps * nobs);
+    next_obs.resize(steps * nobs);
+    values.resize(continuous ? steps * nact : 0);
+    actions.resize(steps);
+    rewards.resize(steps);
+    terminal.resize(steps);
+    truncated.resize(steps);
+    r.floats(obs, "observations");
+    r.floats(next_obs, "next observations");
+    r.floats(values, "actions");
+    r.ints(actions.data(), steps, "action indices");
+    r.floats(rewards, "rewards");
+    r.bytes(terminal.data(), steps, "terminal flags");
+    r.bytes(truncated.data(), steps, "truncated flags");
+  }
 };
 
 PopulationEvaluator::PopulationEvaluator(const TaskSpec& spec, std::shared_ptr<const Scene> scene,
@@ -113,7 +168,9 @@ PopulationEvaluator::PopulationEvaluator(const TaskSpec& spec, std::shared_ptr<c
                "task " + info().name + " scores successes but has none");
 }
 
-PopulationEvaluator::~PopulationEvaluator() = default;
+PopulationEvaluator::~PopulationEvaluator() {
+  if (open_) close_shared();
+}
 
 const TaskInfo& PopulationEvaluator::info() const { return workers_[0]->task->info(); }
 
@@ -214,6 +271,7 @@ Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
   out.ran.assign(nitems, 0);
   const bool early = exit.on && info().fitness == Fitness::kSuccesses && nmembers > 1;
   if (early) SUPERL_CHECK(exit.reference >= 0 && exit.reference < nmembers, "early-exit reference");
+  holder_.clear();  // every item's transitions here, unless share() says otherwise
   if (cluster::size() > 1 && distributing()) {
     share(prototype, parents, members, set, record, early, exit, out);
   } else if (!early) {
@@ -263,6 +321,24 @@ const float* PopulationEvaluator::genome(int member) const {
 std::vector<Transition> PopulationEvaluator::transitions(int member, int episode) const {
   const size_t item = static_cast<size_t>(member) * episodes_ + episode;
   SUPERL_CHECK(item < recorded_.size(), "transitions of an item that was not recorded");
+  if (item < holder_.size() && holder_[item] > 0) {
+    // on the rank that ran it: fetched once
+    SUPERL_CHECK(open_, "transitions of a closed shared evaluation");
+    const int from = holder_[item];
+    Writer w;
+    write_units(w, kFetch, 0, {static_cast<int>(item)});
+    cluster::send(from, kTagWork, w.data());
+    int sender = 0;
+    std::string bytes;
+    // the only message that rank sends now; others' would be a protocol error
+    bytes = cluster::receive(kTagResult, &sender);
+    SUPERL_CHECK(sender == from, "a fetch answered by another rank");
+    distribution().counters.result_bytes += static_cast<int64_t>(bytes.size());
+    Reader r(bytes, "transitions from rank " + std::to_string(from));
+    recorded_[item].load(r, info());
+    r.finish();
+    holder_[item] = 0;
+  }
   const Recorded& rec = recorded_[item];
   const TaskInfo& in = info();
   std::vector<Transition> out(rec.actions.size());
@@ -283,35 +359,14 @@ std::vector<Transition> PopulationEvaluator::transitions(int member, int episode
 // ---------------------------------------------------------------------------------------------
 // across ranks
 
-namespace {
-
-void write_units(Writer& w, int32_t kind, int32_t reference_successes,
-                 const std::vector<int>& units) {
-  w.i32(kind);
-  w.i32(reference_successes);
-  w.u64(units.size());
-  w.ints(units.data(), units.size());
-}
-
-std::vector<int> read_units(Reader& r, int32_t* kind, int32_t* reference_successes, int limit) {
-  *kind = r.i32("work kind");
-  *reference_successes = r.i32("reference successes");
-  const uint64_t n = r.u64("work units");
-  if (n > static_cast<uint64_t>(limit)) r.fail("more work units than the evaluation has");
-  std::vector<int> units(n);
-  r.ints(units.data(), n, "work units");
-  for (int u : units)
-    if (u < 0 || u >= limit) r.fail("a work unit outside the evaluation");
-  return units;
-}
-
-}  // namespace
 
 void PopulationEvaluator::share(const Policy& prototype, const std::vector<const float*>& parents,
                                 const std::vector<Member>& members, const EpisodeSet& set,
                                 bool record, bool early, const EarlyExit& exit,
                                 Evaluation& out) {
   Distribution& d = distribution();
+  // the evaluation before, this evaluator's or another's, ends on every rank first
+  if (d.close) d.close();
   const int ranks = cluster::size(), gsize = genome_size_;
   const int nmembers = static_cast<int>(members.size()), nepisodes = set.episodes;
   const int nitems = nmembers * nepisodes;
@@ -354,7 +409,7 @@ void PopulationEvaluator::share(const Policy& prototype, const std::vector<const
   constexpr int kDepth = 3;
   std::vector<char> known(static_cast<size_t>(ranks), 0);
   std::vector<int> batch(static_cast<size_t>(ranks), 1), inflight(static_cast<size_t>(ranks), 0);
-  const size_t nobs = static_cast<size_t>(info().nobs), nact = static_cast<size_t>(info().nact);
+  holder_.assign(record ? static_cast<size_t>(nitems) : 0, 0);
   // a rank's message: its results into their slots
   auto take = [&](int from, const std::string& bytes) {
     d.counters.result_bytes += static_cast<int64_t>(bytes.size());
@@ -370,25 +425,7 @@ void PopulationEvaluator::share(const Policy& prototype, const std::vector<const
       e.reward = r.f64("reward");
       e.dense_reward = r.f64("dense reward");
       out.ran[item] = 1;
-      if (!record) continue;
-      Recorded& rec = recorded_[item];
-      const uint64_t steps = r.u64("recorded steps");
-      if (steps > (1u << 26)) r.fail("an episode of more than 2^26 steps");
-      const bool values = r.flag("continuous actions");
-      rec.obs.resize(steps * nobs);
-      rec.next_obs.resize(steps * nobs);
-      rec.values.resize(values ? steps * nact : 0);
-      rec.actions.resize(steps);
-      rec.rewards.resize(steps);
-      rec.terminal.resize(steps);
-      rec.truncated.resize(steps);
-      r.floats(rec.obs, "observations");
-      r.floats(rec.next_obs, "next observations");
-      r.floats(rec.values, "actions");
-      r.ints(rec.actions.data(), steps, "action indices");
-      r.floats(rec.rewards, "rewards");
-      r.bytes(rec.terminal.data(), steps, "terminal flags");
-      r.bytes(rec.truncated.data(), steps, "truncated flags");
+      if (record) holder_[item] = from;  // its transitions stay there until fetched
     }
     r.finish();
   };
@@ -449,17 +486,28 @@ void PopulationEvaluator::share(const Policy& prototype, const std::vector<const
       if (m != exit.reference) others.push_back(m);
     phase(kMembers, reference_successes(out, exit.reference), others);
   }
-  // every rank's first message in (none has a batch in flight now), then the end of the
-  // evaluation to each
-  for (int r = 1; r < ranks; ++r) {
+  // every rank's first message in (none has a batch in flight now); the evaluation stays open
+  // while the ranks hold transitions transitions() may fetch, else it ends now
+  for (int r = 1; r < ranks; ++r)
     while (!known[r]) {
       int from = 0;
       const std::string bytes = cluster::receive(kTagResult, &from);
       take(from, bytes);
       known[from] = 1;
     }
-    deal(r, kDone, 0, {});
-  }
+  open_ = true;
+  d.close = [this] { close_shared(); };
+  if (!record) close_shared();
+}
+
+void PopulationEvaluator::close_shared() {
+  if (!open_) return;
+  open_ = false;
+  Distribution& d = distribution();
+  d.close = nullptr;
+  Writer w;
+  write_units(w, kDone, 0, {});
+  for (int r = 1; r < cluster::size(); ++r) cluster::send(r, kTagWork, w.data());
 }
 
 void PopulationEvaluator::serve(const PolicyCodec& codec) {
@@ -520,63 +568,58 @@ void PopulationEvaluator::serve(const PolicyCodec& codec) {
     out.episodes = set.episodes;
     out.items.assign(nitems, EpisodeStats{});
     out.ran.assign(nitems, 0);
-    // the first message says how many units to send; each later one carries the results. It
-    // goes out while the next batch runs (a large one, recorded transitions, would otherwise
-    // wait for rank 0 to take it)
-    std::vector<int> done;
+    // the first message says how many units to send; each later one carries the results, and
+    // goes out while the next batch runs (rank 0 may be busy with items of its own). Then, until
+    // the end, rank 0 may fetch the transitions of items run here
     std::string sending;
-    for (;;) {
+    auto results = [&](const std::vector<int>& items) {
       Writer w;
       w.i32(threads_);
-      w.u64(done.size());
-      for (int item : done) {
+      w.u64(items.size());
+      for (int item : items) {
         const EpisodeStats& e = out.items[item];
         w.i32(item);
         w.u8(static_cast<uint8_t>(e.terminal));
         w.i32(e.steps);
         w.f64(e.reward);
         w.f64(e.dense_reward);
-        if (!record) continue;
-        Recorded& rec = recorded_[item];
-        w.u64(rec.actions.size());
-        w.flag(!rec.values.empty());
-        w.floats(rec.obs);
-        w.floats(rec.next_obs);
-        w.floats(rec.values);
-        w.ints(rec.actions.data(), rec.actions.size());
-        w.floats(rec.rewards);
-        w.bytes(rec.terminal.data(), rec.terminal.size());
-        w.bytes(rec.truncated.data(), rec.truncated.size());
-        rec.clear();
       }
       cluster::finish_send();
       sending = w.take();
       cluster::start_send(0, kTagResult, sending);
+    };
+    results({});
+    for (;;) {
       int from = 0;
       const std::string work = cluster::receive(kTagWork, &from);
       Reader wr(work, "work from rank 0");
       int32_t kind = 0, ref = 0;
-      const std::vector<int> units =
-          read_units(wr, &kind, &ref, std::max(nitems, nmembers));
+      const std::vector<int> units = read_units(wr, &kind, &ref, std::max(nitems, nmembers));
       if (kind == kDone) {
         cluster::finish_send();
         break;
       }
-      done.clear();
-      if (kind == kItems) {
-        run_items(units, set, record, out);
-      } else {
-        run_members(units, set, record, ref, out);
+      if (kind == kFetch) {
+        if (!record || units.size() != 1 || !out.ran[units[0]])
+          throw Error("rank 0 asked for transitions this rank does not hold");
+        Writer w;
+        recorded_[units[0]].save(w);
+        cluster::finish_send();
+        cluster::send(0, kTagResult, w.data());
+        continue;
       }
+      if (kind == kItems) run_items(units, set, record, out);
+      else run_members(units, set, record, ref, out);
+      std::vector<int> done;
       for (int u : units) {
         if (kind == kItems) {
           done.push_back(u);
           continue;
         }
         for (int e = 0; e < set.episodes; ++e)
-          if (out.ran[static_cast<size_t>(u) * set.episodes + e])
-            done.push_back(u * set.episodes + e);
+          if (out.ran[static_cast<size_t>(u) * set.episodes + e]) done.push_back(u * set.episodes + e);
       }
+      results(done);
     }
   }
 }

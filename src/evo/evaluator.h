@@ -99,8 +99,9 @@ struct PolicyCodec {
 // prototype policy, the parents' genomes, each member as its parent and keyed mutation, or its
 // genome when it has no parent; the episode set) and deals the (member, episode) items out on
 // demand, a batch of each rank's thread count at a time, working on them itself between
-// messages; the other ranks serve() them and send back each item's result (and, when
-// recording, its transitions). With the early exit, the reference's items go first, then
+// messages; the other ranks serve() them and send back each item's result. Recorded
+// transitions stay on the rank that ran the item until transitions() asks for them (Supe-RL
+// takes the winner's only) and until rank 0's next evaluation or stop. With the early exit, the reference's items go first, then
 // whole members (each in episode order, as on one process). Every item lands in its own slot
 // and rank 0 combines them in the fixed order, so the evaluation is byte-identical for any
 // number of ranks and threads.
@@ -169,7 +170,12 @@ class PopulationEvaluator {
   std::vector<float> genomes_;  // (nmembers, genome_size) of the last evaluation
   int genome_size_ = 0;
   int episodes_ = 0;
-  std::vector<Recorded> recorded_;  // (nmembers, episodes) when recording
+  mutable std::vector<Recorded> recorded_;  // (nmembers, episodes) when recording
+  // a shared evaluation's items: the rank holding each one's recorded transitions (0: here)
+  mutable std::vector<int> holder_;
+  // the ranks still hold this evaluation's transitions: they wait for fetches, then the end
+  bool open_ = false;
+  void close_shared();  // the end of the open evaluation to every rank
 };
 
 }  // namespace superl
