@@ -248,6 +248,24 @@ void Trainer::resume() {
   check.values = config_values_;
   decode_state(ck.state, path, rs, check, ck.episode, st_, strategy_.get(), tasks_,
                learner_.get());
+  // the champion a format-7 checkpoint of a learner's run holds as its policy (before format 7
+  // that was the learner's: the champion is then the next generation's); a standalone
+  // strategy's champion is its own policy()
+  if (strategy_ && strategy_->reports_champion() && learner_ && check.format >= 7 &&
+      st_.generation > 0) {
+    std::shared_ptr<Policy> p = learner_->make_policy();
+    if (static_cast<int>(ck.policy.genome.size()) != p->genome_size())
+      throw Error("checkpoint " + path + ": its champion has " +
+                  std::to_string(ck.policy.genome.size()) + " parameters, the learner's policy " +
+                  std::to_string(p->genome_size()));
+    std::copy(ck.policy.genome.begin(), ck.policy.genome.end(), p->genome());
+    if (ObsNormalizer* norm = p->input_normalizer()) {
+      if (!ck.policy.normalizer)
+        throw Error("checkpoint " + path + ": its champion has no observation normaliser");
+      *norm = *ck.policy.normalizer;
+    }
+    champion_ = p;
+  }
   due_steps_ = st_.env_steps;
   const int target = opt_.episodes > 0 ? opt_.episodes : rs.episodes;
   const long steps_target = opt_.steps > 0 ? opt_.steps : rs.steps;
@@ -284,24 +302,6 @@ void Trainer::resume() {
   if (st_.champion.episode_at_threshold > 0)
     result_.champion_wall_at_threshold =
         last_column(episodes_csv.rows[st_.champion.episode_at_threshold - 1]);
-  // the champion a format-7 checkpoint of a learner's run holds as its policy (before format 7
-  // that was the learner's: the champion is then the next generation's); a standalone
-  // strategy's champion is its own policy()
-  if (strategy_ && strategy_->reports_champion() && learner_ && check.format >= 7 &&
-      st_.generation > 0) {
-    std::shared_ptr<Policy> p = learner_->make_policy();
-    if (static_cast<int>(ck.policy.genome.size()) != p->genome_size())
-      throw Error("checkpoint " + path + ": its champion has " +
-                  std::to_string(ck.policy.genome.size()) + " parameters, the learner's policy " +
-                  std::to_string(p->genome_size()));
-    std::copy(ck.policy.genome.begin(), ck.policy.genome.end(), p->genome());
-    if (ObsNormalizer* norm = p->input_normalizer()) {
-      if (!ck.policy.normalizer)
-        throw Error("checkpoint " + path + ": its champion has no observation normaliser");
-      *norm = *ck.policy.normalizer;
-    }
-    champion_ = p;
-  }
   result_.folder = folder;
   result_.checkpoint = rel;
   result_.start_episode = st_.episode;
