@@ -63,8 +63,17 @@ ALGO_COLOURS = {
     "grainbow": "#ff7f0e",  # orange
     "sgrainbow": "#9467bd",  # purple
     "ga": "#7f7f7f",  # grey
+    # the evolutionary baselines, one colour per family whatever its learner
+    "erl": "#8c564b", "erl-ppo": "#8c564b", "erl-rainbow": "#8c564b",  # brown
+    "pderl": "#e377c2", "pderl-ppo": "#e377c2", "pderl-rainbow": "#e377c2",  # pink
+    "cem-td3": "#bcbd22",  # olive
+    # the off-policy learners and Supe-RL over them
+    "td3": "#17becf", "gtd3": "#393b79", "sac": "#637939", "gsac": "#8c6d31",
+    "ddpg": "#843c39", "gddpg": "#7b4173",
 }
-ALGO_ORDER = ["ga", "ppo", "gppo", "rainbow", "grainbow", "sgrainbow"]
+ALGO_ORDER = ["ga", "ppo", "gppo", "rainbow", "grainbow", "sgrainbow", "erl-ppo", "erl-rainbow",
+              "pderl-ppo", "pderl-rainbow", "cem-td3", "erl", "pderl", "ddpg", "gddpg", "td3",
+              "gtd3", "sac", "gsac"]
 FALLBACK_COLOURS = ["#8c564b", "#e377c2", "#bcbd22", "#17becf", "#393b79", "#637939",
                     "#8c6d31", "#843c39", "#7b4173", "#3182bd"]
 # the paper's success-rate levels (trainer.cc uses the same ones)
