@@ -11,14 +11,9 @@
 # Usage: scripts/test_mpi.sh   (KEEP=1 keeps the temporary folder)
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
-root=$(dirname "$here")
-bin=${SUPERL_BIN:-$root/superl}
-case $bin in /*) ;; *) bin=$PWD/$bin ;; esac
-[ -x "$bin" ] || { echo "FAIL: no binary $bin (make superl, or SUPERL_BIN)" >&2; exit 1; }
 command -v mpirun >/dev/null 2>&1 || { echo "test_mpi: skipped: no mpirun (openmpi-bin)"; exit 0; }
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/test_mpi.XXXXXX")
-if [ -n "${KEEP:-}" ]; then echo "keeping $tmp" >&2; else trap 'rm -rf "$tmp"' EXIT; fi
-fail() { echo "FAIL: $*" >&2; exit 1; }
+name=test_mpi
+. "$here/test_lib.sh"
 mpi() { n=$1; shift; mpirun --oversubscribe --allow-run-as-root -np "$n" "$@"; }
 export SUPERL_MODEL_DIR="${SUPERL_MODEL_DIR:-$root/model}"
 cd "$root"

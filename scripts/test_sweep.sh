@@ -7,14 +7,8 @@
 #        KEEP=1 scripts/test_sweep.sh   keeps the temporary folder
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
-root=$(dirname "$here")
-bin=${SUPERL_BIN:-$root/superl}
-case $bin in /*) ;; *) bin=$PWD/$bin ;; esac
-[ -x "$bin" ] || { echo "FAIL: no binary $bin (make superl, or SUPERL_BIN)" >&2; exit 1; }
-export SUPERL_BIN="$bin"
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/test_sweep.XXXXXX")
-if [ -n "${KEEP:-}" ]; then echo "keeping $tmp" >&2; else trap 'rm -rf "$tmp"' EXIT; fi
-fail() { echo "FAIL: $*" >&2; exit 1; }
+name=test_sweep
+. "$here/test_lib.sh"
 py=/usr/bin/python3
 
 cat > "$tmp/plan.toml" <<'EOF'
