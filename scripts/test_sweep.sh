@@ -2,7 +2,8 @@
 # Self-check of scripts/sweep.py and scripts/reproduce.py on tiny real runs ($SUPERL_BIN, else
 # ./superl): a plan runs; a second sweep keeps every finished run; a stopped run resumes to the
 # plan's budget with the rows a straight run writes; bad plans get one message and exit 1; the
-# reproduction's plan and report come out, its statistics by hand-checked cases.
+# reproduction's plan and report come out, its statistics by hand-checked cases; `superl sweep`
+# makes the same runs from the same plan.
 # Usage: scripts/test_sweep.sh   (from anywhere; needs /usr/bin/python3 with scipy)
 #        KEEP=1 scripts/test_sweep.sh   keeps the temporary folder
 set -eu
@@ -38,6 +39,14 @@ $py "$here/sweep.py" plan.toml 2> sweep2.err || fail "second sweep"
 head -1 sweep2.err | grep -q "2/2 done, 0 running" || fail "second sweep ran again"
 after=$(find runs -type f -newer plan.toml | sort | xargs md5sum)
 [ "$before" = "$after" ] || fail "a finished run changed"
+
+# `superl sweep` reads the same plan and makes the same runs, in this process, one by one
+"$bin" sweep plan.toml --out cpp > /dev/null 2> cpp.err || fail "superl sweep: $(cat cpp.err)"
+grep -q "sweep: 2/2 done, 0 running, 0 failed" cpp.err || fail "superl sweep: no final line"
+for id in indoor/rainbow/seed1 aquatic/gppo/seed2; do
+  a=$(ls -d runs/$id/*) b=$(ls -d cpp/$id/*)
+  cmp -s "$a/checkpoints/final.ckpt" "$b/checkpoints/final.ckpt" || fail "superl sweep: $id differs"
+done
 
 # a run stopped at episode 4 (its summary gone, its final checkpoint kept) resumes to 8
 straight=$(ls -d runs/indoor/rainbow/seed1/*)
