@@ -361,15 +361,18 @@ def table2(out, rdir, groups, jobs):
     return lines
 
 
-def scores(values, metric):
-    """Values to rank with, higher better: a time never reached counts as worst."""
+def scores(a, b, metric):
+    """Both groups' values to rank with, higher better: a time never reached counts as worse
+    than every time either group reached (one common "never" for the two groups)."""
     if is_violation(metric):
-        return [-float(v) for v in values]
+        return [-float(v) for v in a], [-float(v) for v in b]
     if metric not in LOWER_IS_BETTER:
-        return [float(v) for v in values]
-    finite = [v for v in values if v is not None]
+        return [float(v) for v in a], [float(v) for v in b]
+    finite = [v for v in a + b if v is not None]
     worst = (max(finite) if finite else 0.0) * 2 + 1
-    return [-(worst if v is None else float(v)) for v in values]
+    def one(values):
+        return [-(worst if v is None else float(v)) for v in values]
+    return one(a), one(b)
 
 
 def fmt_ci(point, low, high, digits=2):
@@ -386,7 +389,7 @@ def judge(claim, by_algo):
     if not a or not b:
         return "-", "-", "not run"
     va, vb = [r[m] for r in a], [r[m] for r in b]
-    p, lo, hi = rlstats.probability_of_improvement(scores(va, m), scores(vb, m))
+    p, lo, hi = rlstats.probability_of_improvement(*scores(va, vb, m))
     digits = 0 if m in LOWER_IS_BETTER or m == "final_return" else 2
     if m in LOWER_IS_BETTER:
         def med(v):

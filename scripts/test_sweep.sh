@@ -115,6 +115,14 @@ curve = r.survival([100, None, 50], 2000)
 want = [(0, 1), (50, 2 / 3), (100, 1 / 3), (2000, 1 / 3)]
 assert len(curve) == 4 and all(t == u and abs(s - v) < 1e-12 for (t, s), (u, v) in zip(curve, want))
 assert r.median_time([100, None, 50]) == 100 and r.median_time([None, None, 5]) is None
+# a claim on episodes to the threshold: every seed of the better reached it, none of the worse:
+# "never" is worse than any time either group reached, so P = 1
+import reproduce
+claim = {"metric": "episodes_to_threshold", "better": "gppo", "worse": "ppo"}
+runs = {"gppo": [{"episodes_to_threshold": t} for t in (713, 830, 560)],
+        "ppo": [{"episodes_to_threshold": None} for _ in range(3)]}
+ours, ptext, verdict = reproduce.judge(claim, runs)
+assert ptext.startswith("1.00") and verdict == "holds", (ours, ptext, verdict)
 EOF
 # Table 1 on hand-made evaluations: ppo seed 1 wins episodes 0-2 of 4, gppo seeds 1 and 2 win
 # 1-3 and 0-3, a third gppo seed wins only episode 3 (below half: left out); the common set is
