@@ -16,7 +16,7 @@ packages=(
   libcli11-dev             # flags
   libtomlplusplus-dev      # configs
   libglpk-dev              # the LP solver of the verifier's branch-and-bound leaves (GPL-3+)
-  libopenmpi-dev openmpi-bin  # optional at build time: mpirun -np K ./superl train (src/core/cluster.h)
+  libopenmpi-dev openmpi-bin  # mpirun -np K ./superl train (optional at build time)
   python3-matplotlib python3-numpy python3-scipy  # scripts/: plots and statistics only
   clang libclang-rt-14-dev libomp-14-dev  # fuzzing (libFuzzer, OpenMP for clang)
   xvfb x11-apps imagemagick  # screenshots of lcm-spy

@@ -177,8 +177,8 @@ def build_plan(parts, seeds, quick, episodes=None, steps=None, paper_scene=None)
 
 def metrics(folder):
     """A run's figures as it reports them: its training episodes' windows, or for a run whose
-    strategy reports a champion (ERL, PDERL, CEM-TD3, the GA: summary.json's "champion") the champion's
-    window over its last 100 test episodes, as their papers report them."""
+    strategy reports a champion (ERL, PDERL, CEM-TD3, the GA: summary.json's "champion") the
+    champion's window over its last 100 test episodes, as their papers report them."""
     with open(os.path.join(folder, "summary.json")) as f:
         s = json.load(f)
     c = s.get("champion") or s

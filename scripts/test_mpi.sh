@@ -91,7 +91,8 @@ mpi 3 "$bin" sweep "$tmp/plan.toml" 2> "$tmp/sweep2.err" > /dev/null || fail "th
 echo "ok: a sweep over 3 ranks equals its runs one by one, and keeps them when run again"
 
 # a rank killed mid-run: the job ends, and the run resumes on one process, exactly
-common="train --task aquatic --algo gppo --seed 6 --episodes 400 --checkpoint-every 20 --quiet --no-lcm"
+common="train --task aquatic --algo gppo --seed 6 --episodes 400 --checkpoint-every 20"
+common="$common --quiet --no-lcm"
 "$bin" $common --threads 1 --out "$tmp/straight" > /dev/null || fail "the straight run"
 mpi 2 "$bin" $common --threads 1 --out "$tmp/killed" > "$tmp/kill.out" 2> "$tmp/kill.err" &
 job=$!
@@ -114,8 +115,10 @@ status=0
 wait $job || status=$?
 [ $status -ne 0 ] || fail "the job went on after rank 1 died"
 [ ! -f "$run/summary.json" ] || fail "the job finished though rank 1 died"
-grep -q "exited on signal 9" "$tmp/kill.err" || fail "mpirun did not say a rank died: $(cat "$tmp/kill.err")"
-"$bin" train --resume "$run" --threads 1 --quiet --no-lcm > /dev/null || fail "resume after the kill"
+grep -q "exited on signal 9" "$tmp/kill.err" ||
+  fail "mpirun did not say a rank died: $(cat "$tmp/kill.err")"
+"$bin" train --resume "$run" --threads 1 --quiet --no-lcm > /dev/null ||
+  fail "resume after the kill"
 same_run "$(folder "$tmp/straight")" "$run" "resumed after a killed rank"
 echo "ok: a killed rank ends the job; the run resumes exactly"
 echo "test_mpi: all checks passed"

@@ -276,7 +276,8 @@ int run_main(int argc, char** argv) {
       "sweep", "training runs from a plan file, resumable (across MPI ranks under mpirun)");
   sweep_cmd->add_option("plan", sweep_plan, "plan file (TOML, scripts/sweep.py's format)")
       ->required();
-  sweep_cmd->add_option("--out", sweep_out, "parent of the runs' folders (default: the plan's out)");
+  sweep_cmd->add_option("--out", sweep_out,
+                        "parent of the runs' folders (default: the plan's out)");
   BenchOptions bench;
   CLI::App* bench_cmd = app.add_subcommand("bench", "physics, task and network throughput");
   bench_cmd->add_option("--seconds", bench.seconds, "seconds per measurement (default 1)");

@@ -228,7 +228,8 @@ void PopulationEvaluator::run_items(const std::vector<int>& items, const Episode
                                     bool record, Evaluation& out) {
   const int n = static_cast<int>(items.size());
 #pragma omp parallel for num_threads(threads_) schedule(dynamic, 1)
-  for (int i = 0; i < n; ++i) run_item(set, items[i] / episodes_, items[i] % episodes_, record, out);
+  for (int i = 0; i < n; ++i)
+    run_item(set, items[i] / episodes_, items[i] % episodes_, record, out);
 }
 
 void PopulationEvaluator::run_members(const std::vector<int>& members, const EpisodeSet& set,
@@ -617,7 +618,8 @@ void PopulationEvaluator::serve(const PolicyCodec& codec) {
           continue;
         }
         for (int e = 0; e < set.episodes; ++e)
-          if (out.ran[static_cast<size_t>(u) * set.episodes + e]) done.push_back(u * set.episodes + e);
+          if (out.ran[static_cast<size_t>(u) * set.episodes + e])
+            done.push_back(u * set.episodes + e);
       }
       results(done);
     }
