@@ -60,6 +60,27 @@ int reference_successes(const Evaluation& out, int reference) {
   return n;
 }
 
+// an evaluation's units, phase by phase, each through run(kind, reference successes, units):
+// every item; or with the early exit the reference's episodes first (in parallel), then the
+// others, one member per thread at a time, each in episode order until it can no longer beat
+// the reference's successes in `out`
+template <class Run>
+void for_each_phase(bool early, int reference, int nmembers, const Evaluation& out, Run&& run) {
+  const int nepisodes = out.episodes;
+  if (!early) {
+    std::vector<int> all(static_cast<size_t>(nmembers) * nepisodes);
+    std::iota(all.begin(), all.end(), 0);
+    run(kItems, 0, all);
+    return;
+  }
+  std::vector<int> first, others;
+  for (int e = 0; e < nepisodes; ++e) first.push_back(reference * nepisodes + e);
+  run(kItems, 0, first);
+  for (int m = 0; m < nmembers; ++m)
+    if (m != reference) others.push_back(m);
+  run(kMembers, reference_successes(out, reference), others);
+}
+
 }  // namespace
 
 void distribute_evaluations(PolicyCodec codec) {
@@ -275,19 +296,12 @@ Evaluation PopulationEvaluator::evaluate(const Policy& prototype,
   holder_.clear();  // every item's transitions here, unless share() says otherwise
   if (cluster::size() > 1 && distributing()) {
     share(prototype, parents, members, set, record, early, exit, out);
-  } else if (!early) {
-    std::vector<int> all(static_cast<size_t>(nitems));
-    std::iota(all.begin(), all.end(), 0);
-    run_items(all, set, record, out);
   } else {
-    // the reference's episodes first, in parallel; then the others, one member per thread at a
-    // time, each in episode order until it can no longer beat the reference
-    std::vector<int> first, others;
-    for (int e = 0; e < nepisodes; ++e) first.push_back(exit.reference * nepisodes + e);
-    run_items(first, set, record, out);
-    for (int m = 0; m < nmembers; ++m)
-      if (m != exit.reference) others.push_back(m);
-    run_members(others, set, record, reference_successes(out, exit.reference), out);
+    for_each_phase(early, exit.reference, nmembers, out,
+                   [&](int32_t kind, int32_t ref, const std::vector<int>& units) {
+                     if (kind == kItems) run_items(units, set, record, out);
+                     else run_members(units, set, record, ref, out);
+                   });
   }
   // combine in a fixed order
   out.members.assign(nmembers, MemberResult{});
@@ -475,18 +489,7 @@ void PopulationEvaluator::share(const Policy& prototype, const std::vector<const
       top_up(from);
     }
   };
-  if (!early) {
-    std::vector<int> all(static_cast<size_t>(nitems));
-    std::iota(all.begin(), all.end(), 0);
-    phase(kItems, 0, all);
-  } else {
-    std::vector<int> first, others;
-    for (int e = 0; e < nepisodes; ++e) first.push_back(exit.reference * nepisodes + e);
-    phase(kItems, 0, first);
-    for (int m = 0; m < nmembers; ++m)
-      if (m != exit.reference) others.push_back(m);
-    phase(kMembers, reference_successes(out, exit.reference), others);
-  }
+  for_each_phase(early, exit.reference, nmembers, out, phase);
   // every rank's first message in (none has a batch in flight now); the evaluation stays open
   // while the ranks hold transitions transitions() may fetch, else it ends now
   for (int r = 1; r < ranks; ++r)

@@ -92,6 +92,12 @@ class Trainer {
     return loaded_.task->info().has_success ? st_.window.rate()
                                             : spec_.progress(st_.returns.mean());
   }
+  // the task's threshold in windows of episodes: the success rate's, or on a task without
+  // success the mean return's
+  bool at_threshold(const SuccessWindow& window, const ReturnWindow& returns) const {
+    return loaded_.task->info().has_success ? window.rate() >= spec_.success_threshold
+                                            : returns.mean() >= spec_.return_threshold;
+  }
   std::vector<int> play();
   EpisodeRecord end_episode(int env);
   EpisodeRecord count(int episode, const EpisodeStats& played);
@@ -460,11 +466,7 @@ void Trainer::report(EpisodeRecord& rec) {
     st_.best_full_window = std::max(st_.best_full_window, st_.window.rate());
     st_.best_full_return = std::max(st_.best_full_return, st_.returns.mean());
   }
-  // the threshold: the success rate's, or on a task without success the mean return's
-  const bool reached = loaded_.task->info().has_success
-                           ? st_.window.rate() >= spec_.success_threshold
-                           : st_.returns.mean() >= spec_.return_threshold;
-  if (st_.episode_at_threshold < 0 && full && reached) {
+  if (st_.episode_at_threshold < 0 && full && at_threshold(st_.window, st_.returns)) {
     st_.episode_at_threshold = rec.episode;
     result_.wall_at_threshold = rec.wall_s;
   }
@@ -494,7 +496,6 @@ void Trainer::champion_tests(GenerationReport& report) {
   SUPERL_CHECK(report.champion != nullptr, "a generation without the champion it reports");
   champion_ = report.champion;
   ChampionTests& c = st_.champion;
-  const bool has_success = loaded_.task->info().has_success;
   for (const EpisodeStats& e : report.champion_episodes) {
     c.episodes += 1;
     c.window.push(e.success());
@@ -503,9 +504,7 @@ void Trainer::champion_tests(GenerationReport& report) {
     if (c.window.size() < kSuccessWindow) continue;
     c.best_full_window = std::max(c.best_full_window, c.window.rate());
     c.best_full_return = std::max(c.best_full_return, c.returns.mean());
-    const bool reached = has_success ? c.window.rate() >= spec_.success_threshold
-                                     : c.returns.mean() >= spec_.return_threshold;
-    if (c.episode_at_threshold < 0 && reached) {
+    if (c.episode_at_threshold < 0 && at_threshold(c.window, c.returns)) {
       c.episode_at_threshold = st_.episode;
       result_.champion_wall_at_threshold = last_row_wall_;
     }
