@@ -308,6 +308,54 @@ TEST_CASE("the off-policy learners: random actions before learning_starts, none 
   CHECK(l.replay().size() == 22);
 }
 
+TEST_CASE("handed-over transitions count towards the learning start (ERL's learner)",
+          "[offpolicy][erl]") {
+  // ERL's learner plays one episode per generation beside the population's ten: its own steps
+  // alone would keep it acting at random, and untrained on its own steps, for the whole run
+  DdpgConfig cfg;
+  cfg.common = small_common(20);
+  DdpgLearner l(toy_info(2, 2), cfg, 4);
+  std::vector<float> obs(2 * 20), act(2 * 20, 0.5f);
+  Rng rng(3, Stream::kTest);
+  for (float& v : obs) v = static_cast<float>(rng.uniform(-1, 1));
+  std::vector<Transition> handed(20);
+  for (int i = 0; i < 20; ++i) {
+    handed[i].obs = handed[i].next_obs = &obs[2 * i];
+    handed[i].values = &act[2 * i];
+    handed[i].reward = 1.0f;
+  }
+  // one transition short of the start: still uniform draws, the same as a fresh learner's
+  l.add_experience(std::vector<Transition>(handed.begin(), handed.begin() + 19));
+  DdpgLearner fresh(toy_info(2, 2), cfg, 4);
+  const float s[2] = {0.3f, -0.2f};
+  float a[2], b[2];
+  int index = 0;
+  Rng r1(5, Stream::kAction), r2(5, Stream::kAction);
+  l.act(s, r1, &index, a, 0);
+  fresh.act(s, r2, &index, b, 0);
+  CHECK(a[0] == b[0]);
+  CHECK(a[1] == b[1]);
+  // the 20th: the actor acts, with N(0, 0.1) noise, from the learner's first own step
+  l.add_experience({handed[19]});
+  CHECK(l.steps() == 0);
+  float greedy[2];
+  l.make_policy()->act(s, &index, greedy);
+  double far = 0.0;  // uniform draws are 2/3 away on average, the noise's 0.08
+  Rng r3(6, Stream::kAction);
+  for (int i = 0; i < 200; ++i) {
+    l.act(s, r3, &index, a, 0);
+    far += std::abs(a[0] - greedy[0]) + std::abs(a[1] - greedy[1]);
+  }
+  CHECK(far / 400 < 0.15);
+  // its own steps are the 21st and 22nd transitions: the 22nd trains, as step
+  // learning_starts + 1 does for a learner alone
+  fill_replay(l, 2, 2, 1);
+  CHECK(l.updates() == 0);
+  fill_replay(l, 2, 2, 1);
+  CHECK(l.steps() == 2);
+  CHECK(l.updates() == 1);
+}
+
 TEST_CASE("the genetic update moves TD3's actor and target actor, SAC's actor; critics stay",
           "[offpolicy][genetic]") {
   const TaskInfo info = toy_info(2, 2);

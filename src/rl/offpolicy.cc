@@ -176,7 +176,7 @@ OffPolicyLearner::OffPolicyLearner(const TaskInfo& info, const OffPolicyConfig& 
 
 void OffPolicyLearner::act(const float* obs, Rng& rng, int* index, float* values, int env) {
   SUPERL_CHECK(env == 0, "an off-policy learner steps one environment");
-  if (steps_ < cfg_.learning_starts) {
+  if (experience() < cfg_.learning_starts) {
     // CleanRL's action_space.sample(): uniform in the bounds [-1, 1]
     for (int i = 0; i < nact_; ++i) values[i] = static_cast<float>(rng.uniform(-1.0, 1.0));
     return;
@@ -200,8 +200,9 @@ bool OffPolicyLearner::store(const Transition& t) {
 
 void OffPolicyLearner::observe(const Transition& t) {
   const long g = steps_++;
+  const long h = experience() - 1;  // this step's index among every stored one
   store(t);
-  if (g > cfg_.learning_starts && replay_.size() > 0) {
+  if (h > cfg_.learning_starts && replay_.size() > 0) {
     sample_batch();
     if (!train(g)) ++skipped_updates_;
   }

@@ -16,7 +16,11 @@
 // act() explores at random while g < learning_starts; observe() stores step g and trains once
 // when g > learning_starts (CleanRL's `global_step > learning_starts`), so the first update is
 // at step learning_starts + 1. Transitions a population strategy hands over (add_experience)
-// go into the same buffer without counting as steps.
+// go into the same buffer without counting as steps, but they count towards the learning
+// start: with h of them, the random phase ends at g + h = learning_starts. ERL's learner plays
+// one episode per generation beside ten members' and its own steps alone would keep it
+// random for the whole run (its first 19 episodes on hopper came to 372 steps, under ERL's
+// 640); ERL's actor acts, with noise, from its first step.
 //
 // time limits: a truncated step is stored with done = 0 and its true next state, so the
 // target bootstraps through the time limit; only a terminal state (a fall) stops it
@@ -220,6 +224,8 @@ class OffPolicyLearner : public Learner {
   // (batch, nact), targets (batch)
   std::vector<float> x_, mu_, da_, y_;
 
+  // the learning start's count: own steps and those handed over (add_experience)
+  long experience() const { return steps_ + shared_; }
   long steps_ = 0;            // training environment steps observed
   long updates_ = 0;          // critic updates taken
   long actor_updates_ = 0;    // actor updates taken

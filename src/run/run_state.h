@@ -21,7 +21,7 @@ namespace superl {
 // the version of the numbers superl computes: raised by every change that moves a run's numbers
 // on purpose (CHANGES.md), together with the golden values of tests/test_golden.cc. A
 // checkpoint records it, and a run does not resume across a change of it
-constexpr uint32_t kNumericsVersion = 2;
+constexpr uint32_t kNumericsVersion = 3;
 
 constexpr int kSuccessWindow = 100;  // episodes of the success rate (the paper's curves)
 

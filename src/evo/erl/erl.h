@@ -33,9 +33,9 @@
 //   - a run's budget (--steps) counts the learner's own steps, as for every algorithm here; the
 //     population's are in summary.json's eval_env_steps. ERL's budgets (2M-8M frames) count
 //     both: compare runs by the sum
-//   - the learner explores at random for its first ddpg.learning_starts steps (ERL's OU noise
-//     starts at once) and trains on the population's steps once its buffer holds more than
-//     learning_starts transitions (ERL: 640)
+//   - the learner explores at random until its buffer holds ddpg.learning_starts transitions,
+//     its own and the population's (ERL's OU noise starts at once; with ERL's 640 the first
+//     generation's steps end the random phase), and trains from then on (ERL: 640)
 #pragma once
 #include <cstdint>
 #include <functional>
