@@ -16,6 +16,9 @@ aquatic 1500, locomotion 1M steps):
   paper indoor on the paper's own setting (OUT/paper/indoor_paper.xml: model/indoor.xml with
         the LDS-01's 3.5 m laser range and 10 Hz control; the indoor property files rescaled to
         that range in OUT/paper/properties): rainbow, grainbow, sgrainbow
+  ablation  appendix C on indoor: sgrainbow with one genetic key moved at a time (GE 5, 20;
+        N 5, 20; 5 evaluation episodes; mut_p 0.1, 0.75; tau' 0.15, 0.6; trans_p 0, 0.3) and
+        grainbow with Adam, beside fig2's default runs (ABLATION)
 --quick: 3 seeds of the navigation parts (fig2, fig5, paper) on budgets of 1200 indoor and
 1000 aquatic episodes, for a first look. A run shared by two figures runs once. Each claim is
 judged on every setting of its task that ran.
@@ -51,6 +54,8 @@ The report, OUT/report/:
   figure3.csv  Figure 3: per run, cumulative genetic evaluations (Supe-RL) or injections of the
                learner's actor (ERL, PDERL) against the successful ones
   curves-TASK.png  success and reward against episodes and wall time (scripts/plot_curves.py)
+  report.md's appendix C (the ablation part): per variant its final success, P(variant >
+               default), time to threshold, wall time and the genetic evaluation's share of it
   report.md's appendix E: final success per seed, each algorithm's worst seed and its IQM
                without it, and the Supe-RL variants on their learner's worst seed
 Statistics: scripts/rlstats.py (scipy.stats.bootstrap, fixed resampling seed).
@@ -78,6 +83,29 @@ PARTS = {
     # the paper's own indoor setting beside our tuned one (paper_setting())
     "paper": [("indoor-paper", ["rainbow", "grainbow", "sgrainbow"])],
 }
+# appendix C: SGRainbow on indoor with one of its genetic keys moved from the default at a time
+# (the paper's Figure 7B tau' in {0.15, 0.3, 0.6} and 7C trans_p, and GE, N, mut_p and the
+# evaluation episodes, where Supe-RL's cost goes), and GRainbow with Adam beside GRainbow-SGD
+# (Figure 7A: the paper's Adam form soft-updates the agent and copies the best into the
+# target). The defaults' own runs are fig2's indoor/sgrainbow and indoor/grainbow
+ABLATION = [
+    ("sgrainbow", "GE 5", ["genetic.every=5"]),
+    ("sgrainbow", "GE 20", ["genetic.every=20"]),
+    ("sgrainbow", "N 5", ["genetic.population=5"]),
+    ("sgrainbow", "N 20", ["genetic.population=20"]),
+    ("sgrainbow", "5 evaluation episodes", ["genetic.eval_episodes=5"]),
+    ("sgrainbow", "mut_p 0.1", [f"genetic.mut_p_{k}=0.1" for k in ("low", "mid", "high")]),
+    ("sgrainbow", "mut_p 0.75", [f"genetic.mut_p_{k}=0.75" for k in ("low", "mid", "high")]),
+    ("sgrainbow", "tau' 0.15", ["genetic.tau=0.15"]),
+    ("sgrainbow", "tau' 0.6", ["genetic.tau=0.6"]),
+    ("sgrainbow", "trans_p 0", ["genetic.trans_p=0"]),
+    ("sgrainbow", "trans_p 0.3", ["genetic.trans_p=0.3"]),
+    ("grainbow", "Adam", ["genetic.rule=soft_agent_copy_target", "rainbow.optimizer=adam"]),
+]
+ABLATION_DEFAULT = {"sgrainbow": "GE 10, N 10, 10 evaluation episodes, mut_p 0.75/0.4/0.1 by "
+                                 "success, tau' 0.3, trans_p 0.1",
+                    "grainbow": "SGD, lr 0.1 to 0.001 by success, tau' 0.1"}
+PARTS["ablation"] = [("indoor", sorted(ABLATION_DEFAULT))]
 NAVIGATION = ("fig2", "fig5", "paper")
 # the paper's indoor setting as far as the paper and the TurtleBot3 give it: the LDS-01's
 # 3.5 m range and a 10 Hz control rate (episodes of the same 50 s: 500 steps). Our defaults
@@ -176,6 +204,20 @@ def build_plan(parts, seeds, quick, episodes=None, steps=None, paper_scene=None)
                     if steps:
                         run["steps"] = steps
                     runs.append(run)
+        if part != "ablation":
+            continue
+        for algo, label, keys in ABLATION:
+            slug = re.sub(r"[^a-z0-9.]+", "-", f"{algo} {label}".lower()).strip("-")
+            for seed in range(1, seeds + 1):
+                run = {"id": f"indoor-ablation/{slug}/seed{seed}", "task": "indoor",
+                       "algo": algo, "seed": seed, "set": keys, "variant": f"{algo} {label}"}
+                if quick:
+                    run["episodes"] = QUICK_EPISODES["indoor"]
+                if episodes:
+                    run["episodes"] = episodes
+                if steps:
+                    run["steps"] = steps
+                runs.append(run)
     return runs
 
 
@@ -198,6 +240,7 @@ def metrics(folder):
         "env_steps": s["env_steps"],
         "wall_seconds": s["wall_seconds"],
         "genetic_updates": s.get("genetic_updates", 0),
+        "genetic_seconds": s.get("time", {}).get("genetic_evaluation", 0.0),
         "build": s.get("build", {}),
         "machine": s.get("machine", {}),
     }
@@ -371,6 +414,49 @@ def appendix_e(groups):
     return lines
 
 
+def appendix_c(groups):
+    """The paper's appendix C as an ablation: per variant of ABLATION, beside its default's
+    runs (fig2's), the final success, P(variant > default) over seeds, the time to threshold
+    and where the wall time goes (the genetic evaluation's share). Markdown lines."""
+    variants = groups.get("indoor-ablation", {})
+    if not variants:
+        return []
+    lines = ["## Appendix C: ablation of the genetic evaluation (indoor)", "",
+             "One key moved from the default at a time; the default's runs are the indoor "
+             "table's. P: P(variant > default) on the final success, over seeds [95% bootstrap "
+             "interval]. Wall: the run's median wall seconds, and the genetic evaluation's "
+             "median share of them.", "",
+             "| variant | seeds | final success, IQM | P(variant > default) | reached threshold | "
+             "episodes to it (median) | wall s (median) | genetic evaluation share |",
+             "|---|---|---|---|---|---|---|---|"]
+
+    def row(label, rs, base):
+        succ = [r["final_success"] for r in rs]
+        p = (fmt_ci(*rlstats.probability_of_improvement(succ, [b["final_success"] for b in base]))
+             if base is not rs else "-")
+        eps = [r["episodes_to_threshold"] for r in rs]
+        me = rlstats.median_time(eps)
+        walls = sorted(r["wall_seconds"] for r in rs)
+        shares = sorted(r["genetic_seconds"] / r["wall_seconds"] for r in rs if r["wall_seconds"])
+        share = f"{shares[len(shares) // 2]:.2f}" if shares else "-"
+        return (f"| {label} | {len(rs)} | {fmt_ci(*rlstats.bootstrap_ci(succ))} | {p} | "
+                f"{sum(e is not None for e in eps)} of {len(rs)} | "
+                f"{'never' if me is None else f'{me:.0f}'} | {walls[len(walls) // 2]:.0f} | "
+                f"{share} |")
+
+    for algo in sorted(ABLATION_DEFAULT):
+        base = groups.get("indoor", {}).get(algo, [])
+        if base:
+            lines.append(row(f"{algo} default ({ABLATION_DEFAULT[algo]})", base, base))
+        for a, label, _ in ABLATION:
+            rs = variants.get(f"{a} {label}")
+            if a == algo and rs:
+                lines.append(row(f"{a} {label}", rs, base) if base else
+                             row(f"{a} {label}", rs, rs))
+    lines.append("")
+    return lines
+
+
 def table2(out, rdir, groups, jobs):
     """The paper's Table 2: `superl verify` (its default method: bab for the Rainbow family,
     symbolic for PPO's tanh networks) of every final policy of TABLE2's algorithms, on every
@@ -535,8 +621,10 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
             rows.append({**r, "folder": folder, **metrics(folder)})
     # grouped by setting: the task, or the task of another setting ("indoor-paper")
     groups = {}
+    # (an ablation's runs by their variant: "sgrainbow tau' 0.15")
     for r in rows:
-        groups.setdefault(r["id"].split("/")[0], {}).setdefault(r["algo"], []).append(r)
+        groups.setdefault(r["id"].split("/")[0], {}).setdefault(
+            r.get("variant", r["algo"]), []).append(r)
 
     lines = ["# Reproduction of the Supe-RL paper", "",
              f"{len(rows)} of {len(runs)} planned runs finished ({seeds_asked} seeds asked). "
@@ -606,7 +694,8 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
 
     lines += table1(rdir, groups, jobs)
     lines += table2(out, rdir, groups, jobs)
-    lines += appendix_e(groups)
+    lines += appendix_c(groups)
+    lines += appendix_e({g: a for g, a in groups.items() if not g.endswith("-ablation")})
 
     with open(os.path.join(ROOT, "data", "paper", "claims.toml"), "rb") as f:
         claims = tomllib.load(f)["claim"]
@@ -617,7 +706,8 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
         w.writerow(["id", "where", "text", "ours", "probability_of_improvement", "verdict"])
         for c in claims:
             # on the task's own setting, and on every other setting of it that ran
-            settings = [c["task"]] + sorted(g for g in groups if g.startswith(c["task"] + "-"))
+            settings = [c["task"]] + sorted(g for g in groups if g.startswith(c["task"] + "-")
+                                            and not g.endswith("-ablation"))
             for g in settings:
                 ours, ptext, verdict = judge(c, groups.get(g, {}))
                 where = c["where"] + ("" if g == c["task"] else f" ({g})")
@@ -661,7 +751,9 @@ def main():
     scene = paper_setting(out) if "paper" in parts else None
     runs = build_plan(parts, args.seeds, args.quick, args.episodes, args.steps, scene)
     plan = os.path.join(out, "plan.toml")
-    sweep.write_plan(plan, os.path.join(out, "runs"), runs)
+    # the plan's runs: their keys only (an ablation's variant label is the report's)
+    planned = [{k: v for k, v in r.items() if k in sweep.KEYS} for r in runs]
+    sweep.write_plan(plan, os.path.join(out, "runs"), planned)
     print(f"reproduce: {len(runs)} runs, plan {plan}", file=sys.stderr)
     if args.plan_only:
         return
@@ -678,7 +770,7 @@ def main():
         if subprocess.run(cmd).returncode != 0:
             failed = {"mpirun": "superl sweep failed"}
     elif not args.report_only:
-        _, failed = sweep.sweep(runs, os.path.join(out, "runs"), args.jobs)
+        _, failed = sweep.sweep(planned, os.path.join(out, "runs"), args.jobs)
     # the sweep's wall time, when this call ran it (--report-only: none)
     seconds = None if args.report_only else time.monotonic() - started
     # the command as a reader would type it: where the runs went is not part of it

@@ -72,6 +72,11 @@ grep -q "lacks 'seed'" bad2.err || fail "missing key: $(cat bad2.err)"
 # the reproduction: the plan of Figure 2 on 2 seeds, then a report over 1 seed of 12 episodes
 $py "$here/reproduce.py" --parts fig2 --seeds 2 --plan-only --out repro 2> /dev/null
 [ "$(grep -c '^\[\[run\]\]' repro/plan.toml)" = 18 ] || fail "fig2 x 2 seeds is not 18 runs"
+# appendix C's ablation: the two defaults' runs and 12 variants, each with its keys
+$py "$here/reproduce.py" --parts ablation --seeds 1 --plan-only --out abl 2> /dev/null
+[ "$(grep -c '^\[\[run\]\]' abl/plan.toml)" = 14 ] || fail "the ablation is not 14 runs"
+grep -q "^set = \[\"genetic.tau=0.15\"\]" abl/plan.toml || fail "the tau' variant lacks its key"
+grep -q '^id = "indoor-ablation/grainbow-adam/seed1"' abl/plan.toml || fail "no GRainbow-Adam"
 # the paper's setting: its scene with the paper's laser range and rate, the properties rescaled
 $py "$here/reproduce.py" --parts paper --seeds 1 --plan-only --out paper 2> /dev/null
 grep -q 'name="indoor_laser_range" data="3.5"' paper/paper/indoor_paper.xml || fail "paper scene"
@@ -187,4 +192,21 @@ row = [l for l in lines if l.startswith("| ppo |")][0].split(" | ")
 assert row[1] == "2" and row[2] == "0.10" and row[3].startswith("0.85 "), row
 assert row[4] == "gppo 0.90 (0.95) |", row
 EOF3
+# appendix C: a variant better on every seed (P 1), at half the genetic share of the wall
+$py - <<'EOF4' || fail "appendix C"
+import os, sys
+sys.path.insert(0, os.environ["HERE"])
+import reproduce
+def run(seed, success, wall, genetic):
+    return {"seed": seed, "final_success": success, "episodes_to_threshold": None,
+            "wall_seconds": wall, "genetic_seconds": genetic}
+groups = {"indoor": {"sgrainbow": [run(s, 0.5, 100, 60) for s in (1, 2, 3)]},
+          "indoor-ablation": {"sgrainbow GE 20": [run(s, 0.9, 70, 21) for s in (1, 2, 3)]}}
+lines = reproduce.appendix_c(groups)
+row = [l for l in lines if l.startswith("| sgrainbow GE 20 |")][0].split(" | ")
+assert row[3] == "1.00 [1.00, 1.00]" and row[6] == "70" and row[7] == "0.30 |", row
+base = [l for l in lines if l.startswith("| sgrainbow default")][0].split(" | ")
+assert base[3] == "-" and base[7] == "0.60 |", base
+assert reproduce.appendix_c({"indoor": groups["indoor"]}) == []
+EOF4
 echo "test_sweep: all checks passed"
