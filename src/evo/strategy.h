@@ -47,6 +47,9 @@ struct GenerationReport {
   bool updated = false;               // the learner moved (the run counts genetic updates)
   std::vector<MetricValue> row;       // the strategy's columns, as columns() names them
   double wall_seconds = 0.0;          // of the whole generation
+  double learner_seconds = 0.0;       // of it, gradient steps (ERL's and PDERL's learner on the
+                                      // population's steps, CEM-TD3's actors and critic): the
+                                      // run's time.learner, not its genetic evaluation
   long episodes_skipped = 0;          // evaluation episodes an exact early exit skipped
   // a standalone strategy (no learner): every episode the generation played, in the order it
   // reports them; they are the run's episodes (episodes.csv, the success window, the budget)

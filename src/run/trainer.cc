@@ -488,7 +488,10 @@ GenerationReport Trainer::generation() {
   Timer t;
   GenerationReport r = strategy_->generation(
       learner_.get(), {st_.generation, schedule_rate(), st_.genetic_updates});
-  time_.genetic += t.seconds();
+  // the gradient steps inside it are the learner's time
+  const double learner = std::min(r.learner_seconds, t.seconds());
+  time_.genetic += t.seconds() - learner;
+  time_.learner += learner;
   result_.eval_episodes_skipped += r.episodes_skipped;
   // a learner's evaluation steps are beside its training steps (a standalone strategy's
   // episodes are the run's own, counted as training)

@@ -63,8 +63,10 @@ struct TimeAccount {
   double acting = 0.0;        //   of which the learner's act(): its networks' forward passes
   double physics = 0.0;       //   of which the environments' steps: physics and sensing (in
                               //   parallel with several environments: the wall time of all)
-  double learner = 0.0;       // the learner's observe() and end_episode(): storing, updates
-  double genetic = 0.0;       // the population strategy's generations
+  double learner = 0.0;       // the learner's observe() and end_episode(): storing, updates;
+                              //   and the gradient steps inside generations (ERL's, PDERL's
+                              //   learner on the population's steps, CEM-TD3's)
+  double genetic = 0.0;       // the population strategy's generations, but those steps
   double checkpoints = 0.0;
   double videos = 0.0;
   double selection = 0.0;     // the greedy scorings for best.ckpt (RunSettings::best_every)

@@ -128,9 +128,11 @@ GenerationReport Cem::generation(Learner*, const GenerationContext& context) {
   const long updates_before = td3_->updates();
   double grad_fitness = 0.0;
   const int ngrad = std::min(cfg_.n_grad, cfg_.population);
+  Timer training;
   if (total_steps_ > cfg_.start_steps && last_steps_ > 0)
     for (int i = 0; i < ngrad; ++i)
       td3_->improve(samples[i].data(), last_steps_ / ngrad, last_steps_);
+  const double learner_seconds = training.seconds();
 
   std::vector<Member> members;
   for (const auto& s : samples) members.push_back(Member::explicit_genome(s));
@@ -161,6 +163,7 @@ GenerationReport Cem::generation(Learner*, const GenerationContext& context) {
   sigma /= static_cast<double>(cov_.size());
   r.exploration = sigma;
   r.updated = false;
+  r.learner_seconds = learner_seconds;
   r.wall_seconds = timer.seconds();
   const double best = *std::max_element(fitness.begin(), fitness.end());
   const double mean = std::accumulate(fitness.begin(), fitness.end(), 0.0) / cfg_.population;

@@ -239,6 +239,7 @@ GenerationReport Erl::generation(Learner* learner, const GenerationContext& cont
   for (const MemberResult& m : ev.members) fitness.push_back(m.fitness);
   // 2. their steps into replay, and as many extra training steps
   long shared = 0, extra = 0;
+  double learner_seconds = 0.0;
   if (share_) {
     std::vector<Transition> all;
     for (int m = 0; m < cfg_.population; ++m)
@@ -248,7 +249,9 @@ GenerationReport Erl::generation(Learner* learner, const GenerationContext& cont
       }
     if (learner->add_experience(all)) {
       shared = static_cast<long>(all.size());
+      Timer training;
       extra = learner->train_extra(static_cast<long>(std::llround(cfg_.train_ratio * shared)));
+      learner_seconds = training.seconds();
     }
   }
   // 3. the epoch, from the generation's own stream
@@ -278,6 +281,7 @@ GenerationReport Erl::generation(Learner* learner, const GenerationContext& cont
 
   r.members = ev.members;
   r.updated = false;  // ERL never moves the learner
+  r.learner_seconds = learner_seconds;
   r.wall_seconds = timer.seconds();
   double mean = 0.0;
   for (double f : fitness) mean += f;
