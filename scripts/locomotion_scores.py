@@ -17,7 +17,8 @@ training episodes (CleanRL reports training episodes' returns; erl, pderl, cem-t
 their champion's last 100 test episodes, as ERL and CEM-RL report), their median, the final
 policies' greedy return (`superl eval`, the metric of the TD3 paper's and Tianshou's curves), the
 training steps, the genetic evaluation's steps and wall seconds, and the published figure of
-the algorithm (a Supe-RL variant: of its base learner) at 1M steps.
+the algorithm (a Supe-RL variant: of its base learner; erl and cem-td3: CEM-RL's runs of them) at
+1M steps.
 """
 import argparse
 import csv
@@ -47,6 +48,14 @@ PUBLISHED = {
              "walker2d": (1240.16, 390.10)},
     "sac": {"hopper": (2310.46, 342.82), "half_cheetah": (9634.89, 1423.73),
             "walker2d": (3591.45, 911.33)},
+}
+# the evolutionary baselines: CEM-RL's Table 2 (Pourchot and Sigaud 2019), gym v2, 1M steps with
+# every population step counted, the mean over 10 seeds of the final policy's test return (their
+# std is not carried over here: the secondary sources we could read disagree on it). ERL's own
+# paper runs Hopper for 4M and HalfCheetah for 2M frames; these are CEM-RL's 1M runs of it
+PUBLISHED_EVO = {
+    "erl": {"hopper": 2288.0, "half_cheetah": 8684.0},
+    "cem-td3": {"hopper": 3613.0, "half_cheetah": 10725.0},
 }
 BASE = {"gppo": "ppo", "gtd3": "td3", "gddpg": "ddpg", "gsac": "sac"}
 V4_SCENES = {"hopper": "hopper_v4.xml", "walker2d": "walker2d_v4.xml"}
@@ -128,7 +137,7 @@ def main():
     jobs = [(t, a, s, args) for t in tasks for a in algos for s in seeds]
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         folders = list(pool.map(train, jobs))
-    print(f"{'task':<13} {'form':<4} {'algo':<5} {'returns (last 100 training episodes)':<40} "
+    print(f"{'task':<13} {'form':<4} {'algo':<7} {'returns (last 100 training episodes)':<40} "
           f"{'median':>8} {'published':>17} {'greedy':>8} {'steps':>9} {'eval steps':>10} "
           f"{'wall s':>7}")
     for t in tasks:
@@ -139,15 +148,18 @@ def main():
             greedy_text = f"{statistics.median(greedy):8.1f}" if greedy else f"{'-':>8}"
             returns = [g["return"] for g in got]
             pub = PUBLISHED.get(BASE.get(a, a), {}).get(t)
-            pub_text = f"{pub[0]:.0f} +- {pub[1]:.0f}" if pub else "-"
-            print(f"{t:<13} {args.form:<4} {a:<5} "
+            evo = PUBLISHED_EVO.get(a, {}).get(t)
+            pub_text = (f"{pub[0]:.0f} +- {pub[1]:.0f}" if pub else
+                        f"{evo:.0f} (CEM-RL)" if evo else "-")
+            print(f"{t:<13} {args.form:<4} {a:<7} "
                   f"{' '.join(f'{r:8.1f}' for r in returns):<40} "
                   f"{statistics.median(returns):8.1f} {pub_text:>17} {greedy_text} "
                   f"{statistics.median(g['steps'] for g in got):9.0f} "
                   f"{statistics.median(g['eval_steps'] for g in got):10.0f} "
                   f"{statistics.median(g['wall'] for g in got):7.1f}")
     print("published: CleanRL, gymnasium v4, 1M steps, mean +- std over 3 seeds (a Supe-RL "
-          "variant: its base learner's); ours: the median over seeds at --steps, training steps "
+          "variant: its base learner's); (CEM-RL): CEM-RL's Table 2, gym v2, 1M steps counting "
+          "every population step, mean over 10 seeds; ours: the median over seeds at --steps, training steps "
           "counted as published (evaluation steps beside); greedy: the median over seeds of the "
           "final policy's mean return on --eval-episodes greedy episodes")
 
