@@ -3,7 +3,7 @@
 
 Usage: scripts/locomotion_scores.py [--tasks hopper,half_cheetah,walker2d] [--algos ppo,td3,sac]
            [--seeds 1,2,3] [--steps 1000000] [--form v4|v5] [--jobs 2] [--threads 1]
-           [--out runs/locomotion] [--set KEY=VALUE ...]
+           [--out runs/locomotion] [--set KEY=VALUE ...] [--no-train] [--markdown]
        SUPERL_BIN=path runs that binary instead of building and running the repository's
 
 Each (task, algo, seed) is one `superl train` with `--threads` threads (1 by default; give 2
@@ -18,7 +18,8 @@ their champion's last 100 test episodes, as ERL and CEM-RL report), their median
 policies' greedy return (`superl eval`, the metric of the TD3 paper's and Tianshou's curves), the
 training steps, the genetic evaluation's steps and wall seconds, and the published figure of
 the algorithm (a Supe-RL variant: of its base learner; erl and cem-td3: CEM-RL's runs of them) at
-1M steps.
+1M steps. --no-train reports the finished runs only; --markdown prints the table as markdown
+(per seed: last-100 return / greedy return), as the README's tables are made.
 """
 import argparse
 import csv
@@ -64,9 +65,10 @@ V4_SCENES = {"hopper": "hopper_v4.xml", "walker2d": "walker2d_v4.xml"}
 def train(job):
     task, algo, seed, args = job
     parent = os.path.join(args.out, f"{task}-{args.form}", algo, f"seed{seed}")
-    folder = run_folder(parent)
-    if folder and os.path.exists(os.path.join(folder, "summary.json")):
+    folder = finished(task, algo, seed, args)
+    if folder:
         return folder
+    folder = run_folder(parent)
     threads = ["--threads", str(args.threads)]
     cmd = [BIN, "train", "--task", task, "--algo", algo, "--seed",
            str(seed), "--steps", str(args.steps), *threads, "--no-lcm", "--quiet", "--out", parent]
@@ -128,6 +130,10 @@ def main():
     p.add_argument("--set", action="append", default=[], help="KEY=VALUE for every run")
     p.add_argument("--eval-episodes", type=int, default=10,
                    help="greedy episodes of each final policy (0: none)")
+    p.add_argument("--no-train", action="store_true",
+                   help="only report the runs already finished (the others: '-')")
+    p.add_argument("--markdown", action="store_true",
+                   help="print a markdown table: per seed, last-100 return / greedy return")
     args = p.parse_args()
     tasks, algos = args.tasks.split(","), args.algos.split(",")
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -135,33 +141,75 @@ def main():
         subprocess.run(["make", "--no-print-directory", "-C", ROOT, "superl"], check=True,
                        stdout=subprocess.DEVNULL)
     jobs = [(t, a, s, args) for t in tasks for a in algos for s in seeds]
-    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        folders = list(pool.map(train, jobs))
+    if args.no_train:
+        folders = [finished(t, a, s, args) for t, a, s, _ in jobs]
+    else:
+        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+            folders = list(pool.map(train, jobs))
+    if args.markdown:
+        markdown(tasks, algos, seeds, jobs, folders, args)
+        return
     print(f"{'task':<13} {'form':<4} {'algo':<7} {'returns (last 100 training episodes)':<40} "
           f"{'median':>8} {'published':>17} {'greedy':>8} {'steps':>9} {'eval steps':>10} "
           f"{'wall s':>7}")
     for t in tasks:
         for a in algos:
             got = [summarise(f, args) for (jt, ja, _, _), f in zip(jobs, folders)
-                   if jt == t and ja == a]
+                   if jt == t and ja == a and f]
+            if not got:
+                continue
             greedy = [g["greedy"] for g in got if g["greedy"] is not None]
             greedy_text = f"{statistics.median(greedy):8.1f}" if greedy else f"{'-':>8}"
             returns = [g["return"] for g in got]
-            pub = PUBLISHED.get(BASE.get(a, a), {}).get(t)
-            evo = PUBLISHED_EVO.get(a, {}).get(t)
-            pub_text = (f"{pub[0]:.0f} +- {pub[1]:.0f}" if pub else
-                        f"{evo:.0f} (CEM-RL)" if evo else "-")
+            pub_text = published(t, a).replace("±", "+-").replace(" (its learner's)", "")
             print(f"{t:<13} {args.form:<4} {a:<7} "
                   f"{' '.join(f'{r:8.1f}' for r in returns):<40} "
                   f"{statistics.median(returns):8.1f} {pub_text:>17} {greedy_text} "
                   f"{statistics.median(g['steps'] for g in got):9.0f} "
                   f"{statistics.median(g['eval_steps'] for g in got):10.0f} "
                   f"{statistics.median(g['wall'] for g in got):7.1f}")
-    print("published: CleanRL, gymnasium v4, 1M steps, mean +- std over 3 seeds (a Supe-RL "
-          "variant: its base learner's); (CEM-RL): CEM-RL's Table 2, gym v2, 1M steps counting "
-          "every population step, mean over 10 seeds; ours: the median over seeds at --steps, training steps "
-          "counted as published (evaluation steps beside); greedy: the median over seeds of the "
-          "final policy's mean return on --eval-episodes greedy episodes")
+    print("published: " + PUBLISHED_TEXT + "; ours: the median over seeds at --steps, "
+          "training steps counted as published (evaluation steps beside); greedy: the median "
+          "over seeds of the final policy's mean return on --eval-episodes greedy episodes")
+
+
+PUBLISHED_TEXT = ("CleanRL, gymnasium v4, 1M steps, mean +- std over 3 seeds (a Supe-RL variant: "
+                  "its base learner's); (CEM-RL): CEM-RL's Table 2, gym v2, 1M steps counting "
+                  "every population step, mean over 10 seeds")
+
+
+def published(task, algo):
+    pub = PUBLISHED.get(BASE.get(algo, algo), {}).get(task)
+    evo = PUBLISHED_EVO.get(algo, {}).get(task)
+    return (f"{pub[0]:.0f} ± {pub[1]:.0f}" + (" (its learner's)" if algo in BASE else "")
+            if pub else f"{evo:.0f} (CEM-RL)" if evo else "-")
+
+
+def markdown(tasks, algos, seeds, jobs, folders, args):
+    """The table as markdown: per seed the last-100 return / the greedy return ('-': a run
+    not finished), and the published figure."""
+    print("| task | algo | " + " | ".join(f"seed {s}" for s in seeds) + " | published at 1M |")
+    print("|---" * (len(seeds) + 3) + "|")
+    for t in tasks:
+        for a in algos:
+            cells = []
+            for (jt, ja, _, _), f in zip(jobs, folders):
+                if jt != t or ja != a:
+                    continue
+                if not f:
+                    cells.append("-")
+                    continue
+                g = summarise(f, args)
+                cells.append(f"{g['return']:.0f}" +
+                             (f" / {g['greedy']:.0f}" if g["greedy"] is not None else ""))
+            if any(c != "-" for c in cells):
+                print(f"| {t} | {a} | " + " | ".join(cells) + f" | {published(t, a)} |")
+
+
+def finished(task, algo, seed, args):
+    """The run's folder when it finished, else None."""
+    folder = run_folder(os.path.join(args.out, f"{task}-{args.form}", algo, f"seed{seed}"))
+    return folder if folder and os.path.exists(os.path.join(folder, "summary.json")) else None
 
 
 if __name__ == "__main__":
