@@ -18,8 +18,8 @@ void OffPolicyConfig::bind(Config& c, const std::string& s) {
   c.add(s + ".gamma", &gamma, "discount factor", 0.0, 1.0);
   c.add(s + ".tau", &tau, "Polyak rate of the target networks", 0.0, 1.0);
   c.add(s + ".learning_starts", &learning_starts,
-        "uniform random actions before, one training step per environment step after", 0,
-        2000000000);
+        "uniform random actions before, one training step per environment step after "
+        "(counting the steps a population strategy hands over)", 0, 2000000000);
   c.add(s + ".policy_frequency", &policy_frequency, "the actor trains every k training steps", 1,
         1000);
   c.add(s + ".hidden", &hidden, "width of the two ReLU hidden layers of actor and critics", 1,

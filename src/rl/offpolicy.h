@@ -17,10 +17,10 @@
 // when g > learning_starts (CleanRL's `global_step > learning_starts`), so the first update is
 // at step learning_starts + 1. Transitions a population strategy hands over (add_experience)
 // go into the same buffer without counting as steps, but they count towards the learning
-// start: with h of them, the random phase ends at g + h = learning_starts. ERL's learner plays
-// one episode per generation beside ten members' and its own steps alone would keep it
-// random for the whole run (its first 19 episodes on hopper came to 372 steps, under ERL's
-// 640); ERL's actor acts, with noise, from its first step.
+// start: with h of them, the random phase ends at g + h = learning_starts (Supe-RL's winners'
+// shared steps count too). ERL's learner plays one episode per generation beside ten members'
+// and its own steps alone would keep it random for the whole run (its first 19 episodes on
+// hopper came to 372 steps, under ERL's 640); ERL's actor acts, with noise, from its first step.
 //
 // time limits: a truncated step is stored with done = 0 and its true next state, so the
 // target bootstraps through the time limit; only a terminal state (a fall) stops it
