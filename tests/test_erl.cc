@@ -183,6 +183,9 @@ TEST_CASE("an ERL generation: the population's steps in replay, the learner's ac
   CHECK(g0.members.size() == 4u);
   CHECK(learner.replay().size() == own + steps);
   CHECK(learner.updates() == updates + steps);  // one training step per population step
+  // their time is the learner's, inside the generation's
+  CHECK(g0.learner_seconds > 0.0);
+  CHECK(g0.learner_seconds < g0.wall_seconds);
   CHECK(!g0.updated);
   CHECK(g0.row[4].name == "synced");
   CHECK(g0.row[4].value == 0.0);  // generation 0 of period 2: not yet
