@@ -4,6 +4,7 @@ each of its claims. A benchmark, not a test: the full run is days of CPU on 2 co
 
 Usage: scripts/reproduce.py [--seeds 10] [--quick] [--jobs 2] [--parts fig2,fig4,fig5,paper]
                             [--out runs/reproduce] [--plan-only] [--report-only] [--mpi K]
+                            [--estimate [--estimate-from DIR]]
                             [--episodes N] [--steps N]   (every run's budget: smoke tests)
        make reproduce                  (the same, with its defaults)
        SUPERL_BIN=path                 runs that binary instead of the repository's
@@ -194,7 +195,8 @@ def build_plan(parts, seeds, quick, episodes=None, steps=None, paper_scene=None)
                     if rid in seen:
                         continue
                     seen.add(rid)
-                    run = {"id": rid, "task": task.split("-")[0], "algo": algo, "seed": seed}
+                    run = {"id": rid, "task": task.split("-")[0], "algo": algo, "seed": seed,
+                           "part": part}
                     if task == "indoor-paper":
                         run["scene"] = paper_scene
                     if quick:
@@ -210,7 +212,8 @@ def build_plan(parts, seeds, quick, episodes=None, steps=None, paper_scene=None)
             slug = re.sub(r"[^a-z0-9.]+", "-", f"{algo} {label}".lower()).strip("-")
             for seed in range(1, seeds + 1):
                 run = {"id": f"indoor-ablation/{slug}/seed{seed}", "task": "indoor",
-                       "algo": algo, "seed": seed, "set": keys, "variant": f"{algo} {label}"}
+                       "algo": algo, "seed": seed, "set": keys, "variant": f"{algo} {label}",
+                       "part": part}
                 if quick:
                     run["episodes"] = QUICK_EPISODES["indoor"]
                 if episodes:
@@ -219,6 +222,100 @@ def build_plan(parts, seeds, quick, episodes=None, steps=None, paper_scene=None)
                     run["steps"] = steps
                 runs.append(run)
     return runs
+
+
+# the tasks' default budgets (superl train without --episodes / --steps), for the estimate
+DEFAULT_BUDGET = {"indoor": ("episodes", 2000), "aquatic": ("episodes", 1500)}
+LOCOMOTION_STEPS = 1000000
+
+
+def budget(run):
+    """(unit, amount) of a planned run's budget: its --steps, --episodes, or its task's default."""
+    if "steps" in run:
+        return "steps", run["steps"]
+    if "episodes" in run:
+        return "episodes", run["episodes"]
+    return DEFAULT_BUDGET.get(run["task"], ("steps", LOCOMOTION_STEPS))
+
+
+def reference_cost(folder, planned=None):
+    """{unit: CPU seconds per unit} of a finished run: per unit of its planned budget (unit,
+    amount) when it has one (a standalone strategy's run ends with the generation that passes
+    it), else per episode and per training step it ran; None for a run that resumed (its CPU
+    time is since the resume) or has no CPU time."""
+    with open(os.path.join(folder, "summary.json")) as f:
+        s = json.load(f)
+    t = s.get("time", {})
+    if t.get("since_episode", 0) or not t.get("cpu_seconds") or not s.get("episodes"):
+        return None
+    if planned:
+        return {planned[0]: t["cpu_seconds"] / planned[1]}
+    return {"episodes": t["cpu_seconds"] / s["episodes"],
+            "steps": t["cpu_seconds"] / max(1, s["env_steps"])}
+
+
+def estimate(out, runs, jobs, more=()):
+    """The sweep's cost, per part, from the CPU seconds of finished runs: those in OUT, keyed by
+    their setting and algorithm (an ablation's by its variant), and every run folder under the
+    folders `more` (scripts/locomotion_scores.py's, another reproduction's), keyed by their task
+    and algorithm. A run left costs the median reference's CPU seconds per unit of its budget
+    (episode or step) times that budget; the reference is its own setting's, else (an ablation
+    variant) its base algorithm's on indoor, else its task's (the paper's setting from indoor's
+    runs: marked). (Lines to print, CPU seconds left per part.)"""
+    refs = {}
+    for r in runs:
+        folder = sweep.finished(os.path.join(out, "runs"), r)
+        cost = reference_cost(folder, budget(r)) if folder else None
+        if cost:
+            refs.setdefault((r["id"].split("/")[0], r.get("variant", r["algo"])), []).append(cost)
+    for top in more:
+        for dirpath, _, files in os.walk(top):
+            if "summary.json" in files:
+                with open(os.path.join(dirpath, "summary.json")) as f:
+                    s = json.load(f)
+                cost = reference_cost(dirpath)
+                if cost and "task" in s and "algo" in s:
+                    refs.setdefault((s["task"], s["algo"]), []).append(cost)
+    finished_ids = {r["id"] for r in runs if sweep.finished(os.path.join(out, "runs"), r)}
+    lines, total, parts, seconds = [], 0.0, [], {}
+    for r in runs:
+        if r["part"] not in parts:
+            parts.append(r["part"])
+    for part in parts:
+        mine = [r for r in runs if r["part"] == part]
+        left = [r for r in mine if r["id"] not in finished_ids]
+        cpu, unknown, borrowed = 0.0, set(), set()
+        for r in left:
+            unit, amount = budget(r)
+            group = r["id"].split("/")[0]
+            name = f"{group}/{r.get('variant', r['algo'])}"
+            ref = refs.get((group, r.get("variant", r["algo"])))
+            if not ref and group.endswith("-ablation"):
+                ref = refs.get(("indoor", r["algo"]))
+            if not ref and group != r["task"]:
+                ref = refs.get((r["task"], r["algo"]))
+                if ref:
+                    borrowed.add(name)
+            if not ref:
+                unknown.add(name)
+                continue
+            per = sorted(c[unit] for c in ref if unit in c)
+            if not per:
+                unknown.add(name)
+                continue
+            cpu += per[len(per) // 2] * amount
+        total += cpu
+        seconds[part] = cpu
+        text = (f"{part}: {len(mine)} runs, {len(mine) - len(left)} finished, {len(left)} left: "
+                f"{cpu / 3600:.1f} CPU hours, {cpu / 3600 / jobs:.1f} h of wall at --jobs {jobs}")
+        if borrowed:
+            text += f"; from their task's runs: {', '.join(sorted(borrowed))}"
+        if unknown:
+            text += f"; not estimated (no finished run of): {', '.join(sorted(unknown))}"
+        lines.append(text)
+    lines.append(f"all: {total / 3600:.1f} CPU hours left, {total / 3600 / jobs:.1f} h of wall at "
+                 f"--jobs {jobs} (runs of one thread; on this machine's CPU)")
+    return lines, seconds
 
 
 def metrics(folder):
@@ -729,6 +826,11 @@ def main():
     p.add_argument("--episodes", type=int, help="every run's episode budget (a smoke test)")
     p.add_argument("--steps", type=int, help="every run's step budget (a smoke test)")
     p.add_argument("--plan-only", action="store_true", help="write the plan and stop")
+    p.add_argument("--estimate", action="store_true",
+                   help="write the plan, print its cost per part from the runs finished in "
+                        "--out (and under --estimate-from), and stop")
+    p.add_argument("--estimate-from", action="append", default=[], metavar="DIR",
+                   help="with --estimate: more finished runs to measure the cost on")
     p.add_argument("--report-only", action="store_true", help="report on the runs there")
     p.add_argument("--mpi", type=int, metavar="K",
                    help="run the plan with mpirun -np K superl sweep (K - 1 ranks train)")
@@ -755,6 +857,9 @@ def main():
     planned = [{k: v for k, v in r.items() if k in sweep.KEYS} for r in runs]
     sweep.write_plan(plan, os.path.join(out, "runs"), planned)
     print(f"reproduce: {len(runs)} runs, plan {plan}", file=sys.stderr)
+    if args.estimate:
+        print("\n".join(estimate(out, runs, args.jobs, args.estimate_from)[0]))
+        return
     if args.plan_only:
         return
     failed = {}

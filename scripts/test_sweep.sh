@@ -103,6 +103,24 @@ grep -q "^indoor-sgrainbow-safer-theta-i0,.*,\(holds\|does not hold\|not shown\)
   repro/report/claims.csv || fail "claims.csv lacks a judged Table 2 claim"
 grep -q "^Command: \`scripts/reproduce.py --parts fig2 --seeds 1 --episodes 12\`. This call ran its sweep in [0-9.]* minutes.*Measured on .* cores (9 runs)" \
   repro/report/report.md || fail "report.md lacks its provenance"
+# the cost of a larger sweep, measured on the runs there: 2 seeds, of which seed 1 ran
+$py "$here/reproduce.py" --parts fig2 --seeds 2 --episodes 12 --estimate --out repro > est.out \
+  2> /dev/null || fail "reproduce --estimate"
+grep -q "^fig2: 18 runs, 9 finished, 9 left: [0-9.]* CPU hours, [0-9.]* h of wall at --jobs 2$" \
+  est.out || fail "estimate: $(cat est.out)"
+grep -q "^all: " est.out || fail "estimate: no total"
+HERE="$here" REPRO="$PWD/repro" $py - <<'EOF5' || fail "estimate: not the finished runs' CPU time"
+import glob, json, os, sys
+sys.path.insert(0, os.environ["HERE"])
+import reproduce
+out = os.environ["REPRO"]
+runs = reproduce.build_plan(["fig2"], 2, False, episodes=12)
+# seed 2 of each algorithm costs what seed 1 did: the same budget, one reference each
+_, left = reproduce.estimate(out, runs, 2)
+cpu = sum(json.load(open(f))["time"]["cpu_seconds"]
+          for f in glob.glob(os.path.join(out, "runs", "*", "*", "seed1", "*", "summary.json")))
+assert abs(left["fig2"] - cpu) < 1e-6 * cpu, (left, cpu)
+EOF5
 # the README's claims block generated from the report, the rest of the README as it was
 printf 'top\n<!-- reproduce:claims begin -->\nold\n<!-- reproduce:claims end -->\nbottom\n' > readme.md
 $py "$here/readme_results.py" repro --readme readme.md > /dev/null || fail "readme_results"
