@@ -827,8 +827,8 @@ def main():
     p.add_argument("--steps", type=int, help="every run's step budget (a smoke test)")
     p.add_argument("--plan-only", action="store_true", help="write the plan and stop")
     p.add_argument("--estimate", action="store_true",
-                   help="write the plan, print its cost per part from the runs finished in "
-                        "--out (and under --estimate-from), and stop")
+                   help="print the plan's cost per part from the runs finished in --out (and "
+                        "under --estimate-from), and stop (the plan file is left as it is)")
     p.add_argument("--estimate-from", action="append", default=[], metavar="DIR",
                    help="with --estimate: more finished runs to measure the cost on")
     p.add_argument("--report-only", action="store_true", help="report on the runs there")
@@ -855,11 +855,11 @@ def main():
     plan = os.path.join(out, "plan.toml")
     # the plan's runs: their keys only (an ablation's variant label is the report's)
     planned = [{k: v for k, v in r.items() if k in sweep.KEYS} for r in runs]
-    sweep.write_plan(plan, os.path.join(out, "runs"), planned)
-    print(f"reproduce: {len(runs)} runs, plan {plan}", file=sys.stderr)
-    if args.estimate:
+    if args.estimate:  # the plan file stays the one the sweep there ran
         print("\n".join(estimate(out, runs, args.jobs, args.estimate_from)[0]))
         return
+    sweep.write_plan(plan, os.path.join(out, "runs"), planned)
+    print(f"reproduce: {len(runs)} runs, plan {plan}", file=sys.stderr)
     if args.plan_only:
         return
     failed = {}

@@ -104,8 +104,10 @@ grep -q "^indoor-sgrainbow-safer-theta-i0,.*,\(holds\|does not hold\|not shown\)
 grep -q "^Command: \`scripts/reproduce.py --parts fig2 --seeds 1 --episodes 12\`. This call ran its sweep in [0-9.]* minutes.*Measured on .* cores (9 runs)" \
   repro/report/report.md || fail "report.md lacks its provenance"
 # the cost of a larger sweep, measured on the runs there: 2 seeds, of which seed 1 ran
+cp repro/plan.toml plan.before
 $py "$here/reproduce.py" --parts fig2 --seeds 2 --episodes 12 --estimate --out repro > est.out \
   2> /dev/null || fail "reproduce --estimate"
+cmp -s repro/plan.toml plan.before || fail "--estimate wrote the plan"
 grep -q "^fig2: 18 runs, 9 finished, 9 left: [0-9.]* CPU hours, [0-9.]* h of wall at --jobs 2$" \
   est.out || fail "estimate: $(cat est.out)"
 grep -q "^all: " est.out || fail "estimate: no total"
