@@ -1,9 +1,10 @@
 #!/usr/bin/python3
 """The Supe-RL paper's evaluation in one command: its runs, their statistics and a verdict on
-each of its claims. A benchmark, not a test: the full run is days of CPU on 2 cores.
+each of its claims. A benchmark, not a test: the full run is a day or more of CPU on 2 cores
+(--estimate prints its cost from the runs finished so far).
 
-Usage: scripts/reproduce.py [--seeds 10] [--quick] [--jobs 2] [--parts fig2,fig4,fig5,paper]
-                            [--out runs/reproduce] [--plan-only] [--report-only] [--mpi K]
+Usage: scripts/reproduce.py [--seeds 10] [--quick] [--jobs 2]
+                            [--parts fig2,fig4,fig5,paper,ablation] [--out runs/reproduce] [--plan-only] [--report-only] [--mpi K]
                             [--estimate [--estimate-from DIR]]
                             [--episodes N] [--steps N]   (every run's budget: smoke tests)
        make reproduce                  (the same, with its defaults)
