@@ -30,7 +30,7 @@ import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 
-from sweep import run_folder
+from sweep import finished_in, run_folder
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # the binary: $SUPERL_BIN (a copy that a rebuild during a long sweep leaves alone), else the
@@ -62,10 +62,15 @@ BASE = {"gppo": "ppo", "gtd3": "td3", "gddpg": "ddpg", "gsac": "sac"}
 V4_SCENES = {"hopper": "hopper_v4.xml", "walker2d": "walker2d_v4.xml"}
 
 
+def parent_of(task, algo, seed, args):
+    """The folder a run's own folder goes in."""
+    return os.path.join(args.out, f"{task}-{args.form}", algo, f"seed{seed}")
+
+
 def train(job):
     task, algo, seed, args = job
-    parent = os.path.join(args.out, f"{task}-{args.form}", algo, f"seed{seed}")
-    folder = finished(task, algo, seed, args)
+    parent = parent_of(task, algo, seed, args)
+    folder = finished_in(parent)
     if folder:
         return folder
     folder = run_folder(parent)
@@ -142,7 +147,7 @@ def main():
                        stdout=subprocess.DEVNULL)
     jobs = [(t, a, s, args) for t in tasks for a in algos for s in seeds]
     if args.no_train:
-        folders = [finished(t, a, s, args) for t, a, s, _ in jobs]
+        folders = [finished_in(parent_of(t, a, s, args)) for t, a, s, _ in jobs]
     else:
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
             folders = list(pool.map(train, jobs))
@@ -205,11 +210,6 @@ def markdown(tasks, algos, seeds, jobs, folders, args):
             if any(c != "-" for c in cells):
                 print(f"| {t} | {a} | " + " | ".join(cells) + f" | {published(t, a)} |")
 
-
-def finished(task, algo, seed, args):
-    """The run's folder when it finished, else None."""
-    folder = run_folder(os.path.join(args.out, f"{task}-{args.form}", algo, f"seed{seed}"))
-    return folder if folder and os.path.exists(os.path.join(folder, "summary.json")) else None
 
 
 if __name__ == "__main__":

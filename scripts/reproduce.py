@@ -127,6 +127,12 @@ TABLE2 = {"indoor": ["rainbow", "sgrainbow"], "aquatic": ["ppo", "erl-ppo", "gpp
 TABLE2_SAMPLES = 100000
 
 
+def middle(values):
+    """The upper middle of `values` once sorted (the median of an odd count)."""
+    v = sorted(values)
+    return v[len(v) // 2]
+
+
 def is_violation(metric):
     return metric.startswith("violation:")
 
@@ -264,8 +270,9 @@ def estimate(out, runs, jobs, more=()):
     variant) its base algorithm's on indoor, else its task's (the paper's setting from indoor's
     runs: marked). (Lines to print, CPU seconds left per part.)"""
     refs = {}
+    folders = {r["id"]: sweep.finished(os.path.join(out, "runs"), r) for r in runs}
     for r in runs:
-        folder = sweep.finished(os.path.join(out, "runs"), r)
+        folder = folders[r["id"]]
         cost = reference_cost(folder, budget(r)) if folder else None
         if cost:
             refs.setdefault((r["id"].split("/")[0], r.get("variant", r["algo"])), []).append(cost)
@@ -277,14 +284,10 @@ def estimate(out, runs, jobs, more=()):
                 cost = reference_cost(dirpath)
                 if cost and "task" in s and "algo" in s:
                     refs.setdefault((s["task"], s["algo"]), []).append(cost)
-    finished_ids = {r["id"] for r in runs if sweep.finished(os.path.join(out, "runs"), r)}
-    lines, total, parts, seconds = [], 0.0, [], {}
-    for r in runs:
-        if r["part"] not in parts:
-            parts.append(r["part"])
-    for part in parts:
+    lines, total, seconds = [], 0.0, {}
+    for part in dict.fromkeys(r["part"] for r in runs):
         mine = [r for r in runs if r["part"] == part]
-        left = [r for r in mine if r["id"] not in finished_ids]
+        left = [r for r in mine if not folders[r["id"]]]
         cpu, unknown, borrowed = 0.0, set(), set()
         for r in left:
             unit, amount = budget(r)
@@ -300,11 +303,11 @@ def estimate(out, runs, jobs, more=()):
             if not ref:
                 unknown.add(name)
                 continue
-            per = sorted(c[unit] for c in ref if unit in c)
+            per = [c[unit] for c in ref if unit in c]
             if not per:
                 unknown.add(name)
                 continue
-            cpu += per[len(per) // 2] * amount
+            cpu += middle(per) * amount
         total += cpu
         seconds[part] = cpu
         text = (f"{part}: {len(mine)} runs, {len(mine) - len(left)} finished, {len(left)} left: "
@@ -502,9 +505,9 @@ def appendix_e(groups):
             for variant, base in SUPE_RL.items():
                 if base != a or variant not in by or worst["seed"] not in by[variant]:
                     continue
-                mine = sorted(r["final_success"] for r in by[variant].values())
+                mine = [r["final_success"] for r in by[variant].values()]
                 rescued.append(f"{variant} {by[variant][worst['seed']]['final_success']:.2f} "
-                               f"({mine[len(mine) // 2]:.2f})")
+                               f"({middle(mine):.2f})")
             lines.append(f"| {a} | {worst['seed']} | {worst['final_success']:.2f} | "
                          f"{fmt_ci(*rlstats.bootstrap_ci(others))} | "
                          f"{', '.join(rescued) or '-'} |")
@@ -534,12 +537,11 @@ def appendix_c(groups):
              if base is not rs else "-")
         eps = [r["episodes_to_threshold"] for r in rs]
         me = rlstats.median_time(eps)
-        walls = sorted(r["wall_seconds"] for r in rs)
-        shares = sorted(r["genetic_seconds"] / r["wall_seconds"] for r in rs if r["wall_seconds"])
-        share = f"{shares[len(shares) // 2]:.2f}" if shares else "-"
+        shares = [r["genetic_seconds"] / r["wall_seconds"] for r in rs if r["wall_seconds"]]
+        share = f"{middle(shares):.2f}" if shares else "-"
         return (f"| {label} | {len(rs)} | {fmt_ci(*rlstats.bootstrap_ci(succ))} | {p} | "
                 f"{sum(e is not None for e in eps)} of {len(rs)} | "
-                f"{'never' if me is None else f'{me:.0f}'} | {walls[len(walls) // 2]:.0f} | "
+                f"{'never' if me is None else f'{me:.0f}'} | {middle(r['wall_seconds'] for r in rs):.0f} | "
                 f"{share} |")
 
     for algo in sorted(ABLATION_DEFAULT):
@@ -549,8 +551,7 @@ def appendix_c(groups):
         for a, label, _ in ABLATION:
             rs = variants.get(f"{a} {label}")
             if a == algo and rs:
-                lines.append(row(f"{a} {label}", rs, base) if base else
-                             row(f"{a} {label}", rs, rs))
+                lines.append(row(f"{a} {label}", rs, base or rs))
     lines.append("")
     return lines
 
@@ -783,9 +784,8 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
                 for r, t in series:
                     for trials, wins in t:
                         w.writerow([task, algo, r["seed"], trials, wins])
-                tr = sorted(t[-1][0] for _, t in series)
-                wi = sorted(t[-1][1] for _, t in series)
-                mt, mw = tr[len(tr) // 2], wi[len(wi) // 2]
+                mt = middle(t[-1][0] for _, t in series)
+                mw = middle(t[-1][1] for _, t in series)
                 share = f"{mw / mt:.2f}" if mt else "-"
                 lines.append(f"| {task} | {algo} | {len(series)} | {mt} | {mw} | {share} |")
     lines.append("")

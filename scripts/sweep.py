@@ -120,9 +120,15 @@ def run_folder(parent):
     return os.path.join(parent, runs[-1]) if runs else None
 
 
-def finished(out, run):
-    folder = run_folder(os.path.join(out, run["id"]))
+def finished_in(parent):
+    """The run folder inside `parent` when that run finished (it holds summary.json), else
+    None."""
+    folder = run_folder(parent)
     return folder if folder and os.path.exists(os.path.join(folder, "summary.json")) else None
+
+
+def finished(out, run):
+    return finished_in(os.path.join(out, run["id"]))
 
 
 def command(bin_path, out, run):
