@@ -4,7 +4,8 @@ each of its claims. A benchmark, not a test: the full run is a day or more of CP
 (--estimate prints its cost from the runs finished so far).
 
 Usage: scripts/reproduce.py [--seeds 10] [--quick] [--jobs 2]
-                            [--parts fig2,fig4,fig5,paper,ablation] [--out runs/reproduce] [--plan-only] [--report-only] [--mpi K]
+                            [--parts fig2,fig4,fig5,paper,ablation] [--out runs/reproduce]
+                            [--plan-only] [--report-only] [--mpi K]
                             [--estimate [--estimate-from DIR]]
                             [--episodes N] [--steps N]   (every run's budget: smoke tests)
        make reproduce                  (the same, with its defaults)
@@ -541,7 +542,8 @@ def appendix_c(groups):
         share = f"{middle(shares):.2f}" if shares else "-"
         return (f"| {label} | {len(rs)} | {fmt_ci(*rlstats.bootstrap_ci(succ))} | {p} | "
                 f"{sum(e is not None for e in eps)} of {len(rs)} | "
-                f"{'never' if me is None else f'{me:.0f}'} | {middle(r['wall_seconds'] for r in rs):.0f} | "
+                f"{'never' if me is None else f'{me:.0f}'} | "
+                f"{middle(r['wall_seconds'] for r in rs):.0f} | "
                 f"{share} |")
 
     for algo in sorted(ABLATION_DEFAULT):
