@@ -91,7 +91,7 @@ run: deps
 bench: superl
 	./superl bench
 
-# the paper's whole evaluation and its report (scripts/reproduce.py: days of CPU on 2 cores;
+# the paper's whole evaluation and its report (scripts/reproduce.py: hours on 2 cores;
 # REPRODUCE_ARGS=--quick for a first look, --jobs J, --seeds N)
 reproduce: deps
 	@$(MAKE) --no-print-directory superl

@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The Supe-RL paper's evaluation in one command: its runs, their statistics and a verdict on
-each of its claims. A benchmark, not a test: the full run is a day or more of CPU on 2 cores
-(--estimate prints its cost from the runs finished so far).
+each of its claims. A benchmark, not a test: the full run is some 10 CPU hours, plus Table 2's
+verifications (--estimate prints its cost from the runs finished so far).
 
 Usage: scripts/reproduce.py [--seeds 10] [--quick] [--jobs 2]
                             [--parts fig2,fig4,fig5,paper,ablation] [--out runs/reproduce]
@@ -14,7 +14,8 @@ Usage: scripts/reproduce.py [--seeds 10] [--quick] [--jobs 2]
 The runs (task, algo, seed; each task's default budget, the paper's: indoor 2000 episodes,
 aquatic 1500, locomotion 1M steps):
   fig2  indoor: rainbow, ga, erl-rainbow, grainbow, sgrainbow; aquatic: ga, ppo, erl-ppo, gppo
-  fig4  reacher, half_cheetah, hopper, ant: gppo, ppo, erl-ppo
+  fig4  reacher, half_cheetah, hopper, ant: gppo, ppo, erl-ppo, on budgets that count every
+        environment step, the population's too (run.budget=all: ERL's data collection)
   fig5  aquatic: cem-td3, gppo, pderl-ppo; indoor: pderl-rainbow (against fig2's runs)
   paper indoor on the paper's own setting (OUT/paper/indoor_paper.xml: model/indoor.xml with
         the LDS-01's 3.5 m laser range and 10 Hz control; the indoor property files rescaled to
@@ -22,9 +23,10 @@ aquatic 1500, locomotion 1M steps):
   ablation  appendix C on indoor: sgrainbow with one genetic key moved at a time (GE 5, 20;
         N 5, 20; 5 evaluation episodes; mut_p 0.1, 0.75; tau' 0.15, 0.6; trans_p 0, 0.3) and
         grainbow with Adam, beside fig2's default runs (ABLATION)
---quick: 3 seeds of the navigation parts (fig2, fig5, paper) on budgets of 1200 indoor and
-1000 aquatic episodes, for a first look. A run shared by two figures runs once. Each claim is
-judged on every setting of its task that ran.
+--quick: 3 seeds of Figure 2's comparisons on both indoor settings (fig2, paper) on budgets of
+1200 indoor and 1000 aquatic episodes, for a first look (fig5's PDERL and CEM-TD3 runs would
+double its time: --quick --parts fig2,fig5,paper takes them too). A run shared by two figures
+runs once. Each claim is judged on every setting of its task that ran.
 
 The plan goes to OUT/plan.toml in scripts/sweep.py's format (`scripts/sweep.py OUT/plan.toml`
 runs the same runs, and so does `mpirun -np K ./superl sweep OUT/plan.toml`, which --mpi K
@@ -86,6 +88,11 @@ PARTS = {
     # the paper's own indoor setting beside our tuned one (paper_setting())
     "paper": [("indoor-paper", ["rainbow", "grainbow", "sgrainbow"])],
 }
+# Figure 4 follows ERL's data collection (the paper, Section 4.2: "the same specifics for data
+# collection detailed in Khadka & Tumer"): its budget counts every environment step, the
+# population's and the genetic evaluation's too, so that gppo and erl-ppo are compared with
+# ppo, and with ERL's published curves, on the same number of samples
+FIG4_SET = ["run.budget=all"]
 # appendix C: SGRainbow on indoor with one of its genetic keys moved from the default at a time
 # (the paper's Figure 7B tau' in {0.15, 0.3, 0.6} and 7C trans_p, and GE, N, mut_p and the
 # evaluation episodes, where Supe-RL's cost goes), and GRainbow with Adam beside GRainbow-SGD
@@ -109,7 +116,11 @@ ABLATION_DEFAULT = {"sgrainbow": "GE 10, N 10, 10 evaluation episodes, mut_p 0.7
                                  "success, tau' 0.3, trans_p 0.1",
                     "grainbow": "SGD, lr 0.1 to 0.001 by success, tau' 0.1"}
 PARTS["ablation"] = [("indoor", sorted(ABLATION_DEFAULT))]
-NAVIGATION = ("fig2", "fig5", "paper")
+# --quick's parts: Figure 2 on both indoor settings. Figure 5's PDERL and CEM-TD3 runs are
+# about 60% of the navigation parts' CPU time at the quick budgets (PDERL's distillation
+# crossover trains every child by behaviour cloning, CEM-TD3 takes TD3 steps for half its
+# population), and with them a quick reproduction took 44 minutes of sweep on 2 cores
+QUICK_PARTS = ("fig2", "paper")
 # the paper's indoor setting as far as the paper and the TurtleBot3 give it: the LDS-01's
 # 3.5 m range and a 10 Hz control rate (episodes of the same 50 s: 500 steps). Our defaults
 # (model/indoor.xml) clip the laser at 1 m and act at 5 Hz
@@ -126,6 +137,11 @@ TABLE1_MIN_SUCCESS = 0.5
 # for the counting bound
 TABLE2 = {"indoor": ["rainbow", "sgrainbow"], "aquatic": ["ppo", "erl-ppo", "gppo"]}
 TABLE2_SAMPLES = 100000
+# --quick verifies the indoor policies (bab) to depth 10, not the verifier's 12: on the paper's
+# setting a policy's three properties took 4-10 minutes at 12, where bab runs out of its budget
+# on many deep boxes; each level less halves the deepest boxes, at a wider counting bound
+TABLE2_QUICK_DEPTH = {"indoor": 10}
+TABLE2_DEPTH = {"indoor": 12}
 
 
 def middle(values):
@@ -207,6 +223,8 @@ def build_plan(parts, seeds, quick, episodes=None, steps=None, paper_scene=None)
                            "part": part}
                     if task == "indoor-paper":
                         run["scene"] = paper_scene
+                    if part == "fig4":
+                        run["set"] = list(FIG4_SET)
                     if quick:
                         run["episodes"] = QUICK_EPISODES[task]
                     if episodes:
@@ -238,19 +256,24 @@ LOCOMOTION_STEPS = 1000000
 
 
 def budget(run):
-    """(unit, amount) of a planned run's budget: its --steps, --episodes, or its task's default."""
+    """(unit, amount) of a planned run's budget: its --steps, --episodes, or its task's default;
+    steps that count the evaluations' too (run.budget=all) are the unit "all_steps"."""
     if "steps" in run:
-        return "steps", run["steps"]
-    if "episodes" in run:
-        return "episodes", run["episodes"]
-    return DEFAULT_BUDGET.get(run["task"], ("steps", LOCOMOTION_STEPS))
+        unit, amount = "steps", run["steps"]
+    elif "episodes" in run:
+        unit, amount = "episodes", run["episodes"]
+    else:
+        unit, amount = DEFAULT_BUDGET.get(run["task"], ("steps", LOCOMOTION_STEPS))
+    if unit == "steps" and "run.budget=all" in run.get("set", []):
+        unit = "all_steps"
+    return unit, amount
 
 
 def reference_cost(folder, planned=None):
     """{unit: CPU seconds per unit} of a finished run: per unit of its planned budget (unit,
     amount) when it has one (a standalone strategy's run ends with the generation that passes
-    it), else per episode and per training step it ran; None for a run that resumed (its CPU
-    time is since the resume) or has no CPU time."""
+    it), else per episode, per training step and per step of any kind ("all_steps") it ran;
+    None for a run that resumed (its CPU time is since the resume) or has no CPU time."""
     with open(os.path.join(folder, "summary.json")) as f:
         s = json.load(f)
     t = s.get("time", {})
@@ -259,7 +282,8 @@ def reference_cost(folder, planned=None):
     if planned:
         return {planned[0]: t["cpu_seconds"] / planned[1]}
     return {"episodes": t["cpu_seconds"] / s["episodes"],
-            "steps": t["cpu_seconds"] / max(1, s["env_steps"])}
+            "steps": t["cpu_seconds"] / max(1, s["env_steps"]),
+            "all_steps": t["cpu_seconds"] / max(1, s["env_steps"] + s.get("eval_env_steps", 0))}
 
 
 def estimate(out, runs, jobs, more=()):
@@ -558,12 +582,13 @@ def appendix_c(groups):
     return lines
 
 
-def table2(out, rdir, groups, jobs):
+def table2(out, rdir, groups, jobs, depths=None):
     """The paper's Table 2: `superl verify` (its default method: bab for the Rainbow family,
     symbolic for PPO's tanh networks) of every final policy of TABLE2's algorithms, on every
     setting of their task (the paper's indoor setting with its rescaled property files). Each
     run's counting-bound midpoint per property becomes its metric violation:NAME for the
-    claims. Markdown lines."""
+    claims. `depths`: {task: the verifier's --depth} where it is not its default (a run
+    verified at another depth is verified again). Markdown lines."""
     bin_path = sweep.binary()
     vdir = os.path.join(rdir, "table2")
     os.makedirs(vdir, exist_ok=True)
@@ -575,10 +600,17 @@ def table2(out, rdir, groups, jobs):
                 path = os.path.join(vdir, r["id"].replace("/", "_") + ".json")
                 runs.append((group, algo, r, path))
                 summary = os.path.join(r["folder"], "summary.json")
+                depth = (depths or {}).get(task)
                 if not os.path.exists(path) or (os.path.exists(summary) and
                                                 os.path.getmtime(path) < os.path.getmtime(summary)):
+                    stale = True
+                else:
+                    with open(path) as f:
+                        stale = depth is not None and json.load(f).get("depth") != depth
+                if stale:
                     extra = (["--properties-dir", os.path.join(out, "paper", "properties")]
                              if group == "indoor-paper" else [])
+                    extra += ["--depth", str(depth)] if depth is not None else []
                     todo.append((r["folder"], path, extra))
 
     def one(job):
@@ -608,7 +640,9 @@ def table2(out, rdir, groups, jobs):
              "bound's midpoint, the violation rate at 99% confidence from the proved volumes "
              "and the sampled share of the open boxes (IQM over runs [95% bootstrap interval]); "
              "s/v/u: runs proved safe / with a checked counterexample / undecided; the "
-             "violated volume lies in [violated, violated + mixed + undecided].", "",
+             "violated volume lies in [violated, violated + mixed + undecided]." +
+             "".join(f" The {t} policies are verified to depth {d}."
+                     for t, d in sorted((depths or {}).items())), "",
              "| setting | algo | property | method | runs | s/v/u | violation % | violated % | "
              "mixed % | undecided % | time (s) | memory (MB) | paper violation % / s / MB |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -712,7 +746,8 @@ def provenance(rows, command, sweep_seconds):
     return [" ".join(lines), ""]
 
 
-def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep_seconds=None):
+def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep_seconds=None,
+           quick=False):
     rdir = os.path.join(out, "report")
     os.makedirs(rdir, exist_ok=True)
     rows = []
@@ -793,7 +828,7 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
     lines.append("")
 
     lines += table1(rdir, groups, jobs)
-    lines += table2(out, rdir, groups, jobs)
+    lines += table2(out, rdir, groups, jobs, TABLE2_QUICK_DEPTH if quick else TABLE2_DEPTH)
     lines += appendix_c(groups)
     lines += appendix_e({g: a for g, a in groups.items() if not g.endswith("-ablation")})
 
@@ -820,12 +855,14 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(description=" ".join(__doc__.split("\n\n")[0].split()))
     p.add_argument("--seeds", type=int, help="seeds 1..N (default 10, 3 with --quick)")
-    p.add_argument("--quick", action="store_true")
-    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--quick", action="store_true",
+                   help="3 seeds of fig2 and paper on shorter budgets: a first look")
+    p.add_argument("--jobs", type=int, default=2, help="runs at a time (default 2)")
     p.add_argument("--parts", help="comma-separated of " + ", ".join(PARTS))
-    p.add_argument("--out", default=os.path.join(ROOT, "runs", "reproduce"))
+    p.add_argument("--out", default=os.path.join(ROOT, "runs", "reproduce"),
+                   help="the reproduction's folder (default runs/reproduce)")
     p.add_argument("--episodes", type=int, help="every run's episode budget (a smoke test)")
     p.add_argument("--steps", type=int, help="every run's step budget (a smoke test)")
     p.add_argument("--plan-only", action="store_true", help="write the plan and stop")
@@ -847,7 +884,7 @@ def main():
             p.error(f"--{flag} must be at least 1")
     if args.jobs < 1:
         p.error("--jobs must be at least 1")
-    parts = args.parts.split(",") if args.parts else list(NAVIGATION if args.quick else PARTS)
+    parts = args.parts.split(",") if args.parts else list(QUICK_PARTS if args.quick else PARTS)
     for part in parts:
         if part not in PARTS:
             p.error(f"--parts: unknown part '{part}' (known: {', '.join(PARTS)})")
@@ -890,7 +927,7 @@ def main():
         elif not a.startswith("--out="):
             shown.append(a)
     command = " ".join(["scripts/reproduce.py"] + shown)
-    print(f"report: {report(out, runs, args.seeds, args.jobs, command, seconds)}")
+    print(f"report: {report(out, runs, args.seeds, args.jobs, command, seconds, args.quick)}")
     if failed:
         sys.exit(1)
 
