@@ -119,7 +119,7 @@ PARTS["ablation"] = [("indoor", sorted(ABLATION_DEFAULT))]
 # --quick's parts: Figure 2 on both indoor settings. Figure 5's PDERL and CEM-TD3 runs are
 # about 60% of the navigation parts' CPU time at the quick budgets (PDERL's distillation
 # crossover trains every child by behaviour cloning, CEM-TD3 takes TD3 steps for half its
-# population), and with them a quick reproduction took 44 minutes of sweep on 2 cores
+# population), and with them a quick reproduction took 62 minutes on 2 cores (44 the sweep)
 QUICK_PARTS = ("fig2", "paper")
 # the paper's indoor setting as far as the paper and the TurtleBot3 give it: the LDS-01's
 # 3.5 m range and a 10 Hz control rate (episodes of the same 50 s: 500 steps). Our defaults
@@ -587,8 +587,8 @@ def table2(out, rdir, groups, jobs, depths=None):
     symbolic for PPO's tanh networks) of every final policy of TABLE2's algorithms, on every
     setting of their task (the paper's indoor setting with its rescaled property files). Each
     run's counting-bound midpoint per property becomes its metric violation:NAME for the
-    claims. `depths`: {task: the verifier's --depth} where it is not its default (a run
-    verified at another depth is verified again). Markdown lines."""
+    claims. `depths`: {task: the verifier's --depth} (a run verified at another depth is
+    verified again). Markdown lines."""
     bin_path = sweep.binary()
     vdir = os.path.join(rdir, "table2")
     os.makedirs(vdir, exist_ok=True)
