@@ -52,10 +52,10 @@ The report, OUT/report/:
                half of them or more on the episodes all of them win: steps, seconds, dense
                reward
   table2/      Table 2: `superl verify --all` of each final policy of rainbow and sgrainbow
-               (indoor, on each indoor setting with its property files), ppo, erl-ppo and gppo
-               (aquatic), one verify JSON per run; the report gives the verdicts, the counting
-               bound's midpoint (the claims' violation metric), the proved, mixed and undecided
-               shares, time and memory, beside the paper's Table 2 (data/paper/table2.toml)
+               (indoor, on each indoor setting with its property files, to depth 10), ppo,
+               erl-ppo and gppo (aquatic), one verify JSON per run; the report gives the
+               verdicts, the counting bound's midpoint (the claims' violation metric), the
+               proved, mixed and undecided shares, time and memory, beside the paper's Table 2 (data/paper/table2.toml)
   figure3.csv  Figure 3: per run, cumulative genetic evaluations (Supe-RL) or injections of the
                learner's actor (ERL, PDERL) against the successful ones
   curves-TASK.png  success and reward against episodes and wall time (scripts/plot_curves.py)
@@ -137,11 +137,12 @@ TABLE1_MIN_SUCCESS = 0.5
 # for the counting bound
 TABLE2 = {"indoor": ["rainbow", "sgrainbow"], "aquatic": ["ppo", "erl-ppo", "gppo"]}
 TABLE2_SAMPLES = 100000
-# --quick verifies the indoor policies (bab) to depth 10, not the verifier's 12: on the paper's
+# The indoor policies (bab) are verified to depth 10, not the verifier's 12. On the paper's
 # setting a policy's three properties took 4-10 minutes at 12, where bab runs out of its budget
-# on many deep boxes; each level less halves the deepest boxes, at a wider counting bound
-TABLE2_QUICK_DEPTH = {"indoor": 10}
-TABLE2_DEPTH = {"indoor": 12}
+# on many deep boxes, and 10 to 150 seconds at 10; over the quick mode's 12 indoor policies on
+# both settings (36 properties) the counting bound's midpoint, the claims' metric, moved by at
+# most 0.62 points between the two depths (sampling sets the bound's width, not the depth)
+TABLE2_DEPTH = {"indoor": 10}
 
 
 def middle(values):
@@ -746,8 +747,7 @@ def provenance(rows, command, sweep_seconds):
     return [" ".join(lines), ""]
 
 
-def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep_seconds=None,
-           quick=False):
+def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep_seconds=None):
     rdir = os.path.join(out, "report")
     os.makedirs(rdir, exist_ok=True)
     rows = []
@@ -828,7 +828,7 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
     lines.append("")
 
     lines += table1(rdir, groups, jobs)
-    lines += table2(out, rdir, groups, jobs, TABLE2_QUICK_DEPTH if quick else TABLE2_DEPTH)
+    lines += table2(out, rdir, groups, jobs, TABLE2_DEPTH)
     lines += appendix_c(groups)
     lines += appendix_e({g: a for g, a in groups.items() if not g.endswith("-ablation")})
 
@@ -927,7 +927,7 @@ def main():
         elif not a.startswith("--out="):
             shown.append(a)
     command = " ".join(["scripts/reproduce.py"] + shown)
-    print(f"report: {report(out, runs, args.seeds, args.jobs, command, seconds, args.quick)}")
+    print(f"report: {report(out, runs, args.seeds, args.jobs, command, seconds)}")
     if failed:
         sys.exit(1)
 
