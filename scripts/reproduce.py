@@ -55,7 +55,8 @@ The report, OUT/report/:
                (indoor, on each indoor setting with its property files, to depth 10), ppo,
                erl-ppo and gppo (aquatic), one verify JSON per run; the report gives the
                verdicts, the counting bound's midpoint (the claims' violation metric), the
-               proved, mixed and undecided shares, time and memory, beside the paper's Table 2 (data/paper/table2.toml)
+               proved, mixed and undecided shares, time and memory, beside the paper's
+               Table 2 (data/paper/table2.toml)
   figure3.csv  Figure 3: per run, cumulative genetic evaluations (Supe-RL) or injections of the
                learner's actor (ERL, PDERL) against the successful ones
   curves-TASK.png  success and reward against episodes and wall time (scripts/plot_curves.py)
