@@ -78,11 +78,19 @@ def claims(rdir):
     return lines + [""]
 
 
-def block(out, name):
-    """The README block `name`'s lines from the reproduction in folder `out`."""
+def read_report(out):
+    """The report folder of the reproduction in `out` and its report.md's lines."""
     rdir = os.path.join(out, "report")
-    with open(os.path.join(rdir, "report.md")) as f:
-        report = f.read().splitlines()
+    try:
+        with open(os.path.join(rdir, "report.md")) as f:
+            return rdir, f.read().splitlines()
+    except OSError as e:
+        sys.exit(f"readme_results: {rdir}/report.md: {e.strerror} (write it with "
+                 f"scripts/reproduce.py --out {out} --report-only)")
+
+
+def block(rdir, report, name):
+    """The README block `name`'s lines from the report in folder `rdir` (report.md's lines)."""
     body = results(report) if name == "results" else claims(rdir)
     begin, end = marks(name)
     return [begin, "", provenance(rdir, report), ""] + body + [end]
@@ -96,6 +104,7 @@ def main():
     args = p.parse_args()
     with open(args.readme) as f:
         text = f.read().splitlines()
+    rdir, report = read_report(args.out)
     new, found = list(text), []
     for name in BLOCKS:
         begin, end = marks(name)
@@ -104,7 +113,7 @@ def main():
         if new.count(begin) != 1 or new.count(end) != 1 or new.index(begin) > new.index(end):
             sys.exit(f"readme_results: {args.readme} needs one '{begin}' line before one "
                      f"'{end}' line")
-        new = new[:new.index(begin)] + block(args.out, name) + new[new.index(end) + 1:]
+        new = new[:new.index(begin)] + block(rdir, report, name) + new[new.index(end) + 1:]
         found.append(name)
     if not found:
         sys.exit(f"readme_results: {args.readme} has no generated block (a '{marks('claims')[0]}'"

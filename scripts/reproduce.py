@@ -41,8 +41,8 @@ The report, OUT/report/:
                then the claims table (data/paper/claims.toml): the paper's numbers, ours, the
                probability of improvement P(better > worse) over seeds with its interval, and
                a verdict: holds (the interval above 1/2), does not hold (below), not shown (it
-               spans 1/2), holds with a difference (the direction holds, the paper's number is
-               outside our interval)
+               spans 1/2, or a side has fewer than 3 seeds), holds with a difference (the
+               direction holds, the paper's number is outside our interval)
   runs.csv     one row per run with the figures above
   survival.csv time to threshold as a survival curve over seeds, per task and algorithm
   claims.csv   the claims table
@@ -129,6 +129,12 @@ PAPER_SETTING = {"indoor_control_period": 0.1, "indoor_max_steps": 500,
                  "indoor_laser_range": 3.5}
 QUICK_EPISODES = {"indoor": 1200, "indoor-paper": 1200, "aquatic": 1000}
 LOWER_IS_BETTER = {"episodes_to_threshold", "wall_to_threshold"}
+# the tasks with a success (a target reached) and a threshold on its rate; the others
+# (locomotion) are scored by their returns
+SUCCESS_TASKS = {"indoor", "aquatic"}
+# the fewest seeds of each side a claim is judged on: below it the bootstrap has nothing to
+# resample, and one seed of each would give P = 0 or 1 with an interval of that point
+MIN_SEEDS = 3
 # Table 1's models (the paper left out GA and ERL-R for their poor performance) and its rule
 # for a model good enough to be compared on the episodes every such model wins
 TABLE1 = {"indoor": ["rainbow", "sgrainbow"], "aquatic": ["ppo", "erl-ppo", "gppo"]}
@@ -150,6 +156,12 @@ def middle(values):
     """The upper middle of `values` once sorted (the median of an odd count)."""
     v = sorted(values)
     return v[len(v) // 2]
+
+
+def has_success(group):
+    """Whether a setting's task has a goal to reach (indoor, aquatic): the locomotion tasks have
+    none, and their runs are compared on their returns alone."""
+    return group.split("-")[0] in SUCCESS_TASKS
 
 
 def is_violation(metric):
@@ -366,6 +378,7 @@ def metrics(folder):
         "wall_to_threshold": wall if wall >= 0 else None,
         "episodes": s["episodes"],
         "env_steps": s["env_steps"],
+        "all_env_steps": s["env_steps"] + s.get("eval_env_steps", 0),
         "wall_seconds": s["wall_seconds"],
         "genetic_updates": s.get("genetic_updates", 0),
         "genetic_seconds": s.get("time", {}).get("genetic_evaluation", 0.0),
@@ -497,15 +510,17 @@ SUPE_RL = {"sgrainbow": "rainbow", "grainbow": "rainbow", "gppo": "ppo", "gtd3":
 
 def appendix_e(groups):
     """The paper's appendix E, per seed: each run's final success (* where it reached the
-    threshold), each algorithm's worst seed and its IQM without it, and where a Supe-RL
-    variant ran on the same seeds, its final success on its learner's worst seed. The paper
-    found one bad seed that sank GA, Rainbow, PPO and ERL and not the Supe-RL variants.
-    Markdown lines."""
+    threshold; the final return on a task without a success), each algorithm's worst seed and
+    its IQM without it, and where a Supe-RL variant ran on the same seeds, its score on its
+    learner's worst seed. The paper found one bad seed that sank GA, Rainbow, PPO and ERL and
+    not the Supe-RL variants. Markdown lines."""
     lines = ["## Appendix E: bad seeds", "",
-             "Final success per seed (* reached the threshold). 'Without it': the IQM over the "
-             "other seeds. A Supe-RL variant's column gives its final success on its learner's "
-             "worst seed, against its own median.", ""]
+             "Final success per seed (* reached the threshold; the final return on the "
+             "locomotion tasks). 'Without it': the IQM over the other seeds. A Supe-RL "
+             "variant's column gives its score on its learner's worst seed, against its own "
+             "median.", ""]
     for task, algos in groups.items():
+        key, digits = ("final_success", 2) if has_success(task) else ("final_return", 0)
         seeds = sorted({r["seed"] for rs in algos.values() for r in rs})
         by = {a: {r["seed"]: r for r in rs} for a, rs in algos.items()}
         names = list(algos)
@@ -515,28 +530,28 @@ def appendix_e(groups):
             cells = []
             for a in names:
                 r = by[a].get(seed)
-                cells.append("-" if r is None else f"{r['final_success']:.2f}" +
+                cells.append("-" if r is None else f"{r[key]:.{digits}f}" +
                              ("*" if r["episodes_to_threshold"] is not None else ""))
             lines.append(f"| {seed} | " + " | ".join(cells) + " |")
-        lines += ["", "| algo | worst seed | its final success | IQM without it | "
+        lines += ["", f"| algo | worst seed | its final {key.split('_')[1]} | IQM without it | "
                   "Supe-RL on that seed (its median) |", "|---|---|---|---|---|"]
         for a in names:
             rs = list(by[a].values())
             if len(rs) < 2:
                 continue
-            # the worst: the lowest final success, then the latest (or no) time to threshold
-            worst = min(rs, key=lambda r: (r["final_success"],
+            # the worst: the lowest score, then the latest (or no) time to threshold
+            worst = min(rs, key=lambda r: (r[key],
                                            -(r["episodes_to_threshold"] or float("inf"))))
-            others = [r["final_success"] for r in rs if r is not worst]
+            others = [r[key] for r in rs if r is not worst]
             rescued = []
             for variant, base in SUPE_RL.items():
                 if base != a or variant not in by or worst["seed"] not in by[variant]:
                     continue
-                mine = [r["final_success"] for r in by[variant].values()]
-                rescued.append(f"{variant} {by[variant][worst['seed']]['final_success']:.2f} "
-                               f"({middle(mine):.2f})")
-            lines.append(f"| {a} | {worst['seed']} | {worst['final_success']:.2f} | "
-                         f"{fmt_ci(*rlstats.bootstrap_ci(others))} | "
+                mine = [r[key] for r in by[variant].values()]
+                rescued.append(f"{variant} {by[variant][worst['seed']][key]:.{digits}f} "
+                               f"({middle(mine):.{digits}f})")
+            lines.append(f"| {a} | {worst['seed']} | {worst[key]:.{digits}f} | "
+                         f"{fmt_ci(*rlstats.bootstrap_ci(others), digits)} | "
                          f"{', '.join(rescued) or '-'} |")
         lines.append("")
     return lines
@@ -706,6 +721,9 @@ def judge(claim, by_algo):
         ca, cb = rlstats.bootstrap_ci(va), rlstats.bootstrap_ci(vb)
         ours = f"{claim['better']} {fmt_ci(*ca, digits)}, {claim['worse']} {fmt_ci(*cb, digits)}"
     ptext = fmt_ci(p, lo, hi)
+    if min(len(va), len(vb)) < MIN_SEEDS:
+        return ours, ptext, (f"not shown ({len(va)} and {len(vb)} seeds: fewer than "
+                             f"{MIN_SEEDS} of each)")
     if claim.get("kind", "better") == "not_worse":
         verdict = "does not hold" if hi < 0.5 else "holds"
     elif lo > 0.5:
@@ -784,11 +802,22 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
                 for t, s in rlstats.survival([r["episodes_to_threshold"] for r in rs], horizon):
                     w.writerow([task, algo, f"{t:g}", f"{s:.4f}"])
     for task, algos in groups.items():
-        lines += [f"## {task}", "",
-                  "| algo | seeds | final success, IQM | final return, IQM | reached threshold "
-                  "| episodes to it (median) | wall s to it (median) |",
-                  "|---|---|---|---|---|---|---|"]
-        for algo, rs in algos.items():
+        if not has_success(task):
+            lines += [f"## {task}", "",
+                      "| algo | seeds | final return, IQM | environment steps, all (median) | "
+                      "episodes (median) | wall s (median) |", "|---|---|---|---|---|---|"]
+            for algo, rs in algos.items():
+                ret = fmt_ci(*rlstats.bootstrap_ci([r["final_return"] for r in rs]), 1)
+                lines.append(f"| {algo} | {len(rs)} | {ret} | "
+                             f"{middle(r['all_env_steps'] for r in rs)} | "
+                             f"{middle(r['episodes'] for r in rs)} | "
+                             f"{middle(r['wall_seconds'] for r in rs):.0f} |")
+        else:
+            lines += [f"## {task}", "",
+                      "| algo | seeds | final success, IQM | final return, IQM | reached "
+                      "threshold | episodes to it (median) | wall s to it (median) |",
+                      "|---|---|---|---|---|---|---|"]
+        for algo, rs in algos.items() if has_success(task) else ():
             succ = fmt_ci(*rlstats.bootstrap_ci([r["final_success"] for r in rs]))
             ret = fmt_ci(*rlstats.bootstrap_ci([r["final_return"] for r in rs]), 1)
             eps = [r["episodes_to_threshold"] for r in rs]

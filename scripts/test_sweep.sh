@@ -170,6 +170,10 @@ runs = {"gppo": [{"episodes_to_threshold": t} for t in (713, 830, 560)],
         "ppo": [{"episodes_to_threshold": None} for _ in range(3)]}
 ours, ptext, verdict = reproduce.judge(claim, runs)
 assert ptext.startswith("1.00") and verdict == "holds", (ours, ptext, verdict)
+# two seeds of the worse side: P is 1 but nothing is shown
+runs["ppo"] = runs["ppo"][:2]
+ours, ptext, verdict = reproduce.judge(claim, runs)
+assert ptext.startswith("1.00") and verdict.startswith("not shown (3 and 2 seeds"), verdict
 EOF
 # Table 1 on hand-made evaluations: ppo seed 1 wins episodes 0-2 of 4, gppo seeds 1 and 2 win
 # 1-3 and 0-3 (seed 2's best.ckpt; its final policy only episode 3), a third gppo seed wins
@@ -221,6 +225,13 @@ assert "| 2 | 0.10 | 0.90* |" in lines, lines
 row = [l for l in lines if l.startswith("| ppo |")][0].split(" | ")
 assert row[1] == "2" and row[2] == "0.10" and row[3].startswith("0.85 "), row
 assert row[4] == "gppo 0.90 (0.95) |", row
+# a locomotion task has no success: its seeds are ranked by their final return
+for r, ret in zip(groups["aquatic"]["ppo"] + groups["aquatic"]["gppo"], (3000, 900, 2500, 2000, 2800, 1500)):
+    r["final_return"] = ret
+lines = reproduce.appendix_e({"hopper": groups["aquatic"]})
+assert "| 2 | 900* | 2800* |" not in lines and "| 2 | 900 | 2800* |" in lines, lines
+row = [l for l in lines if l.startswith("| ppo |")][0].split(" | ")
+assert row[1] == "2" and row[2] == "900" and row[4] == "gppo 2800 (2000) |", row
 EOF3
 # appendix C: a variant better on every seed (P 1), at half the genetic share of the wall
 $py - <<'EOF4' || fail "appendix C"
