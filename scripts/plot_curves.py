@@ -13,7 +13,8 @@ as the mean over its seeds with a +-1 std band, one fixed colour per algorithm.
 Outputs:
   --out FILE            success rate and reward (running means over the last --window
                         episodes); one row versus episode, one row versus wall time
-                        (--x both, the default), or only one of them (--x episode|wall).
+                        (--x both, the default), or only one of them (--x episode|wall);
+                        the reward alone for tasks without a goal (locomotion).
                         Versus episode, seeds of different lengths are cut to the common range;
                         versus wall time, each seed is sampled on a common time grid (the value
                         of the last episode finished by then) up to the longest seed's duration,
@@ -286,7 +287,10 @@ def plot_curves(runs, args):
         threshold = TASK_THRESHOLDS.get(tasks[0])
 
     rows = {"both": ["episode", "wall"], "episode": ["episode"], "wall": ["wall"]}[args.x]
-    fig, axes = plt.subplots(len(rows), 2, figsize=(13, 4.4 * len(rows)), squeeze=False)
+    # a task without a goal (locomotion) has no success rate: its figure is the reward alone
+    success = has_success(tasks)
+    fig, axes = plt.subplots(len(rows), 2 if success else 1,
+                             figsize=(13 if success else 8, 4.4 * len(rows)), squeeze=False)
 
     # the longest plotted time: each group is drawn up to its longest seed's duration, a seed
     # that finished earlier holding its last value
@@ -298,7 +302,7 @@ def plot_curves(runs, args):
 
     notes = []
     for row, xkind in enumerate(rows):
-        ax_s, ax_r = axes[row]
+        ax_s, ax_r = axes[row] if success else (None, axes[row][0])
         for key, name, style, members in groups:
             colour = algo_colour(key[1])
             label = seeds_label(name, len(members))
@@ -312,30 +316,33 @@ def plot_curves(runs, args):
                                  f"{max(len(c) for c in sr)} episodes; curves cut to the "
                                  f"common {n}")
                 x = np.arange(1, n + 1)
-                draw_band(ax_s, x, [c[:n] for c in sr], colour, style, label, clip=(0, 1))
+                if ax_s:
+                    draw_band(ax_s, x, [c[:n] for c in sr], colour, style, label, clip=(0, 1))
                 draw_band(ax_r, x, [c[:n] for c in rw], colour, style, label)
             else:
                 walls = [r["ep"]["wall_s"] for r in members]
                 t_end = max(float(w[-1]) for w in walls)
                 grid = np.linspace(0.0, t_end, 1000)
-                draw_band(ax_s, grid / wall_scale,
-                          [at_times(grid, w, c) for w, c in zip(walls, sr)], colour, style,
-                          label, clip=(0, 1))
+                if ax_s:
+                    draw_band(ax_s, grid / wall_scale,
+                              [at_times(grid, w, c) for w, c in zip(walls, sr)], colour, style,
+                              label, clip=(0, 1))
                 draw_band(ax_r, grid / wall_scale,
                           [at_times(grid, w, c) for w, c in zip(walls, rw)], colour, style,
                           label)
         xlabel = "episode" if xkind == "episode" else f"wall time ({wall_unit})"
         against = "episode" if xkind == "episode" else "wall time"
-        ax_s.set_title(f"Average success rate vs {against}")
-        ax_s.set_ylabel(f"success rate (last {args.window} episodes)")
-        ax_s.set_ylim(-0.02, 1.02)
+        if ax_s:
+            ax_s.set_title(f"Average success rate vs {against}")
+            ax_s.set_ylabel(f"success rate (last {args.window} episodes)")
+            ax_s.set_ylim(-0.02, 1.02)
         ax_r.set_title(f"Average total reward vs {against}")
         ax_r.set_ylabel(f"episode reward (mean of last {args.window})")
-        for ax in (ax_s, ax_r):
+        for ax in (ax_s, ax_r) if ax_s else (ax_r,):
             ax.set_xlabel(xlabel)
             ax.set_xlim(left=0)
             ax.grid(True, alpha=0.3)
-        if threshold is not None:
+        if threshold is not None and ax_s:
             ax_s.axhline(threshold, color="black", linestyle="--", linewidth=1.0, alpha=0.7,
                          label=f"threshold {threshold:.2f}")
 
@@ -352,8 +359,18 @@ def plot_curves(runs, args):
         print(f"note: {n}", file=sys.stderr)
 
 
+def has_success(tasks):
+    """Whether any of the tasks has a goal and a success rate (the navigation tasks)."""
+    return any(t in TASK_THRESHOLDS for t in tasks)
+
+
+def kind(tasks):
+    return " navigation" if has_success(tasks) else ""
+
+
 def default_title(tasks, window):
-    return f"{', '.join(tasks)} navigation: mean ± std over seeds, smoothed over {window} episodes"
+    return (f"{', '.join(tasks)}{kind(tasks)}: mean ± std over seeds, smoothed over {window} "
+            "episodes")
 
 
 def plot_genetic(runs, args, out):
@@ -387,7 +404,7 @@ def plot_genetic(runs, args, out):
     ax.set_xlabel("cumulative genetic evaluations")
     ax.set_ylabel("cumulative successful genetic updates")
     ax.set_title(args.title + " — genetic updates" if args.title
-                 else f"{', '.join(tasks)} navigation: cumulative genetic updates "
+                 else f"{', '.join(tasks)}{kind(tasks)}: cumulative genetic updates "
                       "(mean ± std over seeds)", fontsize=11)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", fontsize=9, framealpha=0.85)
