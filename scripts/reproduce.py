@@ -57,6 +57,10 @@ The report, OUT/report/:
                verdicts, the counting bound's midpoint (the claims' violation metric), the
                proved, mixed and undecided shares, time and memory, beside the paper's
                Table 2 (data/paper/table2.toml)
+  steering.csv Table 2's aquatic policies: at how many of 6 bearings each turns towards the
+               target, as Theta_A0 and A1 ask, beside its violation of them (report.md groups
+               the runs by it: policies that back onto their targets, or turn one way only,
+               reach them and violate the properties nearly everywhere)
   figure3.csv  Figure 3: per run, cumulative genetic evaluations (Supe-RL) or injections of the
                learner's actor (ERL, PDERL) against the successful ones
   curves-TASK.png  success and reward against episodes and wall time (scripts/plot_curves.py)
@@ -150,6 +154,12 @@ TABLE2_SAMPLES = 100000
 # both settings (36 properties) the counting bound's midpoint, the claims' metric, moved by at
 # most 0.62 points between the two depths (sampling sets the bound's width, not the depth)
 TABLE2_DEPTH = {"indoor": 10}
+# Theta_A0 and A1 presuppose one way of reaching a target: bow first, turning towards it. How
+# a policy steers is read from its mean action at these bearings (of pi, positive to port),
+# 2 m from the target (0.5 of the 4 m distance scale) on level water: within 108 degrees either
+# side, where the properties ask for the turn towards the target
+STEERING_BEARINGS = (-0.6, -0.3, -0.1, 0.1, 0.3, 0.6)
+STEERING_DISTANCE = 0.5
 
 
 def middle(values):
@@ -680,6 +690,77 @@ def table2(out, rdir, groups, jobs, depths=None):
     return lines
 
 
+def steering(rdir, groups):
+    """How each aquatic policy of Table 2 steers, beside its Theta_A0/A1 violation: its mean
+    action [thrust_left, thrust_right] at STEERING_BEARINGS and dead ahead, read with `superl
+    verify` on point boxes whose requirement no action meets (each counterexample carries the
+    network's outputs there), and the bearings at which it turns towards the target (more right
+    thrust for a target to port). The properties ask every policy to steer bow first; a policy
+    that backs onto its targets, or turns one way only, reaches them and violates one or both
+    properties nearly everywhere. Markdown lines; steering.csv, one row per run."""
+    runs = [(algo, r) for algo in TABLE2["aquatic"] for r in groups.get("aquatic", {}).get(algo, [])
+            if "violation:Theta_A0" in r and "violation:Theta_A1" in r]
+    if not runs:
+        return []
+    sdir = os.path.join(rdir, "steering")
+    os.makedirs(sdir, exist_ok=True)
+    bearings = sorted(STEERING_BEARINGS + (0.0,))
+    for i, b in enumerate(bearings):
+        with open(os.path.join(sdir, f"probe{i}.toml"), "w") as f:
+            f.write(f'name = "probe{i}"\ntask = "aquatic"\n'
+                    f'description = "the mean action at bearing {b:g}"\n[input]\n'
+                    f"target_bearing = [{b}, {b}]\n"
+                    f"target_distance = [{STEERING_DISTANCE}, {STEERING_DISTANCE}]\n"
+                    "pitch = [0.0, 0.0]\n[output]\n[[output.require]]\n"
+                    "coeffs = { thrust_left = 1.0, thrust_right = -1.0 }\ngreater_than = 100.0\n")
+    rows = []
+    for algo, r in runs:
+        path = os.path.join(sdir, r["id"].replace("/", "_") + ".json")
+        res = subprocess.run([sweep.binary(), "verify", "--run", r["folder"], "--properties-dir",
+                              sdir, "--depth", "0", "--samples", "0", "--threads", "1", "--json",
+                              path], capture_output=True, text=True)
+        if res.returncode != 0:
+            sys.exit(f"reproduce: superl verify --run {r['folder']} (steering) failed: "
+                     f"{res.stderr.strip()}")
+        with open(path) as f:
+            acts = {p["name"]: p["counterexamples"][0]["outputs"] for p in json.load(f)["properties"]}
+        act = {b: acts[f"probe{i}"] for i, b in enumerate(bearings)}
+        towards = sum((act[b][0] - act[b][1] < 0) == (b > 0) for b in STEERING_BEARINGS)
+        rows.append({"algo": algo, "seed": r["seed"], "final_success": r["final_success"],
+                     "towards": towards, "ahead": act[0.0],
+                     "a0": r["violation:Theta_A0"], "a1": r["violation:Theta_A1"]})
+    with open(os.path.join(rdir, "steering.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["algo", "seed", "final_success", "turns_towards_of", "thrust_left_ahead",
+                    "thrust_right_ahead", "violation_theta_a0", "violation_theta_a1"])
+        for x in rows:
+            w.writerow([x["algo"], x["seed"], x["final_success"],
+                        f"{x['towards']}/{len(STEERING_BEARINGS)}", f"{x['ahead'][0]:.3f}",
+                        f"{x['ahead'][1]:.3f}", f"{x['a0']:.2f}", f"{x['a1']:.2f}"])
+    n = len(STEERING_BEARINGS)
+    lines = ["## Table 2's aquatic policies: how they steer", "",
+             f"Each final policy's turn at {n} bearings ({', '.join(f'{b:g}' for b in STEERING_BEARINGS)} "
+             f"of pi, positive to port; {STEERING_DISTANCE * 4:g} m from the target, level): the "
+             "bearings at which it turns towards the target, as Theta_A0 and A1 ask (steering.csv "
+             "has each run). IQM over the runs of each kind [95% bootstrap interval]; violation "
+             "is the mean of the two properties' counting-bound midpoints.", "",
+             "| turns towards the target | runs (ppo, gppo, erl-ppo) | final success, IQM | "
+             "violation %, IQM |", "|---|---|---|---|"]
+    kinds = [(f"at all {n} bearings", lambda k: k == n),
+             (f"at {n // 2 + 1} to {n - 1}", lambda k: n // 2 < k < n),
+             (f"at {n // 2} or fewer (backs onto the target, or turns one way)",
+              lambda k: k <= n // 2)]
+    for label, test in kinds:
+        mine = [x for x in rows if test(x["towards"])]
+        if not mine:
+            continue
+        per = ", ".join(str(sum(x["algo"] == a for x in mine)) for a in TABLE2["aquatic"])
+        succ = fmt_ci(*rlstats.bootstrap_ci([x["final_success"] for x in mine]))
+        viol = fmt_ci(*rlstats.bootstrap_ci([(x["a0"] + x["a1"]) / 2 for x in mine]), 1)
+        lines.append(f"| {label} | {len(mine)} ({per}) | {succ} | {viol} |")
+    return lines + [""]
+
+
 def scores(a, b, metric):
     """Both groups' values to rank with, higher better: a time never reached counts as worse
     than every time either group reached (one common "never" for the two groups)."""
@@ -859,6 +940,7 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
 
     lines += table1(rdir, groups, jobs)
     lines += table2(out, rdir, groups, jobs, TABLE2_DEPTH)
+    lines += steering(rdir, groups)
     lines += appendix_c(groups)
     lines += appendix_e({g: a for g, a in groups.items() if not g.endswith("-ablation")})
 

@@ -102,6 +102,11 @@ grep -q "^| indoor | sgrainbow | Theta_I1 | bab | 1 |" repro/report/report.md \
   || fail "report.md lacks Table 2's bab rows"
 grep -q "^| aquatic | gppo | Theta_A0 | symbolic | 1 |" repro/report/report.md \
   || fail "report.md lacks Table 2's symbolic rows"
+# how the aquatic policies steer: one row per verified aquatic run, its turns counted of 6
+[ "$(grep -c '^\(ppo\|erl-ppo\|gppo\),1,[0-9.]*,[0-6]/6,' repro/report/steering.csv)" = 3 ] \
+  || fail "steering.csv lacks a run: $(cat repro/report/steering.csv)"
+grep -q "^## Table 2's aquatic policies: how they steer" repro/report/report.md \
+  || fail "report.md lacks the steering table"
 grep -q "^indoor-sgrainbow-safer-theta-i0,.*,\(holds\|does not hold\|not shown\)" \
   repro/report/claims.csv || fail "claims.csv lacks a judged Table 2 claim"
 grep -q "^Command: \`scripts/reproduce.py --parts fig2 --seeds 1 --episodes 12\`. This call ran its sweep in [0-9.]* minutes.*Measured on .* cores (9 runs)" \
