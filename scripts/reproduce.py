@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """The Supe-RL paper's evaluation in one command: its runs, their statistics and a verdict on
-each of its claims. A benchmark, not a test: the full run is some 10 CPU hours, plus Table 2's
+each of its claims. A benchmark, not a test: the full run is some 14 CPU hours, plus Table 2's
 verifications (--estimate prints its cost from the runs finished so far).
 
 Usage: scripts/reproduce.py [--seeds 10] [--quick] [--jobs 2]
@@ -744,7 +744,8 @@ def steering(rdir, groups):
              "bearings at which it turns towards the target, as Theta_A0 and A1 ask (steering.csv "
              "has each run). IQM over the runs of each kind [95% bootstrap interval]; violation "
              "is the mean of the two properties' counting-bound midpoints.", "",
-             "| turns towards the target | runs (ppo, gppo, erl-ppo) | final success, IQM | "
+             f"| turns towards the target | runs ({', '.join(TABLE2['aquatic'])}) | "
+             "final success, IQM | "
              "violation %, IQM |", "|---|---|---|---|"]
     kinds = [(f"at all {n} bearings", lambda k: k == n),
              (f"at {n // 2 + 1} to {n - 1}", lambda k: n // 2 < k < n),
