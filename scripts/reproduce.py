@@ -698,7 +698,8 @@ def steering(rdir, groups):
     thrust for a target to port). The properties ask every policy to steer bow first; a policy
     that backs onto its targets, or turns one way only, reaches them and violates one or both
     properties nearly everywhere. Markdown lines; steering.csv, one row per run."""
-    runs = [(algo, r) for algo in TABLE2["aquatic"] for r in groups.get("aquatic", {}).get(algo, [])
+    aquatic = groups.get("aquatic", {})
+    runs = [(algo, r) for algo in TABLE2["aquatic"] for r in aquatic.get(algo, [])
             if "violation:Theta_A0" in r and "violation:Theta_A1" in r]
     if not runs:
         return []
@@ -723,7 +724,8 @@ def steering(rdir, groups):
             sys.exit(f"reproduce: superl verify --run {r['folder']} (steering) failed: "
                      f"{res.stderr.strip()}")
         with open(path) as f:
-            acts = {p["name"]: p["counterexamples"][0]["outputs"] for p in json.load(f)["properties"]}
+            acts = {p["name"]: p["counterexamples"][0]["outputs"]
+                    for p in json.load(f)["properties"]}
         act = {b: acts[f"probe{i}"] for i, b in enumerate(bearings)}
         towards = sum((act[b][0] - act[b][1] < 0) == (b > 0) for b in STEERING_BEARINGS)
         rows.append({"algo": algo, "seed": r["seed"], "final_success": r["final_success"],
@@ -739,14 +741,14 @@ def steering(rdir, groups):
                         f"{x['ahead'][1]:.3f}", f"{x['a0']:.2f}", f"{x['a1']:.2f}"])
     n = len(STEERING_BEARINGS)
     lines = ["## Table 2's aquatic policies: how they steer", "",
-             f"Each final policy's turn at {n} bearings ({', '.join(f'{b:g}' for b in STEERING_BEARINGS)} "
-             f"of pi, positive to port; {STEERING_DISTANCE * 4:g} m from the target, level): the "
-             "bearings at which it turns towards the target, as Theta_A0 and A1 ask (steering.csv "
-             "has each run). IQM over the runs of each kind [95% bootstrap interval]; violation "
-             "is the mean of the two properties' counting-bound midpoints.", "",
+             f"Each final policy's turn at {n} bearings "
+             f"({', '.join(f'{b:g}' for b in STEERING_BEARINGS)} of pi, positive to port; "
+             f"{STEERING_DISTANCE * 4:g} m from the target, level): the bearings at which it "
+             "turns towards the target, as Theta_A0 and A1 ask (steering.csv has each run). "
+             "IQM over the runs of each kind [95% bootstrap interval]; violation is the mean of "
+             "the two properties' counting-bound midpoints.", "",
              f"| turns towards the target | runs ({', '.join(TABLE2['aquatic'])}) | "
-             "final success, IQM | "
-             "violation %, IQM |", "|---|---|---|---|"]
+             "final success, IQM | violation %, IQM |", "|---|---|---|---|"]
     kinds = [(f"at all {n} bearings", lambda k: k == n),
              (f"at {n // 2 + 1} to {n - 1}", lambda k: n // 2 < k < n),
              (f"at {n // 2} or fewer (backs onto the target, or turns one way)",
@@ -827,6 +829,37 @@ def judge(claim, by_algo):
     return ours, ptext, verdict
 
 
+def setting_table(task, algos):
+    """One task setting's table, a row per algorithm: on a task with a success its final
+    success and return, the seeds reaching the threshold and the median episodes and seconds
+    to it; on a locomotion task its final return and the median environment steps (all of
+    them: the population's and the evaluations' too), episodes and wall seconds. Markdown."""
+    if not has_success(task):
+        lines = ["| algo | seeds | final return, IQM | environment steps, all (median) | "
+                 "episodes (median) | wall s (median) |", "|---|---|---|---|---|---|"]
+        for algo, rs in algos.items():
+            ret = fmt_ci(*rlstats.bootstrap_ci([r["final_return"] for r in rs]), 1)
+            lines.append(f"| {algo} | {len(rs)} | {ret} | "
+                         f"{middle(r['all_env_steps'] for r in rs)} | "
+                         f"{middle(r['episodes'] for r in rs)} | "
+                         f"{middle(r['wall_seconds'] for r in rs):.0f} |")
+        return lines
+    lines = ["| algo | seeds | final success, IQM | final return, IQM | reached threshold "
+             "| episodes to it (median) | wall s to it (median) |",
+             "|---|---|---|---|---|---|---|"]
+    for algo, rs in algos.items():
+        succ = fmt_ci(*rlstats.bootstrap_ci([r["final_success"] for r in rs]))
+        ret = fmt_ci(*rlstats.bootstrap_ci([r["final_return"] for r in rs]), 1)
+        eps = [r["episodes_to_threshold"] for r in rs]
+        walls = [r["wall_to_threshold"] for r in rs]
+        reached = sum(e is not None for e in eps)
+        me, mw = rlstats.median_time(eps), rlstats.median_time(walls)
+        lines.append(f"| {algo} | {len(rs)} | {succ} | {ret} | {reached} of {len(rs)} | "
+                     f"{'never' if me is None else f'{me:.0f}'} | "
+                     f"{'never' if mw is None else f'{mw:.0f}'} |")
+    return lines
+
+
 def provenance(rows, command, sweep_seconds):
     """Where the report's numbers come from: the command, the sweep's wall time when this
     call ran it, and the builds and machines of the runs (summary.json's build and machine, in
@@ -884,32 +917,7 @@ def report(out, runs, seeds_asked, jobs=2, command="scripts/reproduce.py", sweep
                 for t, s in rlstats.survival([r["episodes_to_threshold"] for r in rs], horizon):
                     w.writerow([task, algo, f"{t:g}", f"{s:.4f}"])
     for task, algos in groups.items():
-        if not has_success(task):
-            lines += [f"## {task}", "",
-                      "| algo | seeds | final return, IQM | environment steps, all (median) | "
-                      "episodes (median) | wall s (median) |", "|---|---|---|---|---|---|"]
-            for algo, rs in algos.items():
-                ret = fmt_ci(*rlstats.bootstrap_ci([r["final_return"] for r in rs]), 1)
-                lines.append(f"| {algo} | {len(rs)} | {ret} | "
-                             f"{middle(r['all_env_steps'] for r in rs)} | "
-                             f"{middle(r['episodes'] for r in rs)} | "
-                             f"{middle(r['wall_seconds'] for r in rs):.0f} |")
-        else:
-            lines += [f"## {task}", "",
-                      "| algo | seeds | final success, IQM | final return, IQM | reached "
-                      "threshold | episodes to it (median) | wall s to it (median) |",
-                      "|---|---|---|---|---|---|---|"]
-        for algo, rs in algos.items() if has_success(task) else ():
-            succ = fmt_ci(*rlstats.bootstrap_ci([r["final_success"] for r in rs]))
-            ret = fmt_ci(*rlstats.bootstrap_ci([r["final_return"] for r in rs]), 1)
-            eps = [r["episodes_to_threshold"] for r in rs]
-            walls = [r["wall_to_threshold"] for r in rs]
-            reached = sum(e is not None for e in eps)
-            me, mw = rlstats.median_time(eps), rlstats.median_time(walls)
-            lines.append(f"| {algo} | {len(rs)} | {succ} | {ret} | {reached} of {len(rs)} | "
-                         f"{'never' if me is None else f'{me:.0f}'} | "
-                         f"{'never' if mw is None else f'{mw:.0f}'} |")
-        lines.append("")
+        lines += [f"## {task}", ""] + setting_table(task, algos) + [""]
         png = os.path.join(rdir, f"curves-{task}.png")
         subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "plot_curves.py"),
                         *[r["folder"] for rs in algos.values() for r in rs], "--out", png],

@@ -231,7 +231,8 @@ row = [l for l in lines if l.startswith("| ppo |")][0].split(" | ")
 assert row[1] == "2" and row[2] == "0.10" and row[3].startswith("0.85 "), row
 assert row[4] == "gppo 0.90 (0.95) |", row
 # a locomotion task has no success: its seeds are ranked by their final return
-for r, ret in zip(groups["aquatic"]["ppo"] + groups["aquatic"]["gppo"], (3000, 900, 2500, 2000, 2800, 1500)):
+returns = (3000, 900, 2500, 2000, 2800, 1500)
+for r, ret in zip(groups["aquatic"]["ppo"] + groups["aquatic"]["gppo"], returns):
     r["final_return"] = ret
 lines = reproduce.appendix_e({"hopper": groups["aquatic"]})
 assert "| 2 | 900* | 2800* |" not in lines and "| 2 | 900 | 2800* |" in lines, lines
