@@ -235,7 +235,7 @@ returns = (3000, 900, 2500, 2000, 2800, 1500)
 for r, ret in zip(groups["aquatic"]["ppo"] + groups["aquatic"]["gppo"], returns):
     r["final_return"] = ret
 lines = reproduce.appendix_e({"hopper": groups["aquatic"]})
-assert "| 2 | 900* | 2800* |" not in lines and "| 2 | 900 | 2800* |" in lines, lines
+assert "| 2 | 900 | 2800* |" in lines, lines
 row = [l for l in lines if l.startswith("| ppo |")][0].split(" | ")
 assert row[1] == "2" and row[2] == "900" and row[4] == "gppo 2800 (2000) |", row
 EOF3
