@@ -714,10 +714,11 @@ def steering(rdir, groups):
                     f"target_distance = [{STEERING_DISTANCE}, {STEERING_DISTANCE}]\n"
                     "pitch = [0.0, 0.0]\n[output]\n[[output.require]]\n"
                     "coeffs = { thrust_left = 1.0, thrust_right = -1.0 }\ngreater_than = 100.0\n")
+    bin_path = sweep.binary()
     rows = []
     for algo, r in runs:
         path = os.path.join(sdir, r["id"].replace("/", "_") + ".json")
-        res = subprocess.run([sweep.binary(), "verify", "--run", r["folder"], "--properties-dir",
+        res = subprocess.run([bin_path, "verify", "--run", r["folder"], "--properties-dir",
                               sdir, "--depth", "0", "--samples", "0", "--threads", "1", "--json",
                               path], capture_output=True, text=True)
         if res.returncode != 0:
