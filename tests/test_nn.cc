@@ -8,6 +8,7 @@
 #include "nn/reference.h"
 
 using namespace superl;
+using Catch::Detail::Approx;
 
 namespace {
 std::vector<float> random_vector(Rng& rng, int n, double scale = 1.0) {
@@ -23,9 +24,16 @@ float max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
 Mlp make_net(Rng& rng, Activation hidden, Activation out) {
   Mlp net({21, 64, 64, 5}, {hidden, hidden, out});
   net.init(rng);
-  // non-zero biases so that the bias path is exercised
-  for (int l = 0; l < net.nlayers(); ++l)
+  // non-zero biases so that the bias path is exercised, and layer norms' gains and offsets
+  // away from 1 and 0
+  for (int l = 0; l < net.nlayers(); ++l) {
     for (int i = 0; i < net.nout(l); ++i) net.params()[net.bias_offset(l) + i] = 0.1f * (i % 7 - 3);
+    if (!layer_normed(net.activation(l))) continue;
+    for (int i = 0; i < net.nout(l); ++i) {
+      net.params()[net.norm_offset(l) + i] = 1.0f + 0.05f * (i % 5 - 2);
+      net.params()[net.norm_offset(l) + net.nout(l) + i] = 0.02f * (i % 3 - 1);
+    }
+  }
   return net;
 }
 }  // namespace
@@ -37,11 +45,64 @@ TEST_CASE("mlp parameter layout is one flat buffer", "[nn]") {
   CHECK(net.weight_offset(1) == 128);
   CHECK(net.bias_offset(2) == 128 + 1056 + 64);
   CHECK(net.describe() == "3-32-32-2 tanh,tanh,tanh");
+  CHECK_FALSE(net.has_layer_norm());
+}
+
+TEST_CASE("a layer-normed layer keeps a gain and an offset per unit after its bias", "[nn]") {
+  Rng rng(2);
+  Mlp net({3, 4, 2}, {Activation::kLayerNormTanh, Activation::kTanh});
+  // 3*4+4 + 4 gains + 4 offsets, then 4*2+2
+  CHECK(net.nparams() == 16 + 8 + 10);
+  CHECK(net.norm_offset(0) == 16);
+  CHECK(net.weight_offset(1) == 24);
+  CHECK(net.describe() == "3-4-2 layernorm-tanh,tanh");
+  CHECK(net.has_layer_norm());
+  for (int init = 0; init < 3; ++init) {
+    std::fill(net.params(), net.params() + net.nparams(), 7.0f);
+    if (init == 0) net.init(rng);
+    if (init == 1) net.init_fan_in(rng);
+    if (init == 2) net.init_orthogonal(rng, {1.0, 1.0});
+    for (int i = 0; i < 4; ++i) {
+      CHECK(net.norm_gain(0)(i) == 1.0f);
+      CHECK(net.norm_shift(0)(i) == 0.0f);
+    }
+  }
+}
+
+TEST_CASE("ERL's layer norm by hand: the unbiased std, eps outside the root", "[nn]") {
+  // W = I, b = 0: z = x = (1, 2, 3), mean 2, unbiased std 1 (PyTorch's nn.LayerNorm would take
+  // the biased sqrt(2/3) and give +-1.2247); h = g (z - 2) / (1 + 1e-6) + beta
+  Mlp net({3, 3}, {Activation::kLayerNormElu});
+  net.weight(0, net.params()).setIdentity();
+  net.params()[net.norm_offset(0) + 0] = 2.0f;  // gain of unit 0
+  net.params()[net.norm_offset(0) + 3 + 2] = 0.5f;  // offset of unit 2
+  const float x[3] = {1.0f, 2.0f, 3.0f};
+  float y[3];
+  net.forward(x, y);
+  const double d = 1.0 + 1e-6;
+  CHECK(y[0] == Approx(std::expm1(-2.0 / d)).epsilon(1e-6));
+  CHECK(y[1] == 0.0f);
+  CHECK(y[2] == Approx(1.0 / d + 0.5).epsilon(1e-6));
+  // the batch path computes the same
+  MlpWorkspace ws;
+  const Eigen::MatrixXf& yb = forward_batch(net, x, 1, ws);
+  for (int i = 0; i < 3; ++i) CHECK(yb(i, 0) == Approx(y[i]).epsilon(1e-6));
+  // a constant layer normalises to 0 and passes no gradient through its spread
+  const float flat[3] = {4.0f, 4.0f, 4.0f};
+  forward_batch(net, flat, 1, ws);
+  CHECK(ws.acts[1](0, 0) == 0.0f);
+  const float dy[3] = {1.0f, -2.0f, 0.5f};
+  std::vector<float> g(net.nparams(), 0.0f), dx(3);
+  backward_batch(net, ws, dy, g.data(), dx.data());
+  CHECK(all_finite(g.data(), net.nparams()));
+  CHECK(all_finite(dx.data(), 3));
 }
 
 TEST_CASE("fast forward and backward equal the naive reference", "[nn]") {
   const float tol = 1e-4f;  // float accumulation order differs between Eigen and the loops
-  for (Activation act : {Activation::kRelu, Activation::kTanh}) {
+  for (Activation act : {Activation::kRelu, Activation::kTanh, Activation::kElu,
+                         Activation::kLayerNormTanh, Activation::kLayerNormElu}) {
+    INFO(activation_name(act));
     Rng rng(7, Stream::kTest, static_cast<int>(act));
     Mlp net = make_net(rng, act, Activation::kLinear);
     const int batch = 17;
@@ -69,9 +130,18 @@ TEST_CASE("fast forward and backward equal the naive reference", "[nn]") {
 
 TEST_CASE("backward equals central finite differences", "[nn]") {
   // loss = sum_j c_j * y_j; computed in double through the reference to keep FD noise low
+  const auto layers = GENERATE(std::vector<Activation>{Activation::kTanh, Activation::kTanh,
+                                                       Activation::kLinear},
+                               std::vector<Activation>{Activation::kLayerNormTanh,
+                                                       Activation::kLayerNormElu,
+                                                       Activation::kElu});
+  Mlp net({4, 8, 6, 3}, layers);
+  INFO(net.describe());
   Rng rng(11);
-  Mlp net({4, 8, 6, 3}, {Activation::kTanh, Activation::kTanh, Activation::kLinear});
   net.init(rng);
+  for (int l = 0; l < net.nlayers(); ++l)
+    if (layer_normed(net.activation(l)))
+      for (int i = 0; i < net.nout(l); ++i) net.params()[net.norm_offset(l) + i] = 0.8f + 0.1f * i;
   const int batch = 5;
   auto x = random_vector(rng, batch * net.nin());
   auto c = random_vector(rng, batch * net.nout());

@@ -189,6 +189,10 @@ TEST_CASE("DDPG's deterministic policy gradient through the critic matches finit
   cfg.common = small_common(1000);
   cfg.common.batch_size = 8;
   cfg.common.hidden = 6;
+  // CleanRL's networks, and ERL's: the gradient then goes through the critic's ELU branches
+  // and layer norm into the action, and through the actor's layer norms into its weights
+  cfg.network = GENERATE(std::string("cleanrl"), std::string("erl"));
+  INFO(cfg.network);
   DdpgLearner learner(toy_info(nobs, nact), cfg, 5);
   fill_replay(learner, nobs, nact, 50);
   learner.sample_batch();
@@ -232,6 +236,48 @@ TEST_CASE("DDPG's deterministic policy gradient through the critic matches finit
   CHECK(checked > 10);
 }
 
+TEST_CASE("ERL's networks: a LayerNorm-tanh actor, a critic whose two branches stay apart",
+          "[offpolicy]") {
+  const int nobs = 3, nact = 2;
+  DdpgConfig cfg;
+  cfg.common = small_common(40);
+  cfg.common.batch_size = 16;
+  cfg.common.hidden = 6;
+  cfg.network = "erl";
+  cfg.critic_max_grad_norm = 10.0;
+  DdpgLearner learner(toy_info(nobs, nact), cfg, 5);
+  const Mlp& actor = learner.actor().net;
+  const Mlp& q = learner.critics()[0].net;
+  CHECK(actor.describe() == "3-6-6-2 layernorm-tanh,layernorm-tanh,tanh");
+  CHECK(q.describe() == "5-400-300-1 elu,layernorm-elu,linear");
+  // the output layers start at 0.1 of nn.Linear's draw: within 0.1 / sqrt(fan-in)
+  CHECK(actor.weight(2).cwiseAbs().maxCoeff() <= 0.1f / std::sqrt(6.0f));
+  CHECK(q.weight(2).cwiseAbs().maxCoeff() <= 0.1f / std::sqrt(300.0f));
+  // each branch drawn within its own fan-in: the state's 1/sqrt(3), the action's 1/sqrt(2)
+  auto w0 = [&](const Mlp& net) { return net.weight(0); };
+  CHECK(w0(q).block(0, 0, 200, nobs).cwiseAbs().maxCoeff() <= 1.0f / std::sqrt(3.0f));
+  CHECK(w0(q).block(200, nobs, 200, nact).cwiseAbs().maxCoeff() > 1.0f / std::sqrt(3.0f));
+  auto apart = [&](const Mlp& net) {
+    return w0(net).block(0, nobs, 200, nact).isZero(0.0) &&
+           w0(net).block(200, 0, 200, nobs).isZero(0.0);
+  };
+  CHECK(apart(q));
+  fill_replay(learner, nobs, nact, 200);  // 159 training steps
+  CHECK(learner.updates() == 159);
+  // trained, the state rows still read no action and the action rows no state, in the critic
+  // and in its target
+  CHECK_FALSE(w0(q).block(0, 0, 200, nobs).isApprox(w0(learner.critics()[0].target)
+                                                          .block(0, 0, 200, nobs)));
+  CHECK(apart(q));
+  CHECK(apart(learner.critics()[0].target));
+  // the clip: a gradient of norm 40 leaves at norm 10
+  Critic& c = learner.critics()[0];
+  std::fill(c.grad.begin(), c.grad.end(), 0.0f);
+  c.grad[c.net.bias_offset(1)] = 40.0f;
+  c.finish_gradient();
+  CHECK(c.grad[c.net.bias_offset(1)] == Approx(10.0).epsilon(1e-6));
+}
+
 TEST_CASE("TD3, DDPG and SAC each solve a point on a line in 4000 steps", "[offpolicy]") {
   const TaskInfo info = toy_info(1, 1);
   // on these starts a policy that stands still scores -7.8, the best one about -0.3
@@ -247,6 +293,16 @@ TEST_CASE("TD3, DDPG and SAC each solve a point on a line in 4000 steps", "[offp
   SECTION("ddpg") {
     DdpgConfig cfg;
     cfg.common = small_common(500);
+    DdpgLearner l(info, cfg, 1);
+    const double r = train_point_line(l, 4000);
+    CHECK(r > -1.5);
+  }
+  SECTION("ddpg with ERL's networks and clips") {
+    DdpgConfig cfg;
+    cfg.common = small_common(500);
+    cfg.network = "erl";
+    cfg.critic_max_grad_norm = 10.0;
+    cfg.actor_max_grad_norm = 10.0;
     DdpgLearner l(info, cfg, 1);
     const double r = train_point_line(l, 4000);
     CHECK(r > -1.5);

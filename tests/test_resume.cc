@@ -165,6 +165,9 @@ TEST_CASE("resume is exact: K episodes, stop, resume to 2K equals 2K straight", 
       {"indoor", "erl-rainbow", true, nullptr},
       // PDERL: the members' genetic memories carry over too
       {"hopper", "pderl", false, nullptr},
+      // ... over ERL's networks: the layer norms' gains and offsets in every genome and Adam
+      {"hopper", "pderl", false,
+       "ddpg.network=erl,ddpg.critic_max_grad_norm=10,ddpg.actor_max_grad_norm=10"},
       {"indoor", "pderl-rainbow", true, nullptr},
       {"aquatic", "pderl-ppo", true, nullptr},
   };

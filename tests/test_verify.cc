@@ -573,3 +573,24 @@ TEST_CASE("the dueling head folds into one exact linear layer", "[verify]") {
   folded.forward(x.data(), q.data());
   for (int a = 0; a < nact; ++a) CHECK(yf[a] == Approx(q[a]).margin(1e-4));
 }
+
+TEST_CASE("a network of ERL's form is refused by name, not bounded wrongly", "[verify]") {
+  LoadedTask aquatic = load_task("aquatic");
+  const TaskInfo& info = aquatic.task->info();
+  Mlp erl({info.nobs, 8, 8, info.nact},
+          {Activation::kLayerNormTanh, Activation::kLayerNormTanh, Activation::kTanh});
+  CHECK_THROWS_WITH(verify_net_from_mlp(erl),
+                    Catch::Contains("its layer 1 is layernorm-tanh; verification bounds linear, "
+                                    "ReLU and tanh layers only"));
+  PolicyCheckpoint ck;
+  ck.task = "aquatic";
+  ck.algo = "ddpg";
+  ck.sizes = erl.sizes();
+  ck.acts = erl.activations();
+  ck.genome.assign(erl.params(), erl.params() + erl.nparams());
+  CHECK_THROWS_WITH(make_verify_target(ck, nullptr, info, "t.ckpt"),
+                    Catch::StartsWith("checkpoint t.ckpt: its network (") &&
+                        Catch::Contains("has a layernorm-tanh layer (layer 1)"));
+  Mlp elu({info.nobs, 8, info.nact}, {Activation::kElu, Activation::kTanh});
+  CHECK_THROWS_WITH(verify_net_from_mlp(elu), Catch::Contains("its layer 1 is elu"));
+}

@@ -80,6 +80,11 @@ VerifyTarget make_verify_target(const PolicyCheckpoint& ck, const RunConfig* cfg
                 " observations");
   VerifyTarget t;
   t.mlp = Mlp(ck.sizes, ck.acts);
+  for (int l = 0; l < t.mlp.nlayers(); ++l)
+    if (!verifiable_activation(ck.acts[l]))
+      throw Error(where + "its network (" + t.mlp.describe() + ") has a " +
+                  activation_name(ck.acts[l]) + " layer (layer " + std::to_string(l + 1) +
+                  "); verification bounds linear, ReLU and tanh layers only");
   if (static_cast<int>(ck.genome.size()) != t.mlp.nparams())
     throw Error(where + "genome has " + std::to_string(ck.genome.size()) + " floats, network " +
                 t.mlp.describe() + " needs " + std::to_string(t.mlp.nparams()));

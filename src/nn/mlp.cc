@@ -25,21 +25,92 @@ const char* activation_name(Activation a) {
     case Activation::kLinear: return "linear";
     case Activation::kRelu: return "relu";
     case Activation::kTanh: return "tanh";
+    case Activation::kElu: return "elu";
+    case Activation::kLayerNormTanh: return "layernorm-tanh";
+    case Activation::kLayerNormElu: return "layernorm-elu";
   }
   return "unknown";
 }
 
-void apply_activation(Activation a, float* y, int n) {
+bool layer_normed(Activation a) {
+  return a == Activation::kLayerNormTanh || a == Activation::kLayerNormElu;
+}
+
+Activation pointwise(Activation a) {
   switch (a) {
-    case Activation::kLinear: break;
+    case Activation::kLayerNormTanh: return Activation::kTanh;
+    case Activation::kLayerNormElu: return Activation::kElu;
+    default: return a;
+  }
+}
+
+namespace {
+
+// y = f(y) in place, f the layer's function after any norm
+void apply_pointwise(Activation a, float* y, int n) {
+  switch (pointwise(a)) {
     case Activation::kRelu:
       for (int i = 0; i < n; ++i) y[i] = y[i] > 0.0f ? y[i] : 0.0f;
       break;
     case Activation::kTanh:
       for (int i = 0; i < n; ++i) y[i] = std::tanh(y[i]);
       break;
+    case Activation::kElu:
+      for (int i = 0; i < n; ++i) y[i] = y[i] > 0.0f ? y[i] : std::expm1(y[i]);
+      break;
+    default: break;
   }
 }
+
+// delta *= f'(z), written in terms of the layer's output y = f(z)
+void multiply_derivative(Activation a, const float* y, float* delta, int n) {
+  switch (pointwise(a)) {
+    case Activation::kRelu:
+      for (int i = 0; i < n; ++i) delta[i] = y[i] > 0.0f ? delta[i] : 0.0f;
+      break;
+    case Activation::kTanh:
+      for (int i = 0; i < n; ++i) delta[i] *= 1.0f - y[i] * y[i];
+      break;
+    case Activation::kElu:  // exp(z) = y + 1 below 0
+      for (int i = 0; i < n; ++i) delta[i] *= y[i] > 0.0f ? 1.0f : y[i] + 1.0f;
+      break;
+    default: break;
+  }
+}
+
+// z (n) -> (z - mean) / (std + eps) in place, std the unbiased one, which it returns
+float normalise(float* z, int n) {
+  double mean = 0.0;
+  for (int i = 0; i < n; ++i) mean += z[i];
+  mean /= n;
+  double ss = 0.0;
+  for (int i = 0; i < n; ++i) ss += (z[i] - mean) * (z[i] - mean);
+  const double sd = std::sqrt(ss / (n - 1));
+  const double inv = 1.0 / (sd + kLayerNormEps);
+  for (int i = 0; i < n; ++i) z[i] = static_cast<float>((z[i] - mean) * inv);
+  return static_cast<float>(sd);
+}
+
+// d loss / d xhat (n, in delta) -> d loss / d z in place, for xhat = normalise(z) with std sd:
+//   du_k = dxhat_k / (sd + eps) - xhat_k sum_i dxhat_i xhat_i / ((n - 1) sd)
+//   dz_k = du_k - mean_i du_i
+void normalise_backward(const float* xhat, float sd, float* delta, int n) {
+  double dot = 0.0;
+  for (int i = 0; i < n; ++i) dot += static_cast<double>(delta[i]) * xhat[i];
+  const double inv = 1.0 / (static_cast<double>(sd) + kLayerNormEps);
+  // a constant z (sd 0) normalises to 0 whatever its spread would be: no second term
+  const double c = sd > 0.0f ? dot / ((n - 1) * static_cast<double>(sd)) : 0.0;
+  double mean = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double du = delta[i] * inv - xhat[i] * c;
+    delta[i] = static_cast<float>(du);
+    mean += du;
+  }
+  mean /= n;
+  for (int i = 0; i < n; ++i) delta[i] = static_cast<float>(delta[i] - mean);
+}
+
+}  // namespace
 
 Mlp::Mlp(std::vector<int> sizes, std::vector<Activation> acts)
     : sizes_(std::move(sizes)), acts_(std::move(acts)) {
@@ -47,12 +118,36 @@ Mlp::Mlp(std::vector<int> sizes, std::vector<Activation> acts)
   int offset = 0;
   for (int l = 0; l < nlayers(); ++l) {
     SUPERL_CHECK(sizes_[l] > 0 && sizes_[l + 1] > 0, "mlp layer sizes must be positive");
+    SUPERL_CHECK(acts_[l] >= Activation::kLinear && acts_[l] <= kLastActivation,
+                 "mlp activation out of range");
+    SUPERL_CHECK(!layer_normed(acts_[l]) || sizes_[l + 1] >= 2,
+                 "a layer norm needs a layer at least 2 wide");
     offsets_.push_back(offset);
     offset += sizes_[l] * sizes_[l + 1] + sizes_[l + 1];
+    if (layer_normed(acts_[l])) offset += 2 * sizes_[l + 1];
   }
   for (int s : sizes_) max_width_ = std::max(max_width_, s);
   SUPERL_CHECK(max_width_ <= kMaxWidth, "mlp layer wider than 1024");
   params_.assign(offset, 0.0f);
+  reset_norms();
+}
+
+bool Mlp::has_layer_norm() const {
+  return std::any_of(acts_.begin(), acts_.end(), layer_normed);
+}
+
+void Mlp::reset_norms() {
+  for (int l = 0; l < nlayers(); ++l) {
+    if (!layer_normed(acts_[l])) continue;
+    float* g = params_.data() + norm_offset(l);
+    std::fill(g, g + nout(l), 1.0f);
+    std::fill(g + nout(l), g + 2 * nout(l), 0.0f);
+  }
+}
+
+void Mlp::scale_layer(int l, float s) {
+  weight(l, params_.data()) *= s;
+  bias(l, params_.data()) *= s;
 }
 
 std::string Mlp::describe() const {
@@ -85,6 +180,7 @@ void Mlp::init(Rng& rng, float last_scale) {
     float* b = params_.data() + bias_offset(l);
     for (int i = 0; i < nout(l); ++i) b[i] = 0.0f;
   }
+  reset_norms();
 }
 
 void Mlp::init_orthogonal(Rng& rng, const std::vector<double>& gains) {
@@ -106,6 +202,7 @@ void Mlp::init_orthogonal(Rng& rng, const std::vector<double>& gains) {
     else w = (gains[l] * q.transpose()).cast<float>();
     bias(l, params_.data()).setZero();
   }
+  reset_norms();
 }
 
 void Mlp::init_fan_in(Rng& rng) {
@@ -117,6 +214,7 @@ void Mlp::init_fan_in(Rng& rng) {
     VectorMap b = bias(l, params_.data());
     for (int i = 0; i < b.size(); ++i) b(i) = static_cast<float>(rng.uniform(-bound, bound));
   }
+  reset_norms();
 }
 
 void Mlp::forward(const float* x, float* y) const {
@@ -130,7 +228,11 @@ void Mlp::forward(const float* x, float* y) const {
     VectorMap o(out, nout(l));
     o.noalias() = weight(l) * ConstVectorMap(in, nin(l));
     o += bias(l);
-    apply_activation(acts_[l], out, nout(l));
+    if (layer_normed(acts_[l])) {
+      normalise(out, nout(l));
+      o.array() = o.array() * norm_gain(l).array() + norm_shift(l).array();
+    }
+    apply_pointwise(acts_[l], out, nout(l));
     in = out;
   }
   std::copy(in, in + nout(), y);
@@ -140,11 +242,19 @@ void MlpWorkspace::prepare(const Mlp& net, int b) {
   if (static_cast<int>(acts.size()) != net.nlayers() + 1) {
     acts.assign(net.nlayers() + 1, Eigen::MatrixXf());
     grads.assign(net.nlayers() + 1, Eigen::MatrixXf());
+    normed.assign(net.nlayers(), Eigen::MatrixXf());
+    stds.assign(net.nlayers(), Eigen::VectorXf());
+    batch = 0;
   }
   if (batch == b && acts[0].rows() == net.nin()) return;
   for (int l = 0; l <= net.nlayers(); ++l) {
     acts[l].resize(net.sizes()[l], b);
     grads[l].resize(net.sizes()[l], b);
+  }
+  for (int l = 0; l < net.nlayers(); ++l) {
+    const bool norm = layer_normed(net.activation(l));
+    normed[l].resize(norm ? net.nout(l) : 0, norm ? b : 0);
+    stds[l].resize(norm ? b : 0);
   }
   batch = b;
 }
@@ -157,10 +267,25 @@ const Eigen::MatrixXf& forward_batch(const Mlp& net, const float* x, int batch, 
     Eigen::MatrixXf& out = ws.acts[l + 1];  // (nout_l, batch)
     out.noalias() = net.weight(l) * ws.acts[l];
     out.colwise() += net.bias(l);
-    switch (net.activation(l)) {
-      case Activation::kLinear: break;
+    const Activation a = net.activation(l);
+    if (layer_normed(a)) {
+      const int n = net.nout(l);
+      const ConstVectorMap g = net.norm_gain(l), beta = net.norm_shift(l);
+      if (ws.normed[l].rows() != n || ws.normed[l].cols() != batch) {
+        ws.normed[l].resize(n, batch);  // a workspace last used by a network without the norm
+        ws.stds[l].resize(batch);
+      }
+      for (int j = 0; j < batch; ++j) {
+        ws.stds[l](j) = normalise(out.col(j).data(), n);
+        ws.normed[l].col(j) = out.col(j);
+        out.col(j).array() = out.col(j).array() * g.array() + beta.array();
+      }
+    }
+    switch (pointwise(a)) {
       case Activation::kRelu: out = out.cwiseMax(0.0f); break;
       case Activation::kTanh: out = out.array().tanh(); break;
+      case Activation::kLinear: break;
+      default: apply_pointwise(a, out.data(), static_cast<int>(out.size())); break;
     }
   }
   if (y) MatrixMap(y, net.nout(), batch) = ws.acts.back();
@@ -177,10 +302,28 @@ void backward_batch(const Mlp& net, MlpWorkspace& ws, const float* dy, float* gr
     Eigen::MatrixXf& delta = ws.grads[l + 1];
     const Eigen::MatrixXf& y = ws.acts[l + 1];
     // multiply by the activation's derivative, written in terms of its output y
-    switch (net.activation(l)) {
+    const Activation a = net.activation(l);
+    switch (pointwise(a)) {
       case Activation::kLinear: break;
       case Activation::kRelu: delta = (y.array() > 0.0f).select(delta, 0.0f); break;
       case Activation::kTanh: delta.array() *= 1.0f - y.array().square(); break;
+      default:
+        multiply_derivative(a, y.data(), delta.data(), static_cast<int>(delta.size()));
+        break;
+    }
+    if (layer_normed(a)) {
+      // h = g xhat + beta: dg += sum_j delta xhat, dbeta += sum_j delta; then through xhat
+      const int n = net.nout(l);
+      const ConstVectorMap g = net.norm_gain(l);
+      for (int j = 0; j < batch; ++j) {
+        if (grad) {
+          VectorMap gg(grad + net.norm_offset(l), n), gbeta(grad + net.norm_offset(l) + n, n);
+          gg.array() += delta.col(j).array() * ws.normed[l].col(j).array();
+          gbeta += delta.col(j);
+        }
+        delta.col(j).array() *= g.array();
+        normalise_backward(ws.normed[l].col(j).data(), ws.stds[l](j), delta.col(j).data(), n);
+      }
     }
     if (grad) {
       // dW += delta * x^T, db += sum over the batch of delta

@@ -19,11 +19,25 @@ namespace superl {
 constexpr int kMaxLayerWidth = 1024;
 void check_layer_width(const std::string& what, long width);
 
-enum class Activation { kLinear = 0, kRelu = 1, kTanh = 2 };
-const char* activation_name(Activation a);
-
-// y = act(x) in place; dact/dpre given the activated output y
-void apply_activation(Activation a, float* y, int n);
+// what follows a layer's affine map z = W x + b. The layer-normed kinds first normalise z over
+// the layer's units, h = g (z - mean z) / (std z + 1e-6) + beta, with the unbiased std and a
+// learned gain g and offset beta per unit (2 nout more parameters), as the LayerNorm of ERL's
+// and PDERL's networks (core/ddpg.py) computes it, then apply their function to h.
+// ELU: z > 0 ? z : exp(z) - 1 (alpha 1, PyTorch's F.elu).
+enum class Activation {
+  kLinear = 0,
+  kRelu = 1,
+  kTanh = 2,
+  kElu = 3,
+  kLayerNormTanh = 4,
+  kLayerNormElu = 5,
+};
+constexpr Activation kLastActivation = Activation::kLayerNormElu;
+const char* activation_name(Activation a);  // "tanh", "layernorm-elu", ...
+// whether the layer normalises before its function, and the function alone
+bool layer_normed(Activation a);
+Activation pointwise(Activation a);
+constexpr float kLayerNormEps = 1e-6f;
 
 // flat buffers are aligned to Eigen's widest packet: the vectorised kernels then split work the
 // same way for every copy of a network, so results do not depend on where malloc put a buffer
@@ -37,7 +51,8 @@ using ConstVectorMap = Eigen::Map<const Eigen::VectorXf>;
 class Mlp {
  public:
   Mlp() = default;
-  // sizes: (nlayers + 1) widths, input first; acts: (nlayers) activation after each layer
+  // sizes: (nlayers + 1) widths, input first; acts: (nlayers) activation after each layer (a
+  // layer-normed one needs a layer at least 2 wide)
   Mlp(std::vector<int> sizes, std::vector<Activation> acts);
 
   int nlayers() const { return static_cast<int>(acts_.size()); }
@@ -50,12 +65,15 @@ class Mlp {
   const std::vector<int>& sizes() const { return sizes_; }
   const std::vector<Activation>& activations() const { return acts_; }
   std::string describe() const;  // "21-64-64-5 relu,relu,linear"
+  bool has_layer_norm() const;
 
   int nparams() const { return static_cast<int>(params_.size()); }
   float* params() { return params_.data(); }
   const float* params() const { return params_.data(); }
   int weight_offset(int layer) const { return offsets_[layer]; }
   int bias_offset(int layer) const { return offsets_[layer] + nin(layer) * nout(layer); }
+  // a layer-normed layer's gain (nout), then its offset (nout), after its bias
+  int norm_offset(int layer) const { return bias_offset(layer) + nout(layer); }
 
   // views of a layer inside any buffer laid out like params() (e.g. a gradient buffer)
   ConstMatrixMap weight(int layer, const float* buf) const;
@@ -64,7 +82,16 @@ class Mlp {
   VectorMap bias(int layer, float* buf) const;
   ConstMatrixMap weight(int layer) const { return weight(layer, params()); }
   ConstVectorMap bias(int layer) const { return bias(layer, params()); }
+  // a layer-normed layer's gain g and offset beta
+  ConstVectorMap norm_gain(int layer) const {
+    return ConstVectorMap(params() + norm_offset(layer), nout(layer));
+  }
+  ConstVectorMap norm_shift(int layer) const {
+    return ConstVectorMap(params() + norm_offset(layer) + nout(layer), nout(layer));
+  }
 
+  // every initialisation sets the layer norms' gains to 1 and their offsets to 0, as
+  // ERL's LayerNorm starts.
   // weights uniform in +-sqrt(6/(nin+nout)) * gain (Glorot; gain sqrt(2) before ReLU), biases 0;
   // `last_scale` multiplies the output layer's weights (small policy heads)
   void init(Rng& rng, float last_scale = 1.0f);
@@ -76,6 +103,8 @@ class Mlp {
   // PyTorch's nn.Linear default: weights and biases uniform in +-1/sqrt(nin_l) (kaiming_uniform
   // with a = sqrt 5), what CleanRL's TD3, DDPG and SAC networks start from
   void init_fan_in(Rng& rng);
+  // multiplies layer l's weights and bias by s (ERL's output layers start at 0.1 of nn.Linear's)
+  void scale_layer(int layer, float s);
 
   // one input: x (nin) -> y (nout); thread-safe, allocation-free (stack scratch)
   void forward(const float* x, float* y) const;
@@ -90,6 +119,7 @@ class Mlp {
   std::vector<int> offsets_;  // (nlayers) start of W_l in params_
   AlignedFloats params_;
   int max_width_ = 0;
+  void reset_norms();
 };
 
 // activations of a batch, kept for the backward pass; made once, reused (no per-step
@@ -97,6 +127,9 @@ class Mlp {
 struct MlpWorkspace {
   std::vector<Eigen::MatrixXf> acts;   // acts[l]: (sizes[l], batch); acts[0] is the input
   std::vector<Eigen::MatrixXf> grads;  // grads[l]: d loss / d pre-activation output of layer l-1
+  // layer-normed layer l: normed[l] its normalised z (nout_l, batch), stds[l] the std per sample
+  std::vector<Eigen::MatrixXf> normed;
+  std::vector<Eigen::VectorXf> stds;
   int batch = 0;
   void prepare(const Mlp& net, int batch);
 };

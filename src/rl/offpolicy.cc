@@ -28,14 +28,14 @@ void OffPolicyConfig::bind(Config& c, const std::string& s) {
 
 void offpolicy_apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
                             const TaskInfo& info, const std::string& section, Activation out,
-                            OffPolicyConfig& cfg) {
+                            OffPolicyConfig& cfg, Activation hidden) {
   const std::string have = "its network (" + network_text(sizes, acts) + ")";
   const bool fits = sizes.size() == 4 && acts.size() == 3 && sizes[1] == sizes[2] &&
-                    acts[0] == Activation::kRelu && acts[1] == Activation::kRelu && acts[2] == out;
+                    acts[0] == hidden && acts[1] == hidden && acts[2] == out;
   if (!fits)
     throw Error(have + " has layers " + section + " does not build on task " + info.name +
-                ": two ReLU layers of one width (" + section + ".hidden), then " +
-                activation_name(out));
+                ": two " + activation_name(hidden) + " layers of one width (" + section +
+                ".hidden), then " + activation_name(out));
   Config c;
   OffPolicyConfig changed = cfg;
   changed.bind(c, section);
@@ -44,17 +44,61 @@ void offpolicy_apply_hidden(const std::vector<int>& sizes, const std::vector<Act
   cfg = changed;
 }
 
-Critic::Critic(int nobs, int nact, int hidden, double lr, int batch, Rng& init)
-    : net({nobs + nact, hidden, hidden, 1},
-          {Activation::kRelu, Activation::kRelu, Activation::kLinear}),
-      nact(nact) {
-  net.init_fan_in(init);
+namespace {
+
+// ERL's critic: [s, a] -> (elu(Ws s + bs), elu(Wa a + ba)), each 200 wide -> 300 LayerNorm-ELU
+// -> 1, every block drawn as nn.Linear draws it (uniform in +-1/sqrt(its fan-in)), the output
+// layer times 0.1
+Mlp erl_critic(int nobs, int nact, Rng& init) {
+  const int branch = kErlCriticBranch;
+  Mlp net({nobs + nact, 2 * branch, kErlCriticHidden, 1},
+          {Activation::kElu, Activation::kLayerNormElu, Activation::kLinear});
+  net.init_fan_in(init);  // layers 1 and 2 as drawn; layer 0 drawn again by blocks below
+  MatrixMap w = net.weight(0, net.params());
+  VectorMap b = net.bias(0, net.params());
+  w.setZero();
+  const double bound_s = 1.0 / std::sqrt(static_cast<double>(nobs));
+  const double bound_a = 1.0 / std::sqrt(static_cast<double>(nact));
+  for (int j = 0; j < nobs; ++j)
+    for (int i = 0; i < branch; ++i) w(i, j) = static_cast<float>(init.uniform(-bound_s, bound_s));
+  for (int i = 0; i < branch; ++i) b(i) = static_cast<float>(init.uniform(-bound_s, bound_s));
+  for (int j = 0; j < nact; ++j)
+    for (int i = 0; i < branch; ++i)
+      w(branch + i, nobs + j) = static_cast<float>(init.uniform(-bound_a, bound_a));
+  for (int i = 0; i < branch; ++i) b(branch + i) = static_cast<float>(init.uniform(-bound_a, bound_a));
+  net.scale_layer(2, 0.1f);
+  return net;
+}
+
+}  // namespace
+
+Critic::Critic(int nobs, int nact, int hidden, double lr, int batch, Rng& init, NetworkForm form)
+    : nact(nact) {
+  if (form == NetworkForm::kErl) {
+    net = erl_critic(nobs, nact, init);
+    split = kErlCriticBranch;
+  } else {
+    net = Mlp({nobs + nact, hidden, hidden, 1},
+              {Activation::kRelu, Activation::kRelu, Activation::kLinear});
+    net.init_fan_in(init);
+  }
   target = net;
   grad.assign(net.nparams(), 0.0f);
   opt = Adam(net.nparams(), AdamConfig{lr, 0.9, 0.999, 1e-8});
   q.assign(batch, 0.0f);
   dq.assign(batch, 0.0f);
   dx.assign(static_cast<size_t>(nobs + nact) * batch, 0.0f);
+}
+
+void Critic::finish_gradient() {
+  if (split > 0) {
+    // the state rows see no action, the action rows no state
+    MatrixMap g = net.weight(0, grad.data());
+    const int nobs = net.nin() - nact;
+    g.block(0, nobs, split, nact).setZero();
+    g.block(split, 0, g.rows() - split, nobs).setZero();
+  }
+  if (max_grad_norm > 0.0f) clip_grad_norm(grad.data(), net.nparams(), max_grad_norm);
 }
 
 void Critic::save(Writer& w) const {
@@ -69,10 +113,12 @@ void Critic::load(Reader& r) {
   opt.load(r);
 }
 
-DeterministicActor::DeterministicActor(int nobs, int nact, int hidden, double lr, Rng& init)
-    : net({nobs, hidden, hidden, nact},
-          {Activation::kRelu, Activation::kRelu, Activation::kTanh}) {
+DeterministicActor::DeterministicActor(int nobs, int nact, int hidden, double lr, Rng& init,
+                                       NetworkForm form) {
+  const Activation h = form == NetworkForm::kErl ? Activation::kLayerNormTanh : Activation::kRelu;
+  net = Mlp({nobs, hidden, hidden, nact}, {h, h, Activation::kTanh});
   net.init_fan_in(init);
+  if (form == NetworkForm::kErl) net.scale_layer(2, 0.1f);
   target = net;
   grad.assign(net.nparams(), 0.0f);
   opt = Adam(net.nparams(), AdamConfig{lr, 0.9, 0.999, 1e-8});
@@ -292,6 +338,7 @@ double OffPolicyLearner::fit_critics(std::vector<Critic>& critics, const float* 
     loss[k] = sum / B;
     std::fill(c.grad.begin(), c.grad.end(), 0.0f);
     backward_batch(c.net, c.ws, c.dq.data(), c.grad.data());
+    c.finish_gradient();
     finite[k] = std::isfinite(loss[k]) && all_finite(c.grad.data(), c.net.nparams());
   }
   double total = 0.0;
@@ -339,6 +386,8 @@ double OffPolicyLearner::deterministic_policy_step(DeterministicActor& actor,
               da_.data() + static_cast<size_t>(j) * nact_);
   std::fill(actor.grad.begin(), actor.grad.end(), 0.0f);
   backward_batch(actor.net, actor.ws, da_.data(), actor.grad.data());
+  if (actor.max_grad_norm > 0.0f)
+    clip_grad_norm(actor.grad.data(), actor.net.nparams(), actor.max_grad_norm);
   if (!std::isfinite(loss) || !all_finite(actor.grad.data(), actor.net.nparams()))
     return std::nan("");
   actor.opt.step(actor.net.params(), actor.grad.data());
@@ -349,13 +398,15 @@ double OffPolicyLearner::deterministic_policy_step(DeterministicActor& actor,
 DeterministicActorCritic::DeterministicActorCritic(const TaskInfo& info,
                                                    const OffPolicyConfig& cfg, uint64_t seed,
                                                    double actor_lr, double critic_lr,
-                                                   int ncritics, double exploration_noise)
+                                                   int ncritics, double exploration_noise,
+                                                   NetworkForm form)
     : OffPolicyLearner(info, cfg, seed), exploration_noise_(exploration_noise) {
   Rng actor_init(seed, Stream::kInit, 0);
-  actor_ = DeterministicActor(nobs_, nact_, cfg_.hidden, actor_lr, actor_init);
+  actor_ = DeterministicActor(nobs_, nact_, cfg_.hidden, actor_lr, actor_init, form);
   for (int k = 0; k < ncritics; ++k) {
     Rng critic_init(seed, Stream::kInit, 1 + static_cast<uint64_t>(k));
-    critics_.emplace_back(nobs_, nact_, cfg_.hidden, critic_lr, cfg_.batch_size, critic_init);
+    critics_.emplace_back(nobs_, nact_, cfg_.hidden, critic_lr, cfg_.batch_size, critic_init,
+                          form);
   }
 }
 

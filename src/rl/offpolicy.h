@@ -55,14 +55,30 @@ struct OffPolicyConfig {
   void bind(Config& c, const std::string& section);
 };
 
-// the hidden layers a checkpoint recorded over cfg: two ReLU layers of one width
-// (<section>.hidden) and an output layer of activation `out`; throws Error with the reason
+// the hidden layers a checkpoint recorded over cfg: two layers of one width (<section>.hidden)
+// and activation `hidden`, then an output layer of activation `out`; throws Error with the
+// reason
 void offpolicy_apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
                             const TaskInfo& info, const std::string& section, Activation out,
-                            OffPolicyConfig& cfg);
+                            OffPolicyConfig& cfg, Activation hidden = Activation::kRelu);
 
-// a Q network over [obs, action] (nobs + nact -> H -> H -> 1, ReLU), its target copy, its
-// gradient, optimizer and workspaces
+// the networks of a deterministic actor-critic (ddpg.network):
+//   kCleanRl  CleanRL's: actor nobs-H-H-nact ReLU, tanh output; critic nobs+nact-H-H-1 ReLU, the
+//             action at the first layer; PyTorch's nn.Linear initialisation
+//   kErl      ERL's and PDERL's (core/ddpg.py of both): actor nobs-H-H-nact with LayerNorm then
+//             tanh on both hidden layers, tanh output; critic with the state and the action each
+//             through its own 200-wide ELU layer, the two concatenated into 300 LayerNorm-ELU,
+//             then 1; nn.Linear's initialisation, the output layers' weights and biases times 0.1
+//             (the critic's, and the actor's: ERL builds its actors with init=True)
+// ERL's critic is one Mlp here: its first layer is (nobs + nact) -> 400 with the two branches
+// as diagonal blocks, rows [0, 200) reading the state and [200, 400) the action; the blocks
+// outside start at 0 and their gradient is zeroed (Critic::split), so Adam and the soft
+// updates keep them at 0 exactly: the same function and the same training as two layers.
+enum class NetworkForm { kCleanRl, kErl };
+constexpr int kErlCriticBranch = 200, kErlCriticHidden = 300;
+
+// a Q network over [obs, action] (nobs + nact -> H -> H -> 1, ReLU; or ERL's), its target copy,
+// its gradient, optimizer and workspaces
 struct Critic {
   Mlp net, target;
   AlignedFloats grad;           // (net nparams)
@@ -71,8 +87,16 @@ struct Critic {
   std::vector<float> q;         // (batch) the last forward's outputs
   std::vector<float> dq;        // (batch) d loss / d q
   std::vector<float> dx;        // (nobs + nact, batch) d loss / d input of the last backward
+  int split = 0;              // ERL's form: the first layer's rows reading the state (the rest
+                              //   read the action); 0: one dense first layer
+  float max_grad_norm = 0.0f; // the gradient's L2 norm is clipped to this before each Adam step
+                              //   (0: no clip; ERL and PDERL clip at 10)
   Critic() = default;
-  Critic(int nobs, int nact, int hidden, double lr, int batch, Rng& init);
+  Critic(int nobs, int nact, int hidden, double lr, int batch, Rng& init,
+         NetworkForm form = NetworkForm::kCleanRl);
+  // the gradient of a backward made ready for the step: the branches' outside zeroed (split),
+  // then the norm clipped
+  void finish_gradient();
   // d loss / d a of batch sample j after a backward: the last nact rows of dx's column j
   const float* action_gradient(int j) const {
     return dx.data() + static_cast<size_t>(j) * net.nin() + (net.nin() - nact);
@@ -83,15 +107,17 @@ struct Critic {
   void load(Reader& r);
 };
 
-// a deterministic tanh actor (TD3, DDPG): nobs-H-H-nact, ReLU then tanh (the action), its
-// target copy, gradient, optimizer and workspaces
+// a deterministic tanh actor (TD3, DDPG): nobs-H-H-nact, ReLU (or ERL's LayerNorm-tanh) then
+// tanh (the action), its target copy, gradient, optimizer and workspaces
 struct DeterministicActor {
   Mlp net, target;
   AlignedFloats grad;  // (net nparams)
   Adam opt;
   MlpWorkspace ws, target_ws;
+  float max_grad_norm = 0.0f;  // as Critic's (PDERL clips its actor at 10, ERL does not)
   DeterministicActor() = default;
-  DeterministicActor(int nobs, int nact, int hidden, double lr, Rng& init);
+  DeterministicActor(int nobs, int nact, int hidden, double lr, Rng& init,
+                     NetworkForm form = NetworkForm::kCleanRl);
   // clip(net(obs) + N(0, noise_std), -1, 1) into values (nact)
   void explore(const float* obs, Rng& rng, double noise_std, float* values) const;
   void save(Writer& w) const;
@@ -248,7 +274,7 @@ class DeterministicActorCritic : public OffPolicyLearner {
  public:
   DeterministicActorCritic(const TaskInfo& info, const OffPolicyConfig& cfg, uint64_t seed,
                            double actor_lr, double critic_lr, int ncritics,
-                           double exploration_noise);
+                           double exploration_noise, NetworkForm form = NetworkForm::kCleanRl);
   int genome_size() const override { return actor_.net.nparams(); }
   const float* genome() const override { return actor_.net.params(); }
   std::unique_ptr<Policy> make_policy() const override;

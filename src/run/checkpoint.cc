@@ -57,10 +57,14 @@ void check_finite(const std::vector<float>& genome, const std::string& where) {
                   std::to_string(genome.size()) + " is not finite");
 }
 
-uint64_t nparams_of(const std::vector<int>& sizes) {
+// the parameters of an Mlp of these widths and activations (nn/mlp.h: weights, biases, and a
+// gain and an offset per unit of a layer-normed layer), in 64 bits before any Mlp is built
+uint64_t nparams_of(const std::vector<int>& sizes, const std::vector<Activation>& acts) {
   uint64_t n = 0;
-  for (size_t i = 1; i < sizes.size(); ++i)
+  for (size_t i = 1; i < sizes.size(); ++i) {
     n += static_cast<uint64_t>(sizes[i - 1]) * sizes[i] + sizes[i];
+    if (layer_normed(acts[i - 1])) n += 2 * static_cast<uint64_t>(sizes[i]);
+  }
   return n;
 }
 
@@ -222,9 +226,11 @@ CheckpointHeader parse_header(const std::string& bytes, const std::string& label
   }
   for (uint32_t i = 0; i + 1 < nsizes; ++i) {
     const uint32_t a = r.u32("activations");
-    if (a > static_cast<uint32_t>(Activation::kTanh))
+    if (a > static_cast<uint32_t>(kLastActivation))
       r.fail("unknown activation " + std::to_string(a));
     h.acts.push_back(static_cast<Activation>(a));
+    if (layer_normed(h.acts.back()) && h.sizes[i + 1] < 2)
+      r.fail("a layer norm over a layer of width 1 (corrupt header)");
   }
   if (h.version >= 2) {
     h.episode = r.i64("episode");
@@ -252,7 +258,7 @@ Decoded decode(const std::string& bytes, const std::string& label) {
   h = parse_header(bytes, label);
   const std::string where = label_of(label);
   auto fail = [&](const std::string& why) -> void { throw Error(where + ": " + why); };
-  const uint64_t nparams = nparams_of(h.sizes);
+  const uint64_t nparams = nparams_of(h.sizes, h.acts);
   if (h.version == 1 && h.payload != nparams * sizeof(float))
     fail("payload of " + std::to_string(h.payload) + " bytes does not match the network's " +
          std::to_string(nparams) + " parameters");

@@ -8,7 +8,10 @@
 //   u32      version (8)
 //   u32+str  task, algo                              (each at most 256 bytes)
 //   u32      nsizes; u32 sizes[nsizes]               acting network widths, input first
-//   u32      acts[nsizes - 1]                        Activation after each layer
+//   u32      acts[nsizes - 1]                        Activation after each layer (nn/mlp.h:
+//                                                    0 linear, 1 relu, 2 tanh, 3 elu,
+//                                                    4 layernorm-tanh, 5 layernorm-elu; 3-5
+//                                                    since the networks of ERL's form)
 //   u64      episode                                 training episodes done (0: a bare policy)
 //   u64      payload size
 //   u64      checksum: FNV-1a 64 of every header byte before it, then of the payload

@@ -36,6 +36,7 @@ void activate_interval(Activation a, const Eigen::VectorXd& zlo, const Eigen::Ve
       xlo = zlo.array().tanh().matrix();
       xhi = zhi.array().tanh().matrix();
       break;
+    default: SUPERL_CHECK(false, "a VerifyNet holds linear, ReLU and tanh layers only");
   }
 }
 
@@ -509,6 +510,7 @@ void interval_bounds_reference(const VerifyNet& net, const Eigen::MatrixXd& obje
           zl[j] = std::tanh(zl[j]);
           zu[j] = std::tanh(zu[j]);
           break;
+        default: SUPERL_CHECK(false, "a VerifyNet holds linear, ReLU and tanh layers only");
       }
     }
     xlo[l + 1] = zl;

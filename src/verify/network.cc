@@ -35,13 +35,23 @@ void VerifyNet::forward(const double* x, double* y) const {
       case Activation::kTanh:
         for (int j = 0; j < n; ++j) z[j] = std::tanh(z[j]);
         break;
+      default: SUPERL_CHECK(false, "a VerifyNet holds linear, ReLU and tanh layers only");
     }
     std::swap(h, z);
   }
   std::copy(h, h + nout(), y);
 }
 
+bool verifiable_activation(Activation a) {
+  return a == Activation::kLinear || a == Activation::kRelu || a == Activation::kTanh;
+}
+
 VerifyNet verify_net_from_mlp(const Mlp& net) {
+  for (int l = 0; l < net.nlayers(); ++l)
+    if (!verifiable_activation(net.activation(l)))
+      throw Error("network " + net.describe() + ": its layer " + std::to_string(l + 1) + " is " +
+                  activation_name(net.activation(l)) +
+                  "; verification bounds linear, ReLU and tanh layers only");
   VerifyNet v;
   v.sizes = net.sizes();
   v.acts = net.activations();

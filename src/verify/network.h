@@ -33,7 +33,10 @@ struct VerifyNet {
   void forward(const double* x, double* y) const;
 };
 
-// the same network in double
+// linear, ReLU and tanh: what the bounds and the branch-and-bound are written for
+bool verifiable_activation(Activation a);
+// the same network in double; Error naming the layer when one is not verifiable (ELU, a layer
+// norm: ERL's networks)
 VerifyNet verify_net_from_mlp(const Mlp& net);
 // a dueling network whose last layer outputs [V, A_0 .. A_{nact-1}] (rl/rainbow.h), folded into a
 // plain network computing Q_a = V + A_a - mean_b A_b: the last layer's rows are recombined in

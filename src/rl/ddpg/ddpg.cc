@@ -15,13 +15,27 @@ void DdpgConfig::bind(Config& c) {
         "Adam step size of the critic (0: ddpg.learning_rate)", 0.0, 1.0);
   c.add("ddpg.exploration_noise", &exploration_noise,
         "std of the Gaussian added to the actor's action while training", 0.0, 10.0);
+  c.add("ddpg.network", &network,
+        "cleanrl: ReLU layers of ddpg.hidden, the action at the critic's first layer; erl: ERL's "
+        "and PDERL's, LayerNorm-tanh actor layers of ddpg.hidden and a critic of 200-wide ELU "
+        "state and action branches into 300 LayerNorm-ELU",
+        {"cleanrl", "erl"});
+  c.add("ddpg.critic_max_grad_norm", &critic_max_grad_norm,
+        "the critic's gradient is scaled down to this L2 norm before each step (0: no clip)", 0.0,
+        1e9);
+  c.add("ddpg.actor_max_grad_norm", &actor_max_grad_norm,
+        "the actor's gradient is scaled down to this L2 norm before each step (0: no clip)", 0.0,
+        1e9);
 }
 
 DdpgLearner::DdpgLearner(const TaskInfo& info, const DdpgConfig& cfg, uint64_t seed)
     : DeterministicActorCritic(
           info, cfg.common, seed, cfg.learning_rate,
           cfg.critic_learning_rate > 0 ? cfg.critic_learning_rate : cfg.learning_rate, 1,
-          cfg.exploration_noise) {}
+          cfg.exploration_noise, cfg.form()) {
+  actor_.max_grad_norm = static_cast<float>(cfg.actor_max_grad_norm);
+  for (Critic& c : critics_) c.max_grad_norm = static_cast<float>(cfg.critic_max_grad_norm);
+}
 
 bool DdpgLearner::train(long step) {
   const int B = cfg_.batch_size;
@@ -62,7 +76,13 @@ void ddpg_apply_head(const PolicyHead& recorded, const TaskInfo& info, DdpgConfi
 
 void ddpg_apply_hidden(const std::vector<int>& sizes, const std::vector<Activation>& acts,
                        const TaskInfo& info, DdpgConfig& cfg) {
-  offpolicy_apply_hidden(sizes, acts, info, "ddpg", Activation::kTanh, cfg.common);
+  // the recorded actor says which form made it: LayerNorm-tanh layers are ERL's
+  const bool erl = !acts.empty() && acts[0] == Activation::kLayerNormTanh;
+  DdpgConfig changed = cfg;
+  changed.network = erl ? "erl" : "cleanrl";
+  offpolicy_apply_hidden(sizes, acts, info, "ddpg", Activation::kTanh, changed.common,
+                         erl ? Activation::kLayerNormTanh : Activation::kRelu);
+  cfg = changed;
 }
 
 }  // namespace superl

@@ -16,6 +16,12 @@
 //     actor   L_pi = -mean Q(s, actor(s)), one Adam step (the deterministic policy gradient)
 //     targets theta' += tau (theta - theta') for the actor and the critic
 // the genome is the actor's flat parameter buffer.
+//
+// ddpg.network = "erl" builds ERL's and PDERL's networks instead (rl/offpolicy.h NetworkForm):
+// LayerNorm-tanh actor layers, the critic's state and action through their own 200-wide ELU
+// layers into 300 LayerNorm-ELU; with ddpg.critic_max_grad_norm = 10 (both) and
+// ddpg.actor_max_grad_norm = 10 (PDERL) as their code clips. Their OU exploration noise is not
+// built: Gaussian noise of std exploration_noise here.
 #pragma once
 #include <memory>
 #include <string>
@@ -32,6 +38,12 @@ struct DdpgConfig {
   double critic_learning_rate = 0; // ... this is set (> 0): ERL's and PDERL's DDPG take 5e-4
                                    //   for the critic beside 5e-5 for the actor
   double exploration_noise = 0.1;  // std of the Gaussian added to the actor's action
+  std::string network = "cleanrl";  // "cleanrl" or "erl" (rl/offpolicy.h NetworkForm)
+  double critic_max_grad_norm = 0;  // clip of the critic's gradient norm (0: none)
+  double actor_max_grad_norm = 0;   // clip of the actor's gradient norm (0: none)
+  NetworkForm form() const {
+    return network == "erl" ? NetworkForm::kErl : NetworkForm::kCleanRl;
+  }
 
   void bind(Config& c);
 };
