@@ -40,6 +40,21 @@ TEST_CASE("checkpoint round trip", "[checkpoint]") {
   CHECK(d.genome == c.genome);
 }
 
+TEST_CASE("a layer-normed network's gains and offsets count in its genome", "[checkpoint]") {
+  PolicyCheckpoint c = sample();
+  c.algo = "erl";
+  c.acts = {Activation::kLayerNormTanh, Activation::kTanh};
+  CHECK_THAT(error_of(encode_checkpoint(c)), Catch::Contains("does not match"));
+  c.genome.resize(c.genome.size() + 2 * 4, 1.0f);  // layer 0's 4 gains and 4 offsets
+  const PolicyCheckpoint d = decode_checkpoint(encode_checkpoint(c), "t.ckpt");
+  CHECK(d.acts == c.acts);
+  CHECK(d.genome == c.genome);
+  CHECK(static_cast<int>(d.genome.size()) == Mlp(d.sizes, d.acts).nparams());
+  // a norm over one unit has no spread: a corrupt header, refused before any network is built
+  c.sizes = {3, 1, 2};
+  CHECK_THAT(error_of(encode_checkpoint(c)), Catch::Contains("a layer norm over a layer of width 1"));
+}
+
 TEST_CASE("damaged checkpoints are rejected", "[checkpoint]") {
   const std::string good = encode_checkpoint(sample());
   // every truncation point
