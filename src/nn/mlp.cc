@@ -284,8 +284,14 @@ const Eigen::MatrixXf& forward_batch(const Mlp& net, const float* x, int batch, 
     switch (pointwise(a)) {
       case Activation::kRelu: out = out.cwiseMax(0.0f); break;
       case Activation::kTanh: out = out.array().tanh(); break;
-      case Activation::kLinear: break;
-      default: apply_pointwise(a, out.data(), static_cast<int>(out.size())); break;
+      case Activation::kElu:
+        // exp(z) - 1 in Eigen's vector exp: libm's scalar expm1 per unit took a third of ERL's
+        // critic step (Eigen's expm1 and select are scalar); below 0 the two differ by float
+        // rounding
+        // as max(z, 0) + (exp(min(z, 0)) - 1): exact above 0, every step a vector op
+        out = out.array().max(0.0f) + (out.array().min(0.0f).exp() - 1.0f);
+        break;
+      default: break;
     }
   }
   if (y) MatrixMap(y, net.nout(), batch) = ws.acts.back();

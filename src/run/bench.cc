@@ -265,15 +265,27 @@ void bench_gradient_step(double seconds) {
 }
 
 // a whole training step of each off-policy learner at its defaults on hopper's sizes (batch 256,
-// 256-256 networks), replay sampling included, on 1 thread and on `threads` (the twin critics
+// 256-256 networks; ERL's learner at its own), replay sampling included, on 1 thread and on `threads` (the twin critics
 // in parallel): what a 1M-step run costs beyond its physics (CleanRL trains from step 25k on)
 void bench_offpolicy_steps(double seconds, int threads) {
   TaskInfo info;
   info.name = "hopper";
   info.nobs = 11;
   info.nact = 3;
-  for (const char* name : {"td3", "ddpg", "sac"}) {
-    const AlgoSpec& algo = algo_spec(name);
+  // ERL's learner (its preset: batch 128, 128-wide actor), with CleanRL's layers and with ERL's
+  // (LayerNorm, the critic's 200 + 200 -> 300 ELU branches)
+  const struct {
+    const char* label;
+    const char* algo;
+    const char* keys;
+  } rows[] = {{"td3", "td3", ""},
+              {"ddpg", "ddpg", ""},
+              {"sac", "sac", ""},
+              {"erl's ddpg", "erl", ""},
+              {"erl's ddpg, ddpg.network=erl", "erl", "ddpg.network=erl"}};
+  for (const auto& row : rows) {
+    const char* name = row.label;
+    const AlgoSpec& algo = algo_spec(row.algo);
     RunConfig cfg;
     cfg.apply_algo_defaults(algo, info);
     Config c;
@@ -282,6 +294,7 @@ void bench_offpolicy_steps(double seconds, int threads) {
     const std::string section = algo.learner;
     c.set(section + ".buffer_size=20000");
     c.set(section + ".learning_starts=2000");
+    if (*row.keys) c.set(row.keys);
     auto learner = make_learner(algo, info, cfg);
     Rng rng(6, Stream::kBench);
     std::vector<float> s(info.nobs), s2(info.nobs), a(info.nact);
