@@ -21,10 +21,6 @@ TEST_CASE("every algorithm: 1, 2 and 4 threads give byte-identical runs, seeds d
         {&algo, algo.has_learner() && !algo.learner_spec().continuous ? "indoor" : "aquatic", ""});
     // PPO on locomotion, with its normalisers (the task's presets), on one environment and on
     // three whose physics the threads share
-    // ERL's own networks (LayerNorm, ELU branches, clipped gradients) under PDERL's operators
-    if (algo.name == "pderl")
-      cases.push_back({&algo, "aquatic",
-                       "ddpg.network=erl,ddpg.critic_max_grad_norm=10,ddpg.actor_max_grad_norm=10"});
     if (algo.has_learner() && algo.learner == "ppo") {
       cases.push_back({&algo, "hopper", ""});
       cases.push_back({&algo, "hopper", "ppo.envs=3"});

@@ -163,11 +163,9 @@ TEST_CASE("resume is exact: K episodes, stop, resume to 2K equals 2K straight", 
       // ERL: the population's genomes carry over, the learner's replay holds their steps
       {"hopper", "erl", false, nullptr},
       {"indoor", "erl-rainbow", true, nullptr},
-      // PDERL: the members' genetic memories carry over too
+      // PDERL: the members' genetic memories carry over too (over ERL's networks, their layer
+      // norms' gains and offsets in every genome and Adam)
       {"hopper", "pderl", false, nullptr},
-      // ... over ERL's networks: the layer norms' gains and offsets in every genome and Adam
-      {"hopper", "pderl", false,
-       "ddpg.network=erl,ddpg.critic_max_grad_norm=10,ddpg.actor_max_grad_norm=10"},
       {"indoor", "pderl-rainbow", true, nullptr},
       {"aquatic", "pderl-ppo", true, nullptr},
   };

@@ -9,16 +9,19 @@ namespace superl {
 
 const std::vector<AlgoSpec>& algo_specs() {
   static const std::vector<AlgoSpec> specs = [] {
-    // the DDPG of ERL's and PDERL's code (core/ddpg.py, parameters.py) as far as this project's
-    // DDPG has its settings: actor lr 5e-5, critic lr 5e-4, tau 0.001 after every step (no policy
-    // delay), batch 128, 128-wide layers, training once the buffer holds 5 batches of 128 (its
-    // learner has no random phase). Not here: their LayerNorm, the critic's 200 + 200 -> 300 ELU
-    // layers, its gradient clip at 10, OU noise (theta 0.15, sigma 0.2, scale 0.3: a stationary std
-    // of 0.11, here Gaussian 0.1)
+    // the DDPG of ERL's and PDERL's code (core/ddpg.py, parameters.py): their networks
+    // (LayerNorm-tanh actor layers 128 wide, the critic's 200 + 200 ELU branches into 300
+    // LayerNorm-ELU: rl/offpolicy.h), actor lr 5e-5, critic lr 5e-4, tau 0.001 after every step
+    // (no policy delay), batch 128, training once the buffer holds 5 batches of 128 (its learner
+    // has no random phase), the critic's gradient norm clipped at 10 (PDERL's actor's too). Not
+    // here: OU noise (theta 0.15, sigma 0.2, scale 0.3: a stationary std of 0.11, here Gaussian
+    // 0.1)
     const std::vector<std::string> erl_ddpg = {
-        "ddpg.learning_rate=5e-5", "ddpg.critic_learning_rate=5e-4", "ddpg.tau=0.001",
-        "ddpg.policy_frequency=1", "ddpg.batch_size=128",           "ddpg.hidden=128",
-        "ddpg.learning_starts=640"};
+        "ddpg.network=erl",        "ddpg.learning_rate=5e-5", "ddpg.critic_learning_rate=5e-4",
+        "ddpg.tau=0.001",          "ddpg.policy_frequency=1", "ddpg.batch_size=128",
+        "ddpg.hidden=128",         "ddpg.learning_starts=640", "ddpg.critic_max_grad_norm=10"};
+    std::vector<std::string> pderl_ddpg = erl_ddpg;
+    pderl_ddpg.push_back("ddpg.actor_max_grad_norm=10");
     // combinations of a learner with a population strategy
     const std::vector<AlgoSpec> combined = {
         {"gppo", "ppo", "supe_rl", {}, "PPO + Supe-RL genetic soft updates (paper 3.1.2)"},
@@ -49,7 +52,7 @@ const std::vector<AlgoSpec>& algo_specs() {
          "ERL with Rainbow (the paper's ERL-R): the population's steps go into its replay"},
         // PDERL as published runs over DDPG, as ERL; the paper's Figure 5 runs it with Rainbow
         // and PPO (evo/pderl/pderl.h says how their critics filter the distillation)
-        {"pderl", "ddpg", "pderl", erl_ddpg,
+        {"pderl", "ddpg", "pderl", pderl_ddpg,
          "PDERL over DDPG: ERL with Q-filtered distillation crossover and proximal mutation"},
         {"pderl-ppo", "ppo", "pderl", {},
          "PDERL with PPO (the paper's Figure 5D): its V critic filters the distillation"},

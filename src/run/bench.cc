@@ -272,8 +272,8 @@ void bench_offpolicy_steps(double seconds, int threads) {
   info.name = "hopper";
   info.nobs = 11;
   info.nact = 3;
-  // ERL's learner (its preset: batch 128, 128-wide actor), with CleanRL's layers and with ERL's
-  // (LayerNorm, the critic's 200 + 200 -> 300 ELU branches)
+  // ERL's learner at its preset (ERL's networks: LayerNorm, the critic's 200 + 200 -> 300 ELU
+  // branches; batch 128), and with CleanRL's layers at its 128 width instead
   const struct {
     const char* label;
     const char* algo;
@@ -282,7 +282,7 @@ void bench_offpolicy_steps(double seconds, int threads) {
               {"ddpg", "ddpg", ""},
               {"sac", "sac", ""},
               {"erl's ddpg", "erl", ""},
-              {"erl's ddpg, ddpg.network=erl", "erl", "ddpg.network=erl"}};
+              {"erl's ddpg, ddpg.network=cleanrl", "erl", "ddpg.network=cleanrl"}};
   for (const auto& row : rows) {
     const char* name = row.label;
     const AlgoSpec& algo = algo_spec(row.algo);
