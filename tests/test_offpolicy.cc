@@ -85,6 +85,16 @@ double train_point_line(Learner& learner, int steps) {
   return total / 50;
 }
 
+// DDPG on toy sizes: 6-wide layers (CleanRL's form; ERL's critic keeps its own widths)
+DdpgConfig tiny_ddpg(int learning_starts, int batch, const std::string& network) {
+  DdpgConfig cfg;
+  cfg.common = small_common(learning_starts);
+  cfg.common.batch_size = batch;
+  cfg.common.hidden = 6;
+  cfg.network = network;
+  return cfg;
+}
+
 // fills the learner's replay with n transitions of random actions, below learning_starts
 void fill_replay(Learner& learner, int nobs, int nact, int n) {
   Rng rng(11, Stream::kTest);
@@ -185,13 +195,9 @@ TEST_CASE("SAC's actor gradient through the squash matches finite differences", 
 TEST_CASE("DDPG's deterministic policy gradient through the critic matches finite differences",
           "[offpolicy]") {
   const int nobs = 3, nact = 2;
-  DdpgConfig cfg;
-  cfg.common = small_common(1000);
-  cfg.common.batch_size = 8;
-  cfg.common.hidden = 6;
   // CleanRL's networks, and ERL's: the gradient then goes through the critic's ELU branches
   // and layer norm into the action, and through the actor's layer norms into its weights
-  cfg.network = GENERATE(std::string("cleanrl"), std::string("erl"));
+  const DdpgConfig cfg = tiny_ddpg(1000, 8, GENERATE(std::string("cleanrl"), std::string("erl")));
   INFO(cfg.network);
   DdpgLearner learner(toy_info(nobs, nact), cfg, 5);
   fill_replay(learner, nobs, nact, 50);
@@ -239,11 +245,7 @@ TEST_CASE("DDPG's deterministic policy gradient through the critic matches finit
 TEST_CASE("ERL's networks: a LayerNorm-tanh actor, a critic whose two branches stay apart",
           "[offpolicy]") {
   const int nobs = 3, nact = 2;
-  DdpgConfig cfg;
-  cfg.common = small_common(40);
-  cfg.common.batch_size = 16;
-  cfg.common.hidden = 6;
-  cfg.network = "erl";
+  DdpgConfig cfg = tiny_ddpg(40, 16, "erl");
   cfg.critic_max_grad_norm = 10.0;
   DdpgLearner learner(toy_info(nobs, nact), cfg, 5);
   const Mlp& actor = learner.actor().net;

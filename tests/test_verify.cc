@@ -516,6 +516,19 @@ TEST_CASE("the shipped property files are valid for their tasks", "[verify]") {
                     Catch::Contains("no such property"));
 }
 
+namespace {
+// a bare policy checkpoint of a network (no head: the algorithm's own is taken)
+PolicyCheckpoint checkpoint_of(const std::string& task, const std::string& algo, const Mlp& net) {
+  PolicyCheckpoint ck;
+  ck.task = task;
+  ck.algo = algo;
+  ck.sizes = net.sizes();
+  ck.acts = net.activations();
+  ck.genome.assign(net.params(), net.params() + net.nparams());
+  return ck;
+}
+}  // namespace
+
 TEST_CASE("the dueling head folds into one exact linear layer", "[verify]") {
   Rng rng(16, Stream::kTest);
   const int nact = 5;
@@ -550,12 +563,7 @@ TEST_CASE("the dueling head folds into one exact linear layer", "[verify]") {
   // and a C51 head refused
   LoadedTask indoor = load_task("indoor");
   const TaskInfo& info = indoor.task->info();
-  PolicyCheckpoint ck;
-  ck.task = "indoor";
-  ck.algo = "sgrainbow";
-  ck.sizes = dueling.sizes();
-  ck.acts = dueling.activations();
-  ck.genome.assign(dueling.params(), dueling.params() + dueling.nparams());
+  const PolicyCheckpoint ck = checkpoint_of("indoor", "sgrainbow", dueling);
   const VerifyTarget t = make_verify_target(ck, nullptr, info, "t.ckpt");
   CHECK(t.dueling);
   CHECK(t.net.nout() == nact);
@@ -582,12 +590,7 @@ TEST_CASE("a network of ERL's form is refused by name, not bounded wrongly", "[v
   CHECK_THROWS_WITH(verify_net_from_mlp(erl),
                     Catch::Contains("its layer 1 is layernorm-tanh; verification bounds linear, "
                                     "ReLU and tanh layers only"));
-  PolicyCheckpoint ck;
-  ck.task = "aquatic";
-  ck.algo = "ddpg";
-  ck.sizes = erl.sizes();
-  ck.acts = erl.activations();
-  ck.genome.assign(erl.params(), erl.params() + erl.nparams());
+  const PolicyCheckpoint ck = checkpoint_of("aquatic", "ddpg", erl);
   CHECK_THROWS_WITH(make_verify_target(ck, nullptr, info, "t.ckpt"),
                     Catch::StartsWith("checkpoint t.ckpt: its network (") &&
                         Catch::Contains("has a layernorm-tanh layer (layer 1)"));
