@@ -1,7 +1,8 @@
 // a multi-layer perceptron over one flat float buffer.
 //
 // parameters: [W_0 | b_0 | W_1 | b_1 | ...], W_l is (nout_l, nin_l) column-major (Eigen's
-// default), b_l is (nout_l). Mutation, soft updates, checkpoints and verification all work on
+// default), b_l is (nout_l); a layer-normed layer has its gain and offset (nout_l each) after
+// b_l. Mutation, soft updates, checkpoints and verification all work on
 // this one buffer; layers are Eigen::Map views into it.
 // batches are column-major (n, batch): sample j is the contiguous column j, i.e. a row-major
 // (batch, n) array.
